@@ -1,0 +1,32 @@
+# The two commands: `make run` (the embedded default, end to end) and `make test`.
+# Both set up what is missing first (envs/bootstrap.sh): system libraries when
+# run as root on Debian/Ubuntu, and a .venv with the pinned stack.
+VENV   ?= .venv
+BIN    := $(VENV)/bin
+CORES  ?= 2
+export PATH := $(abspath $(BIN)):$(PATH)
+
+.PHONY: setup run test dry lock clean-results
+
+setup:
+	@./envs/bootstrap.sh
+
+run: setup
+	$(BIN)/snakemake --profile profiles/default --cores $(CORES)
+
+# SLURM (slurm-wlm, munge) is installed for the cluster test when run as root.
+test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge
+test: setup
+	$(BIN)/python -m pytest -q tests
+
+dry: setup
+	$(BIN)/snakemake --profile profiles/default --cores $(CORES) -n
+
+# Re-resolve envs/requirements.txt from envs/requirements.in (needs the registry).
+lock:
+	rm -rf .lockenv && python3 -m venv .lockenv && .lockenv/bin/pip install -q -r envs/requirements.in \
+	  && { echo "# Full pinned environment resolved from envs/requirements.in on Python 3.11 (make lock)."; .lockenv/bin/pip freeze; } > envs/requirements.txt \
+	  && rm -rf .lockenv
+
+clean-results:
+	rm -rf results logs benchmarks

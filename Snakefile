@@ -1,0 +1,22 @@
+# meshtrack: marker-less deformable mesh tracking (de Aguiar et al., CVPR 2007).
+# Stages and artifacts: README.md; every configuration key: config/schema.yaml.
+from snakemake.utils import min_version, validate
+
+min_version("8.0")
+
+# The embedded default unless a --configfile is given (then that one alone).
+if not workflow.overwrite_configfiles:
+
+    configfile: "config/config.yaml"
+
+
+validate(config, "config/schema.yaml")
+
+
+include: "rules/common.smk"
+include: "rules/check.smk"
+
+
+rule all:
+    input:
+        expand("results/{seq}/check.json", seq=SEQS),

@@ -1,0 +1,429 @@
+"""Sequence datasets (DATASET.md, format 1): a lazy, validating reader and a writer.
+
+Reading never writes into the dataset folder. Frames are read on demand; opening
+a dataset reads sequence.yaml, the calibration and the folder listings, and
+checks every frame's size from its file header (no decoding).
+
+    ds = Dataset("datasets/walk")
+    ds.cameras["cam00"].project(points)
+    img = ds.frame("cam00", 12)            # (H, W, 3) uint8 RGB
+
+The writer builds a dataset in a temporary folder beside the target and moves it
+into place only when everything is written, so a failed run leaves nothing that
+looks like a dataset:
+
+    with DatasetWriter("datasets/walk", cameras, fps=25, frames=40, subject="...") as w:
+        w.write_scan(V, F); w.write_frame("cam00", 0, img); ...
+"""
+from __future__ import annotations
+
+import re
+import struct
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from .cameras import Camera
+from .errors import DatasetError
+from .io import atomic_dir, write_image, write_mask
+
+FORMAT_VERSION = 1
+FRAME_RE = re.compile(r"^(\d{6})\.(png|jpg|jpeg)$", re.IGNORECASE)
+IMAGE_EXTS = (".png", ".jpg", ".jpeg")
+
+
+# ------------------------------------------------------------------ image headers
+def image_size(path: Path) -> tuple[int, int]:
+    """(width, height) of a PNG or JPEG from its header, without decoding."""
+    with open(path, "rb") as f:
+        head = f.read(32)
+        if head.startswith(b"\x89PNG\r\n\x1a\n") and head[12:16] == b"IHDR":
+            w, h = struct.unpack(">II", head[16:24])
+            return int(w), int(h)
+        if head.startswith(b"\xff\xd8"):
+            f.seek(2)
+            while True:
+                marker = f.read(2)
+                if len(marker) < 2 or marker[0] != 0xFF:
+                    break
+                code = marker[1]
+                if code in (0xD8, 0x01) or 0xD0 <= code <= 0xD7:
+                    continue
+                seg = f.read(2)
+                if len(seg) < 2:
+                    break
+                length = struct.unpack(">H", seg)[0]
+                if 0xC0 <= code <= 0xCF and code not in (0xC4, 0xC8, 0xCC):
+                    data = f.read(5)
+                    h, w = struct.unpack(">HH", data[1:5])
+                    return int(w), int(h)
+                f.seek(length - 2, 1)
+    raise DatasetError(path, "not a readable PNG or JPEG image")
+
+
+def read_rgb(path: Path) -> np.ndarray:
+    """Decode an 8-bit image as (H, W, 3) uint8 RGB; DatasetError if unreadable."""
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DatasetError(path, "cannot be decoded as an image (corrupt or not PNG/JPEG)")
+    return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def read_mask(path: Path) -> np.ndarray:
+    """Decode a silhouette PNG as (H, W) bool (non-zero is subject)."""
+    import cv2
+
+    m = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if m is None:
+        raise DatasetError(path, "cannot be decoded as a silhouette image")
+    if m.ndim == 3:
+        m = m[..., 0]
+    return m > 127
+
+
+# ------------------------------------------------------------------ sequence.yaml
+@dataclass
+class SequenceInfo:
+    fps: float
+    frames: int
+    cameras: list[str]
+    units: str = "m"
+    subject: str = ""
+    format: int = FORMAT_VERSION
+
+    @classmethod
+    def read(cls, path: Path) -> "SequenceInfo":
+        if not path.is_file():
+            raise DatasetError(path, "sequence.yaml is missing: this is not a dataset folder (DATASET.md)")
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise DatasetError(path, f"is not valid YAML ({exc})") from exc
+        if not isinstance(data, dict):
+            raise DatasetError(path, "must be a YAML mapping with format, fps, frames, cameras")
+        missing = [k for k in ("format", "fps", "frames", "cameras") if k not in data]
+        if missing:
+            raise DatasetError(path, f"lacks required key(s): {', '.join(missing)}")
+        if data["format"] != FORMAT_VERSION:
+            raise DatasetError(path, f"unknown format version {data['format']!r}; this meshtrack reads "
+                                     f"format {FORMAT_VERSION}")
+        frames = data["frames"]
+        if not isinstance(frames, int) or frames < 1:
+            raise DatasetError(path, f"frames must be a positive integer, got {frames!r}")
+        cams = data["cameras"]
+        if not isinstance(cams, list) or not cams or not all(isinstance(c, str) and c for c in cams):
+            raise DatasetError(path, "cameras must be a non-empty list of camera names")
+        if len(set(cams)) != len(cams):
+            raise DatasetError(path, "cameras lists a camera twice")
+        fps = data["fps"]
+        if not isinstance(fps, (int, float)) or fps <= 0:
+            raise DatasetError(path, f"fps must be a positive number, got {fps!r}")
+        units = data.get("units", "m")
+        if units != "m":
+            raise DatasetError(path, f"units must be 'm' (metres), got {units!r}: convert the scan and "
+                                     "calibration to metres")
+        return cls(fps=float(fps), frames=frames, cameras=list(cams), units=units,
+                   subject=str(data.get("subject", "")), format=data["format"])
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump({"format": self.format, "fps": self.fps, "frames": self.frames,
+                               "cameras": self.cameras, "units": self.units,
+                               "subject": self.subject}, sort_keys=False)
+
+
+# ------------------------------------------------------------------ calibration
+def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
+    """Cameras ``names`` from the COLMAP model (text or binary) in ``folder``."""
+    import pycolmap
+
+    if not folder.is_dir():
+        raise DatasetError(folder, "calibration folder is missing (a COLMAP model is required)")
+    has_text = (folder / "cameras.txt").is_file() and (folder / "images.txt").is_file()
+    has_bin = (folder / "cameras.bin").is_file() and (folder / "images.bin").is_file()
+    if not (has_text or has_bin):
+        raise DatasetError(folder, "holds no COLMAP model: need cameras.txt and images.txt "
+                                   "(or cameras.bin and images.bin)")
+    try:
+        rec = pycolmap.Reconstruction()
+        rec.read_text(str(folder)) if has_text else rec.read_binary(str(folder))
+    except Exception as exc:
+        raise DatasetError(folder, f"the COLMAP model cannot be read ({exc})") from exc
+    by_name: dict[str, list] = {}
+    for image in rec.images.values():
+        by_name.setdefault(image.name.replace("\\", "/").split("/")[0], []).append(image)
+    cams = {}
+    for name in names:
+        imgs = by_name.get(name, [])
+        if not imgs:
+            raise DatasetError(folder, f"camera {name!r} is listed in sequence.yaml but has no image "
+                                       f"in the COLMAP model (images there: {sorted(by_name)})")
+        if len(imgs) > 1:
+            raise DatasetError(folder, f"camera {name!r} has {len(imgs)} images in the COLMAP model; "
+                                       "exactly one registered image per camera is expected")
+        image = imgs[0]
+        if not image.has_pose:
+            raise DatasetError(folder, f"camera {name!r}: its COLMAP image is not registered (no pose)")
+        cams[name] = Camera.from_colmap(name, rec.cameras[image.camera_id], image)
+    return cams
+
+
+def write_calibration(folder: Path, cameras: dict[str, Camera], binary: bool = False) -> None:
+    """Write cameras as a COLMAP model (one camera and one image per camera)."""
+    import pycolmap
+
+    rec = pycolmap.Reconstruction()
+    for i, (name, cam) in enumerate(cameras.items(), start=1):
+        pc, pose = cam.to_colmap(camera_id=i)
+        rec.add_camera_with_trivial_rig(pc)
+        rec.add_image_with_trivial_frame(pycolmap.Image(name=name, camera_id=i, image_id=i), pose)
+    folder.mkdir(parents=True, exist_ok=True)
+    rec.write_binary(str(folder)) if binary else rec.write_text(str(folder))
+
+
+# ------------------------------------------------------------------ the reader
+class Dataset:
+    """A dataset folder, opened read-only and validated (see module docstring).
+
+    ``info`` is the SequenceInfo, ``cameras`` maps camera names (in
+    sequence.yaml's order) to :class:`~meshtrack.cameras.Camera`.
+    """
+
+    def __init__(self, root: str | Path, check_frames: bool = True):
+        self.root = Path(root)
+        if not self.root.is_dir():
+            raise DatasetError(self.root, "dataset folder does not exist")
+        self.info = SequenceInfo.read(self.root / "sequence.yaml")
+        self.cameras = read_calibration(self.root / "calibration", self.info.cameras)
+        self._frame_ext = {}
+        self._check_frame_folders(check_frames)
+        self._check_backgrounds()
+        if self.has_silhouettes:
+            self._check_mask_folders(self.root / "silhouettes")
+
+    # -------------------------------------------------------------- listings
+    @property
+    def camera_names(self) -> list[str]:
+        return list(self.info.cameras)
+
+    @property
+    def num_frames(self) -> int:
+        return self.info.frames
+
+    def _listing(self, folder: Path) -> dict[int, Path]:
+        out = {}
+        for p in folder.iterdir():
+            m = FRAME_RE.match(p.name)
+            if m:
+                out[int(m.group(1))] = p
+        return out
+
+    def _check_listing(self, folder: Path, what: str) -> dict[int, Path]:
+        if not folder.is_dir():
+            raise DatasetError(folder, f"{what} folder is missing")
+        files = self._listing(folder)
+        n = self.num_frames
+        missing = [t for t in range(n) if t not in files]
+        extra = sorted(t for t in files if t >= n)
+        if missing and len(missing) == n:
+            raise DatasetError(folder, f"holds no {what} named 000000.png ...")
+        if missing:
+            raise DatasetError(folder / f"{missing[0]:06d}.png",
+                               f"{what} is missing ({len(missing)} of {n} missing in {folder})")
+        if extra:
+            raise DatasetError(folder, f"frames count mismatch: sequence.yaml says {n} frames but "
+                                       f"{folder} holds {n + len(extra)} (up to {max(extra):06d})")
+        return files
+
+    def _check_size(self, path: Path, cam: Camera, what: str) -> None:
+        w, h = image_size(path)
+        if (w, h) != (cam.width, cam.height):
+            raise DatasetError(path, f"{what} is {w}x{h} but camera {cam.name} is calibrated at "
+                                     f"{cam.width}x{cam.height}")
+
+    def _check_frame_folders(self, check_sizes: bool) -> None:
+        for name, cam in self.cameras.items():
+            files = self._check_listing(self.root / "frames" / name, "frame")
+            exts = {p.suffix.lower() for p in files.values()}
+            if len(exts) > 1:
+                raise DatasetError(self.root / "frames" / name, f"mixes image types {sorted(exts)}")
+            self._frame_ext[name] = files[0].suffix
+            if check_sizes:
+                for t in range(self.num_frames):
+                    self._check_size(files[t], cam, "frame")
+
+    def _check_mask_folders(self, base: Path) -> None:
+        for name, cam in self.cameras.items():
+            files = self._check_listing(base / name, "silhouette")
+            self._check_size(files[0], cam, "silhouette")
+
+    def _check_backgrounds(self) -> None:
+        if self.has_silhouettes and not (self.root / "background").is_dir():
+            return
+        for name, cam in self.cameras.items():
+            p = self.background_path(name)
+            if p is None:
+                raise DatasetError(self.root / "background" / f"{name}.png",
+                                   "background plate is missing (required unless silhouettes/ is given)")
+            self._check_size(p, cam, "background plate")
+
+    # -------------------------------------------------------------- paths and data
+    def frame_path(self, camera: str, t: int) -> Path:
+        return self.root / "frames" / camera / f"{t:06d}{self._frame_ext[camera]}"
+
+    def frame(self, camera: str, t: int) -> np.ndarray:
+        """Frame t of ``camera`` as (H, W, 3) uint8 RGB, read now."""
+        if not 0 <= t < self.num_frames:
+            raise IndexError(f"frame {t} out of range 0..{self.num_frames - 1}")
+        img = read_rgb(self.frame_path(camera, t))
+        cam = self.cameras[camera]
+        if img.shape[:2] != (cam.height, cam.width):
+            raise DatasetError(self.frame_path(camera, t), f"is {img.shape[1]}x{img.shape[0]}, "
+                                                           f"expected {cam.width}x{cam.height}")
+        return img
+
+    def background_path(self, camera: str) -> Path | None:
+        for ext in IMAGE_EXTS:
+            p = self.root / "background" / f"{camera}{ext}"
+            if p.is_file():
+                return p
+        return None
+
+    def background(self, camera: str) -> np.ndarray | None:
+        p = self.background_path(camera)
+        return None if p is None else read_rgb(p)
+
+    @property
+    def has_silhouettes(self) -> bool:
+        return (self.root / "silhouettes").is_dir()
+
+    def silhouette(self, camera: str, t: int) -> np.ndarray:
+        """The dataset's own silhouette (H, W) bool; DatasetError if none shipped."""
+        return read_mask(self.root / "silhouettes" / camera / f"{t:06d}.png")
+
+    @cached_property
+    def scan(self) -> tuple[np.ndarray, np.ndarray]:
+        """The template mesh: vertices (V, 3) float64, faces (T, 3) int32."""
+        from .mesh import read_mesh
+
+        return read_mesh(self.root / "scan.ply")
+
+    # -------------------------------------------------------------- ground truth
+    @property
+    def has_ground_truth(self) -> bool:
+        return (self.root / "ground_truth" / "vertices.npy").is_file()
+
+    @cached_property
+    def gt_vertices(self) -> np.ndarray:
+        """Ground-truth vertex positions (F, V, 3) float32, memory-mapped."""
+        p = self.root / "ground_truth" / "vertices.npy"
+        if not p.is_file():
+            raise DatasetError(p, "ground truth is missing (only synthetic datasets have it)")
+        arr = np.load(p, mmap_mode="r")
+        V = len(self.scan[0])
+        if arr.ndim != 3 or arr.shape != (self.num_frames, V, 3):
+            raise DatasetError(p, f"has shape {arr.shape}, expected ({self.num_frames}, {V}, 3)")
+        return arr
+
+    def gt_flow(self, camera: str, t: int) -> np.ndarray:
+        from .exr import read_flow
+
+        return read_flow(self.root / "ground_truth" / "flow" / camera / f"{t:06d}.exr")
+
+    def gt_silhouette(self, camera: str, t: int) -> np.ndarray:
+        return read_mask(self.root / "ground_truth" / "silhouettes" / camera / f"{t:06d}.png")
+
+    # -------------------------------------------------------------- full check
+    def validate_all(self) -> None:
+        """Decode every frame and plate, and read the scan: slow, thorough."""
+        _ = self.scan
+        for name in self.camera_names:
+            for t in range(self.num_frames):
+                self.frame(name, t)
+            if self.background_path(name) is not None:
+                self.background(name)
+        if self.has_ground_truth:
+            _ = self.gt_vertices
+
+
+# ------------------------------------------------------------------ the writer
+class DatasetWriter:
+    """Write a dataset atomically; use as a context manager (see module docstring).
+
+    On leaving the ``with`` block without error the dataset is checked for
+    completeness (every frame, plate and the scan written) and moved to
+    ``root``; on error the temporary folder is removed.
+    """
+
+    def __init__(self, root: str | Path, cameras: dict[str, Camera], *, fps: float, frames: int,
+                 subject: str = "", binary_calibration: bool = False, image_ext: str = ".png"):
+        self.root = Path(root)
+        self.cameras = dict(cameras)
+        self.info = SequenceInfo(fps=float(fps), frames=int(frames), cameras=list(cameras), subject=subject)
+        self.binary_calibration = binary_calibration
+        self.image_ext = image_ext
+        self._ctx = None
+        self.tmp: Path | None = None
+
+    def __enter__(self) -> "DatasetWriter":
+        self._ctx = atomic_dir(self.root)
+        self.tmp = self._ctx.__enter__()
+        write_calibration(self.tmp / "calibration", self.cameras, binary=self.binary_calibration)
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is None:
+            try:
+                (self.tmp / "sequence.yaml").write_text(self.info.to_yaml())
+                Dataset(self.tmp)  # complete and consistent, or raise before moving into place
+            except BaseException as err:
+                self._ctx.__exit__(type(err), err, err.__traceback__)
+                raise
+        return self._ctx.__exit__(exc_type, exc, tb)
+
+    def _check(self, camera: str, t: int | None, image: np.ndarray) -> None:
+        cam = self.cameras[camera]
+        if image.shape[:2] != (cam.height, cam.width):
+            raise ValueError(f"{camera}: image is {image.shape[1]}x{image.shape[0]}, camera is "
+                             f"{cam.width}x{cam.height}")
+        if t is not None and not 0 <= t < self.info.frames:
+            raise IndexError(f"frame {t} out of range")
+
+    def write_scan(self, vertices: np.ndarray, faces: np.ndarray) -> None:
+        from .mesh import write_ply
+
+        write_ply(self.tmp / "scan.ply", vertices, faces)
+
+    def write_frame(self, camera: str, t: int, image: np.ndarray) -> None:
+        self._check(camera, t, image)
+        write_image(self.tmp / "frames" / camera / f"{t:06d}{self.image_ext}", image)
+
+    def write_background(self, camera: str, image: np.ndarray) -> None:
+        self._check(camera, None, image)
+        write_image(self.tmp / "background" / f"{camera}.png", image)
+
+    def write_silhouette(self, camera: str, t: int, mask: np.ndarray) -> None:
+        self._check(camera, t, mask)
+        write_mask(self.tmp / "silhouettes" / camera / f"{t:06d}.png", mask)
+
+    def write_gt_vertices(self, vertices: np.ndarray) -> None:
+        arr = np.asarray(vertices, dtype=np.float32)
+        if arr.ndim != 3 or arr.shape[0] != self.info.frames or arr.shape[2] != 3:
+            raise ValueError(f"ground-truth vertices must be ({self.info.frames}, V, 3), got {arr.shape}")
+        p = self.tmp / "ground_truth" / "vertices.npy"
+        p.parent.mkdir(parents=True, exist_ok=True)
+        np.save(p, arr)
+
+    def write_gt_flow(self, camera: str, t: int, flow: np.ndarray) -> None:
+        from .exr import write_flow
+
+        self._check(camera, t, flow)
+        write_flow(self.tmp / "ground_truth" / "flow" / camera / f"{t:06d}.exr", flow)
+
+    def write_gt_silhouette(self, camera: str, t: int, mask: np.ndarray) -> None:
+        self._check(camera, t, mask)
+        write_mask(self.tmp / "ground_truth" / "silhouettes" / camera / f"{t:06d}.png", mask)
