@@ -121,7 +121,7 @@ class Camera:
         eye, target, up = (np.asarray(a, dtype=np.float64) for a in (eye, target, up))
         z = target - eye
         z /= np.linalg.norm(z)
-        x = np.cross(z, -up)
+        x = np.cross(z, up)  # image right; y = z x x then points down in the image
         x /= np.linalg.norm(x)
         y = np.cross(z, x)
         R = np.stack([x, y, z])
