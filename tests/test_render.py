@@ -1,0 +1,135 @@
+import numpy as np
+import pytest
+import trimesh
+
+from meshtrack.cameras import Camera
+from meshtrack.mesh import vertex_normals
+from meshtrack.render import MeshScene, render_all
+
+R_SPHERE = 0.5
+DIST = 3.0
+
+
+@pytest.fixture(scope="module")
+def sphere():
+    m = trimesh.creation.icosphere(subdivisions=5, radius=R_SPHERE)  # 20480 faces
+    return np.asarray(m.vertices), np.asarray(m.faces, dtype=np.int32)
+
+
+def cam_on_axis(model="PINHOLE", distortion=(), size=400, focal=500.0):
+    return Camera.look_at("c", [0, -DIST, 0], [0, 0, 0], [0, 0, 1], size, size, focal,
+                          model=model, distortion=distortion)
+
+
+def analytic_depth(cam, d):
+    """Depth of the exact sphere along rays d (z_cam = 1), inf where missed."""
+    c = cam.center
+    a = np.einsum("ij,ij->i", d, d)
+    b = 2 * d @ c
+    cc = c @ c - R_SPHERE ** 2
+    disc = b * b - 4 * a * cc
+    with np.errstate(invalid="ignore"):
+        t = (-b - np.sqrt(disc)) / (2 * a)
+    return np.where(disc >= 0, t, np.inf)
+
+
+def test_sphere_silhouette_area_and_depth(sphere):
+    V, F = sphere
+    cam = cam_on_axis()
+    r = MeshScene(V, F).render(cam)
+    f = cam.focal[0]
+    radius_px = f * R_SPHERE / np.sqrt(DIST ** 2 - R_SPHERE ** 2)
+    area = np.pi * radius_px ** 2
+    # the polygonal sphere is inscribed in the true one: slightly smaller, within 1 %
+    assert r.mask.sum() == pytest.approx(area, rel=0.01)
+    assert r.mask.sum() < area
+    # depth at the image centre: the near pole, DIST - R
+    assert r.depth[200, 200] == pytest.approx(DIST - R_SPHERE, abs=1e-3)
+    d = cam.pixel_directions.reshape(-1, 3).astype(np.float64)
+    exact = analytic_depth(cam, d).reshape(r.depth.shape)
+    jj, ii = np.mgrid[:400, :400] + 0.5
+    inner = r.mask & (np.hypot(ii - 200, jj - 200) < 0.8 * radius_px)  # away from grazing rays
+    assert np.abs(r.depth[inner] - exact[inner]).max() < 1e-3  # polygon sagitta
+    assert np.isinf(r.depth[~r.mask]).all() and (r.tri[~r.mask] == -1).all()
+
+
+def test_barycentrics_reproduce_hit_points(sphere):
+    V, F = sphere
+    cam = cam_on_axis()
+    r = MeshScene(V, F).render(cam)
+    pts = r.interpolate(F, V)
+    hit = cam.center + cam.pixel_directions * r.depth[..., None]
+    m = r.mask
+    assert np.abs(pts[m] - hit[m]).max() < 1e-5
+    assert np.all(r.bary[m] >= -1e-6) and np.allclose(r.bary[m].sum(-1), 1, atol=1e-6)
+
+
+def test_distorted_camera_casts_its_true_rays(sphere):
+    V, F = sphere
+    cam = cam_on_axis("OPENCV", [-0.25, 0.08, 0.002, -0.001])
+    scene = MeshScene(V, F)
+    r = scene.render(cam)
+    n = vertex_normals(V, F)
+    vis = scene.visible(cam, V, n)
+    view = cam.center - V
+    frontal = np.einsum("ij,ij->i", n, view / np.linalg.norm(view, axis=1, keepdims=True)) > 0.3
+    assert frontal[vis].mean() > 0.5
+    uv, depth = cam.project(V[vis & frontal])
+    ij = np.floor(uv).astype(int)
+    # every visible vertex lands on a rendered pixel whose depth is its own
+    assert r.mask[ij[:, 1], ij[:, 0]].all()
+    assert np.abs(r.depth[ij[:, 1], ij[:, 0]] - depth).max() < 0.02
+    # barrel distortion shrinks the silhouette compared to the pinhole camera
+    assert r.mask.sum() < MeshScene(V, F).render(cam.undistorted()).mask.sum()
+
+
+def test_vertex_visibility_front_and_occluded(sphere):
+    V, F = sphere
+    cam = cam_on_axis()
+    n = vertex_normals(V, F)
+    vis = MeshScene(V, F).visible(cam, V, n)
+    # convex: visible exactly where the vertex faces the camera
+    facing = np.einsum("ij,ij->i", n, cam.center - V) > 0
+    assert (vis == facing).mean() > 0.995
+    # an occluding plate between camera and sphere hides what lies behind it
+    plate = trimesh.creation.box(extents=[0.2, 0.02, 0.2])
+    plate.apply_translation([0.0, -1.5, 0.0])
+    Vb = np.vstack([V, plate.vertices])
+    Fb = np.vstack([F, plate.faces + len(V)])
+    vis2 = MeshScene(Vb, Fb).visible(cam, V, n)
+    assert vis2.sum() < vis.sum()
+    # the hidden vertices are exactly those whose ray to the camera crosses the plate
+    d = V - cam.center
+    t = (-1.5 - 0.01 - cam.center[1]) / d[:, 1]
+    p = cam.center + t[:, None] * d
+    through = (np.abs(p[:, 0]) < 0.1) & (np.abs(p[:, 2]) < 0.1)
+    assert not (vis2 & through).any()
+    assert (vis2 == (vis & ~through)).mean() > 0.995
+
+
+def test_window_matches_full_render(sphere):
+    """Casting only the bounding box gives the same image as casting every pixel."""
+    V, F = sphere
+    cam = cam_on_axis(size=200, focal=250.0)
+    scene = MeshScene(V + [0.3, 0, 0.2], F)
+    r = scene.render(cam)
+    d = cam.pixel_directions.reshape(-1, 3)
+    t, tri, _ = scene.cast(cam.center.astype(np.float32), d)
+    np.testing.assert_array_equal(r.tri.ravel(), tri)
+    x0, y0, x1, y1 = scene.window(cam)
+    assert (x1 - x0) * (y1 - y0) < 0.5 * cam.width * cam.height
+
+
+def test_render_all_cameras(sphere):
+    V, F = sphere
+    cams = [Camera.look_at(f"c{k}", [3 * np.cos(a), 3 * np.sin(a), 0.5], [0, 0, 0], [0, 0, 1], 120, 100, 150.0)
+            for k, a in enumerate(np.linspace(0, 2 * np.pi, 5)[:-1])]
+    renders = render_all(V, F, cams)
+    areas = [r.mask.sum() for r in renders]
+    assert len(renders) == 4 and max(areas) - min(areas) <= 0.01 * max(areas)
+    vis = MeshScene(V, F).vertex_visibility(cams)
+    assert vis.shape == (4, len(V))
+    # cameras above the equator see every vertex of the upper half, none of the bottom pole
+    upper = (V[:, 2] > 0) & (V[:, 2] < 0.49)  # the top pole is seen edge-on: not front-facing
+    assert (vis[:, upper].sum(0) >= 1).all()
+    assert not vis[:, np.argmin(V[:, 2])].any()
