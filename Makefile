@@ -17,7 +17,7 @@ run: setup
 # SLURM (slurm-wlm, munge) is installed for the cluster test when run as root.
 test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge
 test: setup
-	$(BIN)/python -m pytest -q tests
+	$(BIN)/python -m pytest -q -rs tests
 
 dry: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES) -n
