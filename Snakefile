@@ -20,3 +20,7 @@ include: "rules/check.smk"
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
+
+
+# Every rule is known now: a resources.<rule> of the config naming none is a typo.
+WF.check_resource_rules(r.name for r in workflow.rules)

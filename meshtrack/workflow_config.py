@@ -86,8 +86,27 @@ class WorkflowConfig:
             raise MeshtrackError(f"config: sequences.{seq}.{stage}{'.' + where if where else ''}: "
                                  f"{exc.message}") from None
 
+    def validate_overrides(self) -> None:
+        """Validate every sequence's stage overrides now (not only when a job needs them),
+        so a bad value fails before anything runs, naming sequences.<seq>.<stage>.<key>."""
+        for seq in self.sequences:
+            for stage, over in self.entry(seq).items():
+                if stage != "path" and isinstance(over, dict) and over:
+                    self.stage_params(seq, stage)
+
+    # ------------------------------------------------------------ resources
     def resource(self, rule: str, key: str, default):
+        """``resources.<rule>.<key>`` of the config, else ``default`` (a number, or a
+        function of the job's wildcards as Snakemake accepts for threads and resources)."""
         return self.config.get("resources", {}).get(rule, {}).get(key, default)
+
+    def check_resource_rules(self, rule_names) -> None:
+        """A ``resources.<rule>`` naming no rule is a typo that would silently do nothing."""
+        known = set(rule_names)
+        unknown = sorted(set(self.config.get("resources", {})) - known)
+        if unknown:
+            raise MeshtrackError(f"config: resources.{unknown[0]}: there is no rule {unknown[0]!r} "
+                                 f"(rules: {', '.join(sorted(known))})")
 
     # ------------------------------------------------------------ cameras and frames
     def _info(self, seq: str) -> dict:

@@ -3,6 +3,7 @@
 from meshtrack.workflow_config import WorkflowConfig
 
 WF = WorkflowConfig(config, workflow.source_path("../config/schema.yaml"))
+WF.validate_overrides()
 SEQS = WF.sequences
 
 
@@ -28,5 +29,14 @@ def stage_params(seq, stage):
 
 
 def res(rule_name, key, default):
-    """A rule's resource from config.resources.<rule>.<key>, else the measured default."""
+    """A rule's resource from config.resources.<rule>.<key>, else the measured default.
+
+    Every rule declares threads: res("<rule>", "threads", n) and resources
+    mem_mb=res("<rule>", "mem_mb", m), runtime=res("<rule>", "runtime", minutes),
+    the defaults sized at the paper's scale (bench/size_resources.py turns a
+    measured run's benchmarks into them). A default may be a function of the
+    wildcards (e.g. runtime growing with WF.num_frames(w.seq)). A rule with many
+    small jobs (per camera, per frame chunk) also declares group: "<rule>" so
+    that a cluster profile can bundle them (profiles/slurm: group-components).
+    """
     return WF.resource(rule_name, key, default)
