@@ -163,17 +163,23 @@ def align_tree(q: np.ndarray, edges: np.ndarray, root: int = 0) -> np.ndarray:
         return q
     G = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
     G = G + G.T
+    parent = np.arange(n)
     done = np.zeros(n, dtype=bool)
-    starts = [root] + list(range(n))
-    for s in starts:
-        if done[s]:
-            continue
-        order, pred = breadth_first_order(G, s, directed=False, return_predecessors=True)
+    start = root
+    while True:                              # one breadth-first tree per component
+        order, pred = breadth_first_order(G, start, directed=False, return_predecessors=True)
         done[order] = True
-        for v in order[1:]:                  # parents come before children in BFS order
-            if np.dot(q[v], q[pred[v]]) < 0:
-                q[v] = -q[v]
-    return q
+        parent[order[1:]] = pred[order[1:]]
+        if done.all():
+            break
+        start = int(np.argmin(done))
+    # flip of v = product of sign(q_u . q_parent(u)) over the path from v up to its root,
+    # by pointer doubling: invariant sign[v] = product over v .. anc[v] (exclusive)
+    sign = np.where(np.sum(q * q[parent], axis=1) < 0, -1.0, 1.0)     # +1 at roots
+    anc = parent.copy()
+    while not np.array_equal(anc, anc[anc]):
+        sign, anc = sign * sign[anc], anc[anc]
+    return q * sign[:, None]
 
 
 def kabsch(rest: np.ndarray, current: np.ndarray, weights: np.ndarray | None = None

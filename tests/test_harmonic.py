@@ -100,3 +100,19 @@ def test_unmarked_component_is_an_error():
         harmonic_basis(lap.stiffness(V, F, lap.DEFAULT_CLAMP), [0, 1])
     with pytest.raises(MeshtrackError, match="repeat"):
         harmonic_basis(lap.stiffness(V, F, lap.DEFAULT_CLAMP), [0, 0])
+
+
+def test_sparse_basis_keeps_constants_and_range(setup):
+    V, F, markers, h = setup
+    hs = HarmonicInterpolator(V, F, markers, drop_tol=1e-3)
+    import scipy.sparse as sp
+    assert sp.issparse(hs.phi) and hs.phi.nnz < h.phi.size
+    assert np.abs(np.asarray(hs.phi.sum(axis=1)).ravel() - 1).max() < 1e-12
+    vals = RNG.uniform(-2, 5, len(markers))
+    f = hs.interpolate(vals)
+    assert f.min() >= vals.min() - 1e-10 and f.max() <= vals.max() + 1e-10
+    assert np.abs(hs.interpolate(np.full(len(markers), 2.5)) - 2.5).max() < 1e-12
+    assert np.abs(f - h.interpolate(vals)).max() < 0.05 * np.ptp(vals)
+    q = Q.from_axis_angle([0.2, 0.9, -0.1], 2.0)
+    field, _ = hs.quaternions(np.tile(q, (len(markers), 1)))
+    assert np.abs(field - q).max() < 1e-12

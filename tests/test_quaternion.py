@@ -104,3 +104,21 @@ def test_temporal_alignment_and_tree_alignment():
     q2 = np.r_[chain * signs[:, None], -chain[:1], chain[:1]]
     out2 = Q.align_tree(q2, e2, root=0)
     assert np.dot(out2[30], out2[31]) > 0
+
+
+def test_tree_alignment_on_random_trees_matches_sequential_walk():
+    from scipy.sparse.csgraph import breadth_first_order
+    import scipy.sparse as sp
+    for trial in range(5):
+        n = 60
+        parent = np.r_[0, [RNG.integers(0, i) for i in range(1, n)]]     # random tree
+        edges = np.stack([np.arange(1, n), parent[1:]], axis=1)
+        q = random_q(n)
+        out = Q.align_tree(q, edges, root=0)
+        G = sp.coo_matrix((np.ones(n - 1), (edges[:, 0], edges[:, 1])), shape=(n, n))
+        order, pred = breadth_first_order(G + G.T, 0, directed=False)
+        ref = q.copy()
+        for v in order[1:]:
+            if np.dot(ref[v], ref[pred[v]]) < 0:
+                ref[v] = -ref[v]
+        assert np.array_equal(out, ref)

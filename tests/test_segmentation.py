@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from geom_meshes import box, capsule, icosphere
+from geom_meshes import box, icosphere, tube
 from meshtrack import segmentation as S
 from meshtrack.errors import MeshtrackError
 
@@ -35,8 +35,8 @@ def test_feature_strength_marks_box_creases():
     (icosphere(4), 40, 0.12),
     (box((2.0, 1.0, 1.0), 0.1), 10, 0.12),
     (box((3.0, 1.0, 1.0), 0.1), 14, 0.12),
-    (capsule(1.0, 0.3, (32, 32)), 20, 0.12),
-], ids=["sphere642", "sphere2562", "box2", "box3", "capsule"])
+    (tube(0.3, 1.0, 32), 20, 0.12),
+], ids=["sphere642", "sphere2562", "box2", "box3", "tube"])
 def test_patches_balanced_connected_with_candidates_inside(mesh, L, tol):
     V, F = mesh
     seg = S.segment(V, F, L, lam=3.0)
