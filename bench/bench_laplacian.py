@@ -78,15 +78,15 @@ def main():
         p, t_rec = timed(lambda: dfm.reconstruct(c, field), a.repeat)
         r, t_all = timed(lambda: dfm.deform(c, update_state=False), a.repeat)
         err = np.linalg.norm(r.vertices - target, axis=1)
-        dsp = LaplacianDeformer(V, F, m, geodesics=D, harmonic_drop_tol=1e-4)
+        dsp = LaplacianDeformer(V, F, m, geodesics=D, harmonic_drop_tol=0.0)
         _, t_sparse = timed(lambda: dsp.rotation_field(ql, qg), a.repeat)
         err_sp = np.linalg.norm(dsp.deform(c, update_state=False).vertices - target, axis=1)
         print(f"per iteration: rotations {t_rot * 1e3:.2f} ms, quaternion field {t_field * 1e3:.2f} ms, "
               f"reconstruct {t_rec * 1e3:.2f} ms, all {t_all * 1e3:.2f} ms")
         print(f"twist+turn reconstruction error vs exact pose: mean {err.mean() * 1e3:.2f} mm, "
               f"max {err.max() * 1e3:.2f} mm (mesh 1.7 m tall)")
-        print(f"with harmonic_drop_tol=1e-4 (sparse basis, {dsp.harmonic.phi.nnz / len(V):.0f} weights "
-              f"per vertex): quaternion field {t_sparse * 1e3:.2f} ms, error mean "
+        print(f"(default harmonic_drop_tol=1e-4 keeps {dfm.harmonic.phi.nnz / len(V):.0f} of {n} weights "
+              f"per vertex); exact dense basis: quaternion field {t_sparse * 1e3:.2f} ms, error mean "
               f"{err_sp.mean() * 1e3:.2f} mm, max {err_sp.max() * 1e3:.2f} mm")
     print("(best of repeats; the machine is shared, figures are noisy)")
 
