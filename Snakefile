@@ -15,8 +15,10 @@ validate(config, "config/schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/check.smk"
+include: "rules/flow.smk"
 
 
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
+        flow_targets(),

@@ -30,6 +30,9 @@ properties:
         check:
           description: Per-sequence overrides of the check section.
           type: object
+        flow:
+          description: Per-sequence overrides of the flow section.
+          type: object
       oneOf:
         - required: [path]
         - required: [synthetic]
@@ -64,3 +67,167 @@ properties:
         threads: {type: integer, minimum: 1}
         mem_mb: {type: integer, minimum: 1}
         runtime: {description: minutes, type: integer, minimum: 1}
+  flow:
+    description: >
+      The optical-flow stage (meshtrack.flow): forward flow frame t -> t+1 of
+      every camera, results/<seq>/flow/<method>/<camera>/<frame>.exr, and its
+      end-point error against ground truth (results/<seq>/flow/<method>/epe.json)
+      for sequences that have ground-truth flow. One sub-section per method
+      holds that method's parameters; only that sub-section reaches the method's
+      jobs, so changing it re-runs that method's flows (and what uses them).
+      Intensities are 0..255 throughout.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      methods:
+        description: >
+          The methods `rule all` computes (and scores, where ground truth
+          exists) for every sequence. The tracking stages request the flows
+          of their own <method> whatever this list says.
+        type: array
+        items: {enum: [brox, deepflow, ba, lk, dis, farneback, tvl1, rlof]}
+        uniqueItems: true
+        default: [brox]
+      brox:
+        description: >
+          Brox et al. 2004 (the paper's BR): coarse-to-fine warping pyramid
+          around OpenCV's VariationalRefinement, which minimises
+          delta*Psi(brightness) + gamma*Psi(gradient constancy) +
+          alpha*Psi(smoothness), Psi(s^2) = sqrt(s^2 + eps^2). Grey input.
+          The defaults are OpenCV's DeepFlow (same scheme and weights), here tunable.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          alpha: {description: Smoothness weight (VariationalRefinement's alpha; DeepFlow uses 4)., type: number, exclusiveMinimum: 0, default: 4.0}
+          delta: {description: Brightness-constancy weight (DeepFlow uses 1/6)., type: number, minimum: 0, default: 0.16666666666666666}
+          gamma: {description: Gradient-constancy weight (DeepFlow uses 5/3; 0 drops the term)., type: number, minimum: 0, default: 1.6666666666666667}
+          scale_factor: {description: "Size ratio of consecutive pyramid levels (Brox's eta). 0.8 with level_sigma 1.5 is about 4x faster and as accurate on large smoothly moving texture, but under-estimates small objects moving over a static background (few levels to accumulate the motion).", type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95}
+          min_size: {description: Levels are added while both sides stay above this (px)., type: integer, minimum: 4, default: 25}
+          fixed_point_iterations: {description: Outer fixed-point (warping / lagged non-linearity) iterations per level., type: integer, minimum: 1, default: 5}
+          sor_iterations: {description: Red-black SOR sweeps per fixed-point iteration., type: integer, minimum: 1, default: 25}
+          omega: {description: SOR relaxation factor., type: number, exclusiveMinimum: 0, exclusiveMaximum: 2, default: 1.6}
+          presmooth_sigma: {description: Gaussian pre-smoothing of both images (px; 0 = none)., type: number, minimum: 0, default: 0.6}
+          level_sigma: {description: "Gaussian blur (px) before each pyramid downscale (0 = DeepFlow's plain cascade of linear resizes; use about 1.5 with scale_factor 0.8).", type: number, minimum: 0, default: 0.0}
+      deepflow:
+        description: >
+          OpenCV's DeepFlow (cv2.optflow.createOptFlow_DeepFlow): the Brox-like
+          variational scheme with fixed parameters, no matching step. Grey
+          input. It has no parameters.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties: {}
+      ba:
+        description: >
+          A Black & Anandan 1996 stand-in (the paper's BA): meshtrack's own
+          numpy implementation of the robust model with Lorentzian data and
+          4-neighbour smoothness penalties, optimised by graduated
+          non-convexity (quadratic to Lorentzian), coarse-to-fine warping and
+          IRLS with red-black SOR. Not the authors' code. Grey input; one core.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          lambda: {description: Smoothness weight relative to the data term., type: number, exclusiveMinimum: 0, default: 0.06}
+          sigma_d: {description: Lorentzian scale of the data term (intensity units)., type: number, exclusiveMinimum: 0, default: 3.0}
+          sigma_s: {description: Lorentzian scale of the smoothness term (px of flow difference between neighbours)., type: number, exclusiveMinimum: 0, default: 0.03}
+          gnc_stages: {description: "Graduated non-convexity stages: the penalty goes from quadratic (first) to Lorentzian (last); 1 = Lorentzian only.", type: integer, minimum: 1, default: 3}
+          pyramid_factor: {description: Size ratio of pyramid levels in the first (quadratic) stage., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5}
+          gnc_pyramid_factor: {description: Size ratio of pyramid levels in the later GNC stages., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.8}
+          gnc_pyramid_levels: {description: Pyramid levels of the later GNC stages (1 = full resolution only)., type: integer, minimum: 1, default: 2}
+          min_size: {description: Levels are added while both sides stay above this (px)., type: integer, minimum: 4, default: 16}
+          warps: {description: Warping (re-linearisation) iterations per pyramid level., type: integer, minimum: 1, default: 3}
+          irls_iterations: {description: Re-weightings of the robust penalties per warp., type: integer, minimum: 1, default: 1}
+          sor_iterations: {description: Red-black SOR sweeps per re-weighting., type: integer, minimum: 1, default: 10}
+          omega: {description: SOR relaxation factor., type: number, exclusiveMinimum: 0, exclusiveMaximum: 2, default: 1.9}
+          max_update: {description: Largest flow change (px) per warp (clipped)., type: number, exclusiveMinimum: 0, default: 1.0}
+          median_size: {description: "Median filter of the flow after each warp (0, 3 or 5 px; Sun et al.'s 'classic' trick, not part of BA).", enum: [0, 3, 5], default: 0}
+          presmooth_sigma: {description: Gaussian pre-smoothing of both images (px; 0 = none)., type: number, minimum: 0, default: 0.0}
+      lk:
+        description: >
+          Dense pyramidal Lucas-Kanade (the paper's local LK):
+          cv2.calcOpticalFlowPyrLK at every pixel centre. Grey input. Pixels
+          where LK fails (too little texture) get NaN.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          window: {description: Side (px) of the square integration window., type: integer, minimum: 3, default: 15}
+          levels: {description: Pyramid levels above full resolution., type: integer, minimum: 0, default: 3}
+          iterations: {description: Most Gauss-Newton iterations per level., type: integer, minimum: 1, default: 30}
+          epsilon: {description: Stop when the update is below this (px)., type: number, exclusiveMinimum: 0, default: 0.01}
+          min_eigen: {description: Smallest normalised eigenvalue of the structure tensor; below it LK fails (NaN)., type: number, minimum: 0, default: 0.0001}
+      dis:
+        description: >
+          OpenCV's DIS (Kroeger et al. 2016: inverse-search patches,
+          densification, variational refinement). Grey input. A preset, then
+          every key that is not null overrides the preset's value.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          preset: {description: "Base preset (ultrafast, fast, medium).", enum: [ultrafast, fast, medium], default: medium}
+          finest_scale: {description: "Finest pyramid level computed (0 = full resolution; medium 1, fast 2); null = preset.", type: [integer, "null"], minimum: 0, default: null}
+          patch_size: {description: "Patch side (px; presets 8); null = preset.", type: [integer, "null"], minimum: 2, default: null}
+          patch_stride: {description: "Stride between patches (px; medium 3, fast 4); null = preset.", type: [integer, "null"], minimum: 1, default: null}
+          gradient_descent_iterations: {description: "Inverse-search iterations per patch (medium 25, fast 16); null = preset.", type: [integer, "null"], minimum: 1, default: null}
+          variational_refinement_iterations: {description: "Variational refinement iterations per level (0 = none; presets 5, ultrafast 0); null = preset.", type: [integer, "null"], minimum: 0, default: null}
+          variational_refinement_alpha: {description: "Refinement smoothness weight (preset 20); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          variational_refinement_delta: {description: "Refinement brightness weight (preset 5); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          variational_refinement_gamma: {description: "Refinement gradient weight (preset 10); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          use_mean_normalization: {description: "Normalise patch means (robust to brightness change; preset true); null = preset.", type: [boolean, "null"], default: null}
+          use_spatial_propagation: {description: "Propagate good patch matches to neighbours (preset true); null = preset.", type: [boolean, "null"], default: null}
+      farneback:
+        description: >
+          OpenCV's Farneback flow (local polynomial expansion, no global
+          regulariser). Grey input.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          pyr_scale: {description: Size ratio of pyramid levels., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5}
+          levels: {description: Pyramid levels (1 = full resolution only)., type: integer, minimum: 1, default: 5}
+          window: {description: Averaging window (px); larger is more robust and blurrier., type: integer, minimum: 3, default: 15}
+          iterations: {description: Iterations per pyramid level., type: integer, minimum: 1, default: 3}
+          poly_n: {description: Neighbourhood (px) of the polynomial expansion (5 or 7)., enum: [5, 7], default: 5}
+          poly_sigma: {description: "Gaussian sigma of the polynomial expansion (1.1 for poly_n 5, 1.5 for 7).", type: number, exclusiveMinimum: 0, default: 1.1}
+          gaussian_window: {description: Gaussian instead of box averaging window., type: boolean, default: false}
+      tvl1:
+        description: >
+          OpenCV's Dual TV-L1 (Zach et al. 2007, Sanchez et al. 2012): L1
+          brightness constancy, total-variation smoothness. Grey input; slow.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          tau: {description: Time step of the numerical scheme., type: number, exclusiveMinimum: 0, default: 0.25}
+          lambda: {description: Data-term weight (smaller is smoother; depends on the range of motion)., type: number, exclusiveMinimum: 0, default: 0.15}
+          theta: {description: Coupling of the two variables of the dual scheme., type: number, exclusiveMinimum: 0, default: 0.3}
+          scales: {description: Pyramid levels., type: integer, minimum: 1, default: 5}
+          warps: {description: Warps per level., type: integer, minimum: 1, default: 5}
+          epsilon: {description: Stopping threshold of the inner iterations., type: number, exclusiveMinimum: 0, default: 0.01}
+          inner_iterations: {description: Inner iterations per warp., type: integer, minimum: 1, default: 30}
+          outer_iterations: {description: Outer iterations per warp., type: integer, minimum: 1, default: 10}
+          scale_step: {description: Size ratio of pyramid levels., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.8}
+          gamma: {description: Weight of the illumination-variation term (0 = none)., type: number, minimum: 0, default: 0.0}
+          median_filtering: {description: Median filter size applied to the flow (1 = none)., type: integer, minimum: 1, default: 5}
+      rlof:
+        description: >
+          OpenCV's dense RLOF (robust local flow on a grid of points, then
+          edge-aware interpolation). Colour input (cross-based support regions
+          need RGB).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          grid_step: {description: Spacing (px) of the grid of tracked points., type: integer, minimum: 1, default: 6}
+          forward_backward_threshold: {description: Drop grid points whose forward-backward error exceeds this (px; 0 = no check)., type: number, minimum: 0, default: 1.0}
+          interpolation: {description: "Densification: epic (edge-preserving), geo (geodesic) or ric.", enum: [epic, geo, ric], default: epic}
+          small_window: {description: Small support window (px)., type: integer, minimum: 3, default: 9}
+          large_window: {description: Large support window (px)., type: integer, minimum: 3, default: 21}
+          levels: {description: Pyramid levels., type: integer, minimum: 0, default: 4}
+          iterations: {description: Most iterations per level., type: integer, minimum: 1, default: 30}
+          post_processing: {description: Fast global smoother on the interpolated flow., type: boolean, default: true}
+          variational_refinement: {description: Variational refinement after interpolation., type: boolean, default: false}

@@ -56,9 +56,26 @@ def background_plate(camera, seed):
     return cv2.resize(noise, (camera.width, camera.height), interpolation=cv2.INTER_CUBIC).clip(0, 255).astype(np.uint8)
 
 
+def forward_flow(vertices_t, vertices_t1, faces, camera):
+    """Ground-truth forward flow (H, W, 2) float32 of a mesh moving from vertices_t
+    to vertices_t1 (same faces), per DATASET.md: each pixel centre on the mesh is
+    carried to the projection of its surface point at t + 1; the background is
+    static (0). Points hidden at t + 1 keep their true motion."""
+    r = MeshScene(vertices_t, faces).render(camera)
+    flow = np.zeros((camera.height, camera.width, 2), np.float32)
+    X1 = r.interpolate(faces, np.asarray(vertices_t1, np.float64))[r.mask]
+    uv1, _ = camera.project(X1)
+    j, i = np.nonzero(r.mask)
+    flow[j, i] = uv1 - np.stack([i + 0.5, j + 0.5], axis=1)
+    return flow
+
+
 def make_ball_dataset(root: Path, n_cams=4, frames=3, width=160, height=120, model="PINHOLE",
-                      distortion=(), step=(0.03, 0.0, 0.0), binary=False, silhouettes=False):
-    """Write a dataset of a ball translating by ``step`` per frame; returns (cameras, V, F, gt)."""
+                      distortion=(), step=(0.03, 0.0, 0.0), binary=False, silhouettes=False,
+                      gt_flow=False):
+    """Write a dataset of a ball translating by ``step`` per frame; returns (cameras, V, F, gt).
+
+    ``gt_flow``: also write ground_truth/flow/<camera>/<frame>.exr for frames 0 .. F-2."""
     cams = ring_cameras(n_cams, width, height, model=model, distortion=distortion)
     V, F = ball()
     gt = np.stack([V + t * np.asarray(step) for t in range(frames)]).astype(np.float32)
@@ -75,4 +92,6 @@ def make_ball_dataset(root: Path, n_cams=4, frames=3, width=160, height=120, mod
                 w.write_gt_silhouette(name, t, mask)
                 if silhouettes:
                     w.write_silhouette(name, t, mask)
+                if gt_flow and t + 1 < frames:
+                    w.write_gt_flow(name, t, forward_flow(gt[t], gt[t + 1], F, cam))
     return cams, V, F, gt
