@@ -224,7 +224,7 @@ properties:
         properties:
           grid_step: {description: Spacing (px) of the grid of tracked points., type: integer, minimum: 1, default: 6}
           forward_backward_threshold: {description: Drop grid points whose forward-backward error exceeds this (px; 0 = no check)., type: number, minimum: 0, default: 1.0}
-          interpolation: {description: "Densification: epic (edge-preserving), geo (geodesic) or ric.", enum: [epic, geo, ric], default: epic}
+          interpolation: {description: "Densification: geo (geodesic), epic (edge-preserving; here it fails at 1004x1004, EPE 2 px) or ric (fails on small images: too few points for its k).", enum: [geo, epic, ric], default: geo}
           small_window: {description: Small support window (px)., type: integer, minimum: 3, default: 9}
           large_window: {description: Large support window (px)., type: integer, minimum: 3, default: 21}
           levels: {description: Pyramid levels., type: integer, minimum: 0, default: 4}

@@ -164,9 +164,12 @@ def _brox(g0, g1, p, mask=None):
     At every pyramid level (each ``scale_factor`` of the previous, down to a
     side of ``min_size``) VariationalRefinement minimises
     delta*Psi(brightness) + gamma*Psi(gradient constancy) + alpha*Psi(smoothness)
-    starting from the upsampled coarser flow (OpenCV's DeepFlow, with its
-    weights exposed; DeepFlow's defaults are alpha=4, delta=1/6, gamma=5/3,
-    scale 0.95, in the units of 0..255 images).
+    starting from the upsampled coarser flow. The defaults are OpenCV's
+    DeepFlow (alpha=4, delta=1/6, gamma=5/3 for 0..255 images, scale 0.95,
+    pre-smoothing 0.6, a cascade of linear resizes), with every weight
+    exposed; ``level_sigma`` adds a blur before each downscale (about 1.5 with
+    scale 0.8: 4x faster, as accurate on large smooth motion, but it loses
+    small objects moving over a static background).
     """
     g0 = _presmooth(g0, p["presmooth_sigma"])
     g1 = _presmooth(g1, p["presmooth_sigma"])
@@ -368,23 +371,24 @@ def _lk(g0, g1, p, mask=None):
 _DIS_PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST,
                 "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
                 "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
-_DIS_SETTERS = {"finest_scale": "setFinestScale", "patch_size": "setPatchSize",
-                "patch_stride": "setPatchStride",
-                "gradient_descent_iterations": "setGradientDescentIterations",
-                "variational_refinement_iterations": "setVariationalRefinementIterations",
-                "variational_refinement_alpha": "setVariationalRefinementAlpha",
-                "variational_refinement_delta": "setVariationalRefinementDelta",
-                "variational_refinement_gamma": "setVariationalRefinementGamma",
-                "use_mean_normalization": "setUseMeanNormalization",
-                "use_spatial_propagation": "setUseSpatialPropagation"}
+_DIS_SETTERS = {  # parameter: (setter, type)
+    "finest_scale": ("setFinestScale", int), "patch_size": ("setPatchSize", int),
+    "patch_stride": ("setPatchStride", int),
+    "gradient_descent_iterations": ("setGradientDescentIterations", int),
+    "variational_refinement_iterations": ("setVariationalRefinementIterations", int),
+    "variational_refinement_alpha": ("setVariationalRefinementAlpha", float),
+    "variational_refinement_delta": ("setVariationalRefinementDelta", float),
+    "variational_refinement_gamma": ("setVariationalRefinementGamma", float),
+    "use_mean_normalization": ("setUseMeanNormalization", bool),
+    "use_spatial_propagation": ("setUseSpatialPropagation", bool)}
 
 
 def _dis(g0, g1, p, mask=None):
     """cv2 DIS: ``preset`` then every non-null override."""
     d = cv2.DISOpticalFlow_create(_DIS_PRESETS[p["preset"]])
-    for key, setter in _DIS_SETTERS.items():
+    for key, (setter, kind) in _DIS_SETTERS.items():
         if p.get(key) is not None:
-            getattr(d, setter)(type(getattr(d, setter.replace("set", "get", 1))())(p[key]))
+            getattr(d, setter)(kind(p[key]))
     return d.calc(_u8(g0), _u8(g1), None)
 
 
@@ -452,7 +456,7 @@ METHODS: dict[str, FlowMethod] = {m.name: m for m in [
         "median_filtering": 5}),
     FlowMethod("rlof", _rlof, colour=True, summary=_rlof.__doc__.splitlines()[0],
                choices={"interpolation": list(_RLOF_INTERP)}, defaults={
-        "grid_step": 6, "forward_backward_threshold": 1.0, "interpolation": "epic",
+        "grid_step": 6, "forward_backward_threshold": 1.0, "interpolation": "geo",
         "small_window": 9, "large_window": 21, "levels": 4, "iterations": 30,
         "post_processing": True, "variational_refinement": False}),
 ]}

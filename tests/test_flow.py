@@ -10,10 +10,10 @@ from meshtrack.flow import (METHODS, compute_flow, flow_error_stats, method_para
 # Bounds on a 192x160 textured pair with a smooth non-rigid flow of up to 5 px,
 # images rounded to uint8, scored 8 px inside the border. Measured EPE on seeds
 # 0..2 (px): brox 0.05, deepflow 0.05, ba 0.03-0.06, lk 0.07-0.12,
-# dis 0.08-0.09, farneback 0.07-0.12, tvl1 0.03-0.06, rlof 0.12-0.18.
+# dis 0.08-0.09, farneback 0.07-0.12, tvl1 0.03-0.06, rlof 0.07-0.12.
 # The bounds leave about 2x headroom; a wrong sign or scale gives several px.
 EPE_BOUND = {"brox": 0.15, "deepflow": 0.15, "ba": 0.15, "lk": 0.25, "dis": 0.2,
-             "farneback": 0.25, "tvl1": 0.15, "rlof": 0.35}
+             "farneback": 0.25, "tvl1": 0.15, "rlof": 0.25}
 OUTLIER_BOUND = 0.002  # share of pixels with error > 3 px (measured: 0 to 0.0003)
 
 

@@ -58,7 +58,8 @@ def test_one_flow_file_per_camera_and_frame_pair(run):
             for f in files:
                 flow = read_flow(work / "results/ball/flow" / method / cam / f)
                 assert flow.shape == (120, 160, 2)
-            assert (work / f"logs/ball/flow/{method}/{cam}.log").read_text().count("frame pair") >= 2
+            log = (work / f"logs/ball/flow/{method}/{cam}.log").read_text()
+            assert log.count("frame pair") >= 2 and "2 OpenCV threads" in log  # the rule's threads
 
 
 def test_scores_against_ground_truth(run):
