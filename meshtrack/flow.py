@@ -307,6 +307,9 @@ def _ba(g0, g1, p, mask=None):
     sweeps of the 2x2-coupled normal equations. Derivatives: the 5-tap filter
     [1, -8, 0, 8, -1] / 12 averaged over img0 and warped img1.
 
+    Defaults: the structure of Sun et al.'s BA settings (3 GNC stages, pyramid
+    factor 0.5 then 2 levels of 0.8, update clip 1 px, sigma_s 0.03), with
+    sigma_d, lambda and the iteration counts tuned on synthetic_pair.
     Honest limits: not the authors' code; no structure-texture decomposition;
     the optional ``median_size`` filter is the "classic" trick of Sun et al.,
     not part of BA (off by default).
