@@ -15,11 +15,13 @@ validate(config, "config/schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/check.smk"
+include: "rules/flow.smk"
 
 
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
+        flow_targets(),
 
 
 # Every rule is known now: a resources.<rule> of the config naming none is a typo.

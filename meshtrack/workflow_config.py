@@ -33,6 +33,7 @@ class WorkflowConfig:
         self.schema = yaml.safe_load(Path(str(schema_path)).read_text())
         self.datasets_dir = datasets_dir
         self._info_cache: dict[str, dict] = {}
+        self._resource_names: set[str] = set()
 
     # ------------------------------------------------------------ sequences
     @property
@@ -98,11 +99,12 @@ class WorkflowConfig:
     def resource(self, rule: str, key: str, default):
         """``resources.<rule>.<key>`` of the config, else ``default`` (a number, or a
         function of the job's wildcards as Snakemake accepts for threads and resources)."""
+        self._resource_names.add(rule)
         return self.config.get("resources", {}).get(rule, {}).get(key, default)
 
     def check_resource_rules(self, rule_names) -> None:
         """A ``resources.<rule>`` naming no rule is a typo that would silently do nothing."""
-        known = set(rule_names)
+        known = set(rule_names) | self._resource_names  # names asked for through res()
         unknown = sorted(set(self.config.get("resources", {})) - known)
         if unknown:
             raise MeshtrackError(f"config: resources.{unknown[0]}: there is no rule {unknown[0]!r} "
