@@ -95,8 +95,9 @@ def dry_run_jobs(repo, work):
     """(rule, wildcards) of every job a dry run would execute."""
     out = snakemake(repo, work, "-n").stdout
     jobs = []
-    for block in re.split(r"\n(?=rule |localrule )", out)[1:]:
-        rule = re.match(r"(?:local)?rule (\S+):", block).group(1)
+    # jobs of a group (flow jobs form the group "flow") are printed indented
+    for block in re.split(r"\n(?=\s*(?:rule|localrule) \S+:)", out)[1:]:
+        rule = re.match(r"\s*(?:local)?rule (\S+):", block).group(1)
         wc = re.search(r"^\s+wildcards: (.*)$", block, re.M)
         jobs.append((rule, dict(kv.split("=", 1) for kv in wc.group(1).split(", ")) if wc else {}))
     return jobs, out
