@@ -1,0 +1,88 @@
+"""Table 1 and Figs. 5 and 6: rows, the paper's figures beside ours, plots."""
+import csv
+import io
+
+import numpy as np
+import pytest
+
+from meshtrack.table1 import PAPER, plot_fig5, plot_fig6, render_markdown, row_values, table_csv, table_rows
+
+
+def test_rows_are_the_papers_plus_extra_methods():
+    rows = table_rows("brox", ["brox", "ba", "lk", "dis", "ba"])
+    assert [(r["method"], r["variant"]) for r in rows] == [
+        ("brox", "rawfl"), ("brox", "step_a"), ("brox", "step_b"), ("ba", "step_b"), ("lk", "step_b"),
+        ("dis", "step_b")]
+    assert [r["label"] for r in rows] == ["RAWFL (BR)", "ST-A (BR)", "ST-AB (BR)", "ST-AB (BA)", "ST-AB (LK)",
+                                          "ST-AB (DIS)"]
+    assert [r["paper"]["error_mm"] if r["paper"] else None for r in rows] == [98.66, 49.39, 26.45, 35.28,
+                                                                              76.24, None]
+    # another reference: its ST-AB row has no paper figure, RAWFL/ST-A keep the paper's (Brox) ones
+    rows = table_rows("dis", ["brox", "ba", "lk"])
+    assert [(r["method"], r["variant"]) for r in rows][:4] == [("dis", "rawfl"), ("dis", "step_a"),
+                                                               ("dis", "step_b"), ("brox", "step_b")]
+    assert rows[0]["paper"]["error_mm"] == 98.66 and rows[2]["paper"] is None
+    assert rows[3]["paper"]["time_s"] == 111.0
+
+
+def test_paper_figures_are_table_1():
+    got = {v["label"]: (v["time_s"], v["volchg_pct"], v["mqlt"], v["error_mm"]) for v in PAPER.values()}
+    assert got == {"RAWFL": (109, 17.65, 0.46, 98.66), "ST-A": (111, 4.97, 0.30, 49.39),
+                   "BR / ST-AB": (111, 2.79, 0.035, 26.45), "BA": (426, 2.77, 0.029, 35.28),
+                   "LK": (89, 10.73, 1.72, 76.24)}
+
+
+def fake_metrics(error_mm, seconds=None, has_gt=True):
+    return {"frames": 5, "cameras": ["cam00", "cam01"], "vertices": 642, "faces": 1280,
+            "has_ground_truth": has_gt,
+            "error": {"mean_mm": error_mm if has_gt else None, "peak_mean_mm": 2 * error_mm if has_gt else None},
+            "volume": {"volchg_pct": 1.25}, "mqlt": {"mean": 0.0421, "frame0": 0.04},
+            "eov": {"mean_pct": 3.5}, "iterations": {"mean": 2.0},
+            "time": {"seconds_per_frame_pair": seconds, "track_seconds_per_frame_pair": seconds and seconds - 1,
+                     "flow_seconds_per_frame_pair": seconds and 1.0}}
+
+
+def test_markdown_has_every_row_with_ours_and_the_papers():
+    rows = table_rows("brox", ["brox", "ba", "lk", "dis"])
+    metrics = {(r["method"], r["variant"]): fake_metrics(10.0 + i, seconds=4.0 if i else None)
+               for i, r in enumerate(rows)}
+    md = render_markdown("walk", rows, metrics, {"frames": 5, "cameras": 2, "vertices": 642, "faces": 1280,
+                                                 "image_size": "160x120", "has_ground_truth": True})
+    lines = [ln for ln in md.splitlines() if ln.startswith("| ") and "alternative" not in ln]
+    assert len(lines) == 6
+    cells = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines]
+    assert [c[0] for c in cells] == [r["label"] for r in rows]
+    assert all(len(c) == 12 for c in cells)
+    assert cells[0][1] == "n/a" and cells[0][2] == "109 s"  # no benchmark: n/a, never a made-up time
+    assert cells[1][1] == "4.0 s (3.0 + 1.0)"
+    assert cells[2][7:9] == ["12.00 mm", "26.45 mm"]
+    assert cells[3][3:7] == ["1.25 %", "2.77 %", "0.042 (0.040)", "0.029"]
+    assert cells[5][2] == "—" and cells[5][8] == "—"  # DIS: the paper has no figure
+    assert "160x120" in md
+    # the CSV carries the same rows, machine-readable
+    table = list(csv.DictReader(io.StringIO(table_csv(rows, metrics))))
+    assert [r["label"] for r in table] == [r["label"] for r in rows]
+    assert float(table[4]["error_mm"]) == 14.0 and float(table[4]["paper_error_mm"]) == 76.24
+    assert table[0]["time_s"] == ""
+
+
+def test_markdown_without_ground_truth_says_so():
+    rows = table_rows("brox", ["brox"])
+    metrics = {(r["method"], r["variant"]): fake_metrics(0.0, has_gt=False) for r in rows}
+    md = render_markdown("take1", rows, metrics, {"frames": 5, "cameras": 2, "has_ground_truth": False})
+    assert "no ground truth" in md
+    assert row_values(metrics[("brox", "step_b")])["error_mm"] is None
+
+
+def test_figures_are_written(tmp_path):
+    F = 6
+    cols = {"frame": np.arange(F, dtype=float), "error_mean_mm": np.linspace(5, 20, F),
+            "eov_pct": np.linspace(1, 2, F)}
+    plot_fig5({"brox": cols, "ba": cols, "lk": cols}, tmp_path / "fig5.png", "walk", "brox")
+    no_gt = {"frame": cols["frame"], "error_mean_mm": np.full(F, np.nan), "eov_pct": cols["eov_pct"]}
+    plot_fig6({"rawfl": no_gt, "step_a": no_gt, "step_b": no_gt}, tmp_path / "fig6.png", "walk", "brox")
+    import cv2
+
+    for name in ("fig5.png", "fig6.png"):
+        img = cv2.imread(str(tmp_path / name))
+        assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
