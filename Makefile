@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 CORES  ?= 2
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: setup run test dry lock clean-results
+.PHONY: setup run test dry lock clean-results table1
 
 setup:
 	@./envs/bootstrap.sh
@@ -18,6 +18,11 @@ run: setup
 test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge
 test: setup
 	$(BIN)/python -m pytest -q tests
+
+# The paper's Table 1 and Figs. 5 and 6 for every configured sequence (results/<seq>/table1.md):
+# tracks every flow method and variant the table needs.
+table1: setup
+	$(BIN)/snakemake --profile profiles/default --cores $(CORES) table1_all
 
 dry: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES) -n

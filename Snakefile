@@ -15,8 +15,12 @@ validate(config, "config/schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/check.smk"
+include: "rules/evaluate.smk"
+include: "rules/table1.smk"
+include: "rules/report.smk"
 
 
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
+        report_targets(),

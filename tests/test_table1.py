@@ -86,3 +86,68 @@ def test_figures_are_written(tmp_path):
     for name in ("fig5.png", "fig6.png"):
         img = cv2.imread(str(tmp_path / name))
         assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
+
+
+def test_table1_and_report_targets_run_through_snakemake(tmp_path):
+    """One run of the real workflow: `results/ball/table1.md` and `results/ball/brox/report` on a tiny
+    dataset, with constructed motions named in evaluate.motions (so the test stands whether or not a
+    track rule exists: configured motions replace the tracker's) and GT silhouettes for E_ov."""
+    import json
+
+    from helpers import make_ball_dataset
+    from workflow_utils import run_snakemake, write_config
+
+    root = tmp_path / "data" / "ball"
+    make_ball_dataset(root, n_cams=3, frames=4, width=96, height=72)
+    gt = np.load(root / "ground_truth" / "vertices.npy")
+    faces = __import__("meshtrack.mesh", fromlist=["read_mesh"]).read_mesh(root / "scan.ply")[1]
+    rows = table_rows("brox", ["brox", "ba", "lk", "dis"])
+    shifts = {}
+    motions = {}
+    for i, r in enumerate(rows):
+        d = 0.002 * i  # row i: the ground truth shifted by i * 2 mm
+        shifts[(r["method"], r["variant"])] = d
+        p = tmp_path / "motions" / f"{r['method']}_{r['variant']}.npz"
+        p.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(p, vertices=(gt + np.float32(d) * np.array([1, 0, 0], np.float32)), faces=faces,
+                 overlap_error=np.zeros(4), iterations=np.full(4, 2.0))
+        motions[f"{r['method']}/{r['variant']}"] = str(p.relative_to(tmp_path))
+    # benchmarks the track and flow stages would have written for brox/step_b
+    write_bench = lambda path, s: (path.parent.mkdir(parents=True, exist_ok=True),
+                                   path.write_text(f"s\tmax_rss\n{s}\t50\n"))
+    write_bench(tmp_path / "benchmarks/ball/brox/step_b/track.tsv", 6.0)
+    for k in range(3):
+        write_bench(tmp_path / f"benchmarks/ball/flow/brox/cam{k:02d}.tsv", 1.0)
+    cfg = write_config(tmp_path / "cfg.yaml", {
+        "sequences": {"ball": {"path": str(root), "evaluate": {"silhouettes": "ground_truth",
+                                                               "motions": motions}}},
+        "table1": {"methods": ["brox", "ba", "lk", "dis"]},
+        "report": {"frames": [2], "cameras": ["cam01"], "preview_width": 48}})
+    run_snakemake(tmp_path, cfg, "results/ball/table1.md", "results/ball/brox/report")
+    res = tmp_path / "results" / "ball"
+    md = (res / "table1.md").read_text()
+    for r in rows:
+        m = json.loads((res / r["method"] / r["variant"] / "metrics.json").read_text())
+        d_mm = 1000 * shifts[(r["method"], r["variant"])]
+        assert m["error"]["mean_mm"] == pytest.approx(d_mm, abs=1e-3)
+        line = next(ln for ln in md.splitlines() if ln.startswith(f"| {r['label']} |"))
+        assert f"{d_mm:.2f} mm" in line
+    assert "98.66 mm" in md and "426 s" in md
+    t = json.loads((res / "brox/step_b/metrics.json").read_text())["time"]
+    assert t["seconds_per_frame_pair"] == pytest.approx((6.0 + 3.0) / 3)
+    assert "| ST-AB (BR) | 3.0 s (2.0 + 1.0) | 111 s |" in md
+    for fig in ("fig5.png", "fig6.png"):
+        assert (res / fig).stat().st_size > 10000
+    rep = res / "brox" / "report"
+    assert (rep / "index.html").is_file() and (rep / "panels" / "000002_cam01.png").is_file()
+    assert sorted(p.name for p in (rep / "video").glob("*.mp4")) == ["cam00.mp4", "cam01.mp4", "cam02.mp4"]
+    assert (tmp_path / "logs/ball/brox/step_b/evaluate.log").read_text().count("frame 4 of 4") == 1
+    # nothing left to do; a report-only parameter re-runs the report and nothing else
+    dry = run_snakemake(tmp_path, cfg, "-n", "results/ball/table1.md", "results/ball/brox/report")
+    assert "Nothing to be done" in dry.stdout + dry.stderr
+    cfg2 = write_config(tmp_path / "cfg2.yaml", {**__import__("yaml").safe_load(cfg.read_text()),
+                                                 "report": {"frames": [1], "cameras": ["cam01"],
+                                                            "preview_width": 48}})
+    dry = run_snakemake(tmp_path, cfg2, "-n", "results/ball/table1.md", "results/ball/brox/report")
+    out = dry.stdout + dry.stderr
+    assert "rule report:" in out and "rule evaluate:" not in out and "rule table1:" not in out

@@ -1,0 +1,22 @@
+import json
+
+from meshtrack.dataset import Dataset
+from meshtrack.evaluate import load_motion, silhouette_reader
+from meshtrack.io import atomic_dir
+from meshtrack.report import build_report
+from meshtrack.runtime import Progress, stage
+
+w, p = snakemake.wildcards, snakemake.params
+with stage(snakemake.log[0], "report") as log:
+    ds = Dataset(p.dataset, check_frames=False)
+    motion = load_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
+    metrics = json.loads(open(snakemake.input.metrics).read())
+    sil = silhouette_reader(p.silhouette_dir, ds.cameras) if p.report["silhouettes"] else None
+    with atomic_dir(snakemake.output[0]) as tmp:
+        manifest = build_report(
+            tmp, title=f"{w.seq}: {w.method} / {p.variant}", vertices=motion.vertices, faces=motion.faces,
+            cameras=ds.cameras, frame=ds.frame, fps=ds.info.fps, metrics=metrics,
+            per_frame_csv=snakemake.input.per_frame, params=p.report, silhouette=sil, log=log,
+            progress_cls=lambda total, what: Progress(log, total, what), nthreads=snakemake.threads)
+    log.info("report: %d files in %s; open %s/index.html", len(manifest["files"]), snakemake.output[0],
+             snakemake.output[0])
