@@ -140,7 +140,9 @@ def timing(n_frames: int, track_benchmark: str | Path | None, flow_benchmarks: l
     Tracking seconds come from the track rule's benchmark, else from the sum of
     motion.npz's ``seconds``; flow seconds are the sum over the flow stage's
     benchmark files (one per camera or chunk). Missing parts are NaN (null in
-    JSON), and so is the total then.
+    JSON), and so is the total then: flow seconds need every camera's file
+    (``flow_benchmarks_found`` of ``flow_benchmarks_expected``), as a partial
+    sum would understate the time.
     """
     pairs = max(n_frames - 1, 0)
     track_s, rss = (read_benchmark_seconds(track_benchmark) if track_benchmark else (math.nan, math.nan))
@@ -149,13 +151,14 @@ def timing(n_frames: int, track_benchmark: str | Path | None, flow_benchmarks: l
         track_s, source = float(np.nansum(motion_seconds)), "motion.npz seconds"
     flow = [read_benchmark_seconds(p)[0] for p in flow_benchmarks]
     flow_found = [s for s in flow if math.isfinite(s)]
-    flow_s = float(sum(flow_found)) if flow_found else math.nan
+    flow_s = float(sum(flow_found)) if flow_found and len(flow_found) == len(flow) else math.nan
 
     def per_pair(x):
         return x / pairs if pairs and math.isfinite(x) else math.nan
 
     return {"track_seconds": track_s, "track_source": source, "track_max_rss_mb": rss,
             "flow_seconds": flow_s, "flow_benchmarks_found": len(flow_found),
+            "flow_benchmarks_expected": len(flow),
             "frame_pairs": pairs,
             "track_seconds_per_frame_pair": per_pair(track_s),
             "flow_seconds_per_frame_pair": per_pair(flow_s),
@@ -327,13 +330,6 @@ def write_metrics_json(path: str | Path, summary: dict) -> None:
     from .io import write_json
 
     write_json(path, json_clean(summary))
-
-
-def flow_benchmark_files(folder: str | Path) -> list[Path]:
-    """The flow stage's benchmark TSVs of one method: every *.tsv under ``folder``
-    (one per camera, or per chunk of frames; none when the flows were not run here)."""
-    folder = Path(folder)
-    return sorted(folder.rglob("*.tsv")) if folder.is_dir() else []
 
 
 def silhouette_reader(folder: str | Path, cameras: dict):

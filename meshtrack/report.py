@@ -184,30 +184,50 @@ class VideoSink:
 
 
 class PreviewSink:
-    """An animated WebP (Pillow) of downscaled frames, for inline playback in the HTML page."""
+    """An animated WebP (Pillow) of downscaled frames, for inline playback in the HTML page.
 
-    def __init__(self, path: str | Path, fps: float, width: int):
+    Frames are kept JPEG-compressed in memory (a few tens of kB each) and
+    decoded one at a time while encoding; with more than ``max_frames`` frames
+    every n-th is kept (and shown n times as long), so a long sequence's
+    preview stays small.
+    """
+
+    def __init__(self, path: str | Path, fps: float, width: int, total_frames: int, max_frames: int = 250):
         self.path, self.fps, self.width = Path(path), float(fps), int(width)
-        self.images = []
+        self.every = max(1, math.ceil(total_frames / max_frames))
+        self.seen = 0
+        self.encoded: list[bytes] = []
 
     def write(self, rgb: np.ndarray) -> None:
         import cv2
-        from PIL import Image
 
+        self.seen += 1
+        if (self.seen - 1) % self.every:
+            return
         H, W = rgb.shape[:2]
         w = min(self.width, W)
         h = max(1, int(round(H * w / W)))
         small = cv2.resize(rgb, (w, h), interpolation=cv2.INTER_AREA) if w != W else rgb
-        self.images.append(Image.fromarray(np.ascontiguousarray(small)))
+        ok, buf = cv2.imencode(".jpg", cv2.cvtColor(small, cv2.COLOR_RGB2BGR), [cv2.IMWRITE_JPEG_QUALITY, 92])
+        self.encoded.append(buf.tobytes())
 
     def close(self) -> Path | None:
-        if not self.images:
+        import cv2
+        from PIL import Image
+
+        if not self.encoded:
             return None
-        duration = max(20, int(round(1000.0 / self.fps)))
+
+        def decode(b):
+            img = cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_COLOR)
+            return Image.fromarray(cv2.cvtColor(img, cv2.COLOR_BGR2RGB))
+
+        duration = max(20, int(round(1000.0 * self.every / self.fps)))
         with atomic_path(self.path) as tmp:
-            self.images[0].save(tmp, format="WEBP", save_all=True, append_images=self.images[1:],
-                                duration=duration, loop=0, quality=70, method=4)
-        self.images = []
+            decode(self.encoded[0]).save(tmp, format="WEBP", save_all=True,
+                                         append_images=(decode(b) for b in self.encoded[1:]),
+                                         duration=duration, loop=0, quality=70, method=4)
+        self.encoded = []
         return self.path
 
 
@@ -357,7 +377,7 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
             if log and videos[c].path is None:
                 log.warning("report: no video for %s (%s)", c, videos[c].reason)
             if params.get("preview_width", 0):
-                previews[c] = PreviewSink(out / "video" / f"{c}_preview.webp", fps, params["preview_width"])
+                previews[c] = PreviewSink(out / "video" / f"{c}_preview.webp", fps, params["preview_width"], F)
     panels = []
     prog = progress(F, "frame")
     render_cams = [c for c in names if c in videos or c in panel_cams]

@@ -168,7 +168,7 @@ def _error_series(columns: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarra
     if err is not None and np.isfinite(err).any():
         return frames, err, "average vertex position error (mm)"
     return frames, columns.get("eov_pct", np.full(len(frames), np.nan)), \
-        "silhouette overlap error E_ov (%) (no ground truth)"
+        "silhouette overlap error E_ov (%)\n(no ground truth)"
 
 
 def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highlight: str | None = None) -> None:

@@ -34,6 +34,11 @@ def silhouette_files(seq):
     return [f"{base}/{cam}/{frame}.png" for cam in WF.cameras(seq) for frame in WF.frames(seq)]
 
 
+def flow_benchmarks(seq, method):
+    """The flow stage's benchmark TSVs of a method, one per camera (rules/flow.smk)."""
+    return [f"benchmarks/{seq}/flow/{method}/{cam}.tsv" for cam in WF.cameras(seq)]
+
+
 rule evaluate:
     """Vertex error, volume change, MQLT, E_ov, iterations and time of one motion."""
     input:
@@ -51,7 +56,7 @@ rule evaluate:
         evaluate=lambda w: evaluate_params(w.seq),
         silhouette_dir=lambda w: silhouette_dir(w.seq),
         track_benchmark="benchmarks/{seq}/{method}/{variant}/track.tsv",
-        flow_benchmarks="benchmarks/{seq}/flow/{method}",
+        flow_benchmarks=lambda w: flow_benchmarks(w.seq, w.method),
     log:
         "logs/{seq}/{method}/{variant}/evaluate.log",
     benchmark:

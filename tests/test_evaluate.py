@@ -7,7 +7,7 @@ import pytest
 
 from meshtrack.dataset import Dataset
 from meshtrack.errors import DatasetError, MeshtrackError
-from meshtrack.evaluate import (evaluate_motion, flow_benchmark_files, json_clean, load_motion,
+from meshtrack.evaluate import (evaluate_motion, json_clean, load_motion,
                                 read_benchmark_seconds, read_per_frame_csv, silhouette_reader, timing,
                                 write_metrics_json, write_per_frame_csv, Motion)
 from meshtrack.render import MeshScene
@@ -133,19 +133,22 @@ def test_timing_from_benchmarks(tmp_path):
     write_tsv(tmp_path / "track.tsv", 10.0, rss=321.0)
     for k in range(4):
         write_tsv(tmp_path / "flow" / f"cam{k:02d}.tsv", 2.0)
-    write_tsv(tmp_path / "flow" / "chunks" / "cam00_000010.tsv", [1.0, 3.0])  # repeat: mean 2
-    flows = flow_benchmark_files(tmp_path / "flow")
-    assert len(flows) == 5
+    write_tsv(tmp_path / "flow" / "cam04.tsv", [1.0, 3.0])  # --benchmark-repeats: the mean, 2
+    flows = [tmp_path / "flow" / f"cam{k:02d}.tsv" for k in range(5)]
     t = timing(6, tmp_path / "track.tsv", flows)
     assert t["track_seconds"] == 10.0 and t["flow_seconds"] == 10.0 and t["frame_pairs"] == 5
     assert t["seconds_per_frame_pair"] == pytest.approx(4.0)
     assert t["track_seconds_per_frame_pair"] == 2.0 and t["flow_seconds_per_frame_pair"] == 2.0
     assert t["track_source"] == "benchmark" and t["track_max_rss_mb"] == 321.0
     # missing benchmarks: NaN, never a guess; the tracker's own seconds stand in for its benchmark
-    t = timing(6, tmp_path / "none.tsv", flow_benchmark_files(tmp_path / "nowhere"), np.array([0, 1, 1, 1, 1, 1.0]))
+    t = timing(6, tmp_path / "none.tsv", [tmp_path / "nowhere.tsv"], np.array([0, 1, 1, 1, 1, 1.0]))
     assert t["track_seconds"] == 5.0 and t["track_source"] == "motion.npz seconds"
     assert math.isnan(t["flow_seconds"]) and math.isnan(t["seconds_per_frame_pair"])
+    assert t["flow_benchmarks_found"] == 0 and t["flow_benchmarks_expected"] == 1
     assert math.isnan(read_benchmark_seconds(tmp_path / "none.tsv")[0])
+    partial = timing(6, tmp_path / "track.tsv", flows + [tmp_path / "flow" / "cam09.tsv"])
+    assert partial["flow_benchmarks_found"] == 5 and math.isnan(partial["flow_seconds"])
+    assert math.isnan(partial["seconds_per_frame_pair"]) and partial["track_seconds_per_frame_pair"] == 2.0
     assert math.isnan(timing(1, tmp_path / "track.tsv", flows)["seconds_per_frame_pair"])
 
 

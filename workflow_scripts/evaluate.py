@@ -2,8 +2,8 @@ from pathlib import Path
 
 from meshtrack.dataset import Dataset
 from meshtrack.errors import MeshtrackError
-from meshtrack.evaluate import (evaluate_motion, flow_benchmark_files, load_motion, silhouette_reader,
-                                timing, write_metrics_json, write_per_frame_csv)
+from meshtrack.evaluate import (evaluate_motion, load_motion, silhouette_reader, timing, write_metrics_json,
+                                write_per_frame_csv)
 from meshtrack.runtime import Progress, stage
 
 w, p = snakemake.wildcards, snakemake.params
@@ -20,10 +20,9 @@ with stage(snakemake.log[0], "evaluate") as log:
              p.evaluate["silhouettes"])
     summary, columns = evaluate_motion(motion, cams, silhouette_reader(p.silhouette_dir, ds.cameras), gt=gt,
                                        nthreads=snakemake.threads, progress=Progress(log, F, "frame"))
-    flows = flow_benchmark_files(p.flow_benchmarks)
     summary = {"sequence": w.seq, "method": w.method, "variant": w.variant,
                "motion": str(snakemake.input.motion), "silhouettes": p.evaluate["silhouettes"], **summary,
-               "time": timing(F, p.track_benchmark, flows, motion.seconds)}
+               "time": timing(F, p.track_benchmark, list(p.flow_benchmarks), motion.seconds)}
     write_per_frame_csv(snakemake.output.per_frame, columns)
     write_metrics_json(snakemake.output.metrics, summary)
     e, t = summary["error"], summary["time"]
