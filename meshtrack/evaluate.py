@@ -171,7 +171,8 @@ def silhouette_overlap(vertices: np.ndarray, faces: np.ndarray, cameras: list, m
     """E_ov of one mesh state: the mesh rendered into every camera against ``masks``.
 
     cameras: K Camera; masks: K (H, W) bool video silhouettes. Returns the
-    relative error over all cameras (metrics.overlap_error) and per camera (K,).
+    relative error over all cameras (metrics.overlap_error) and per camera (K,)
+    (NaN for a camera whose silhouette is empty).
     """
     from . import metrics as M
 
@@ -182,7 +183,8 @@ def silhouette_overlap(vertices: np.ndarray, faces: np.ndarray, cameras: list, m
             raise MeshtrackError(f"camera {cam.name}: silhouette is {m.shape[1]}x{m.shape[0]}, "
                                  f"the camera is {cam.width}x{cam.height}")
     total = M.overlap_error(rendered, masks)
-    each = np.array([M.overlap_error([r], [m]) for r, m in zip(rendered, masks)])
+    counts = [M.overlap_counts([r], [m]) for r, m in zip(rendered, masks)]
+    each = np.array([x / ref if ref else np.nan for x, ref in counts])  # NaN: subject not in view
     return float(total), each
 
 
@@ -206,26 +208,22 @@ def evaluate_motion(motion: Motion, cameras: list, silhouette, gt: np.ndarray | 
     cols: dict[str, np.ndarray] = {"frame": np.arange(F, dtype=np.float64)}
     nan = np.full(F, np.nan)
     err_mean, err_max = nan.copy(), nan.copy()
-    volume, mqlt, eov = nan.copy(), nan.copy(), nan.copy()
+    eov = nan.copy()
     eov_cam = np.full((F, len(cameras)), np.nan)
-    caps = M.boundary_loops(faces)
     for t in range(F):
         x = np.asarray(V[t], dtype=np.float64)
         if gt is not None:
             e = M.vertex_errors(x, np.asarray(gt[t], dtype=np.float64))
             err_mean[t], err_max[t] = float(e.mean()), float(e.max())
-        volume[t] = M.volume(x, faces, loops=caps)
-        mqlt[t] = M.mqlt(x, faces)
         masks = [silhouette(cam.name, t) for cam in cameras]
         eov[t], eov_cam[t] = silhouette_overlap(x, faces, cameras, masks, nthreads)
         if progress is not None:
             progress.step(f"E_ov {100 * eov[t]:.2f} %" + (f", error {1000 * err_mean[t]:.1f} mm"
                                                            if gt is not None else ""))
-    vol0 = volume[0]
-    if not vol0 > 0:
-        raise MeshtrackError(f"the mesh's volume at frame 0 is {vol0:.4g} m^3 (not positive): the faces are "
-                             "not consistently oriented or the mesh is not closed after capping its holes")
-    change = M.volume_change(volume)  # (F,) fractions |V(t) - V(0)| / V(0)
+    vc = M.volume_change(V, faces)  # holes capped, frame by frame
+    mq = M.mesh_quality(V, faces)
+    volume, mqlt = vc["volume"], mq["mqlt"]
+    change = vc["change_pct"] / 100.0
     cols["error_mean_mm"] = err_mean * 1000.0
     cols["error_max_mm"] = err_max * 1000.0
     cols["volume_l"] = volume * 1000.0
@@ -259,12 +257,13 @@ def evaluate_motion(motion: Motion, cameras: list, silhouette, gt: np.ndarray | 
         "volume": {"frame0_l": _opt(cols["volume_l"][0]),
                    "volchg_pct": _opt(np.mean(cols["volume_change_pct"])),
                    "max_change_pct": _opt(np.max(cols["volume_change_pct"])),
-                   "capped_holes": len(caps)},
-        "mqlt": {"mean": _opt(np.mean(mqlt)), "frame0": _opt(mqlt[0]),
-                 "delta": _opt(np.mean(mqlt) - mqlt[0]), "max_frame": _opt(np.max(mqlt))},
+                   "capped_holes": int(vc["holes"]), "orientation_flipped": bool(vc["flipped"])},
+        "mqlt": {"mean": _opt(mq["mean"]), "frame0": _opt(mq["baseline"]), "delta": _opt(mq["delta"]),
+                 "max_frame": _opt(np.max(mqlt)), "median_mean": _opt(np.mean(mq["median"]))},
         "eov": {"mean_pct": _opt(np.mean(cols["eov_pct"])), "max_pct": _opt(np.max(cols["eov_pct"])),
                 "max_frame": int(np.argmax(eov)),
-                "per_camera_mean_pct": {c.name: _opt(np.mean(eov_cam[:, k]) * 100.0)
+                "per_camera_mean_pct": {c.name: _opt(np.nanmean(eov_cam[:, k]) * 100.0)
+                                        if np.isfinite(eov_cam[:, k]).any() else None
                                         for k, c in enumerate(cameras)}},
         "iterations": {"mean": _opt(np.nanmean(cols["iterations"][later])
                                     if np.isfinite(cols["iterations"][later]).any() else math.nan),

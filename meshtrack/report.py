@@ -88,10 +88,10 @@ def mask_outline(mask: np.ndarray, thickness: int = 1) -> np.ndarray:
 
 
 def draw_overlay(frame: np.ndarray, mesh_mask: np.ndarray, video_mask: np.ndarray | None = None,
-                 thickness: int | None = None, tint: float = 0.18) -> np.ndarray:
+                 thickness: int | None = None, tint: float = 0.0) -> np.ndarray:
     """The frame (H, W, 3) uint8 with the mesh's outline (green) over it.
 
-    The mesh's area is lightly tinted (``tint`` in [0, 1]); the video
+    The mesh's area can be tinted towards green (``tint`` in [0, 1], default none); the video
     silhouette's outline, if ``video_mask`` is given, is drawn in magenta under
     the mesh's, so where the two lines part the tracking is off.
     """
@@ -302,9 +302,13 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
         ("E_ov worst frame", _fmt(eov.get("max_pct"), 2, " %")),
         ("tracking iterations per frame pair", _fmt(metrics.get("iterations", {}).get("mean"), 2)),
         ("TIME per frame pair (track + flow)", _fmt(t.get("seconds_per_frame_pair"), 1, " s")),
-        ("  of which tracking", _fmt(t.get("track_seconds_per_frame_pair"), 1, " s")),
-        ("  of which flow stage", _fmt(t.get("flow_seconds_per_frame_pair"), 1, " s")),
+        ("TIME: tracking stage part", _fmt(t.get("track_seconds_per_frame_pair"), 1, " s")),
+        ("TIME: flow stage part", _fmt(t.get("flow_seconds_per_frame_pair"), 1, " s")),
     ]
+    per_cam = eov.get("per_camera_mean_pct") or {}
+    if per_cam:
+        rows.insert(-5, ("E_ov per camera (mean over frames)",
+                         ", ".join(f"{c} {_fmt(v, 2, ' %')}" for c, v in per_cam.items())))
     return rows
 
 

@@ -37,8 +37,8 @@ def test_ground_truth_motion_has_zero_error_and_zero_overlap_error(ds):
     assert summary["error"]["mean_mm"] == 0.0 and summary["error"]["max_mm"] == 0.0
     np.testing.assert_array_equal(cols["eov_pct"], 0.0)  # same mesh, same renderer as the GT masks
     # a translating ball keeps its volume and its triangles
-    np.testing.assert_allclose(cols["volume_change_pct"], 0.0, atol=1e-9)
-    np.testing.assert_allclose(cols["mqlt"], cols["mqlt"][0], atol=1e-9)
+    np.testing.assert_allclose(cols["volume_change_pct"], 0.0, atol=1e-5)  # float32 positions
+    np.testing.assert_allclose(cols["mqlt"], cols["mqlt"][0], atol=1e-6)
     assert summary["mqlt"]["frame0"] == pytest.approx(summary["mqlt"]["mean"]) and summary["mqlt"]["mean"] > 0
     assert summary["volume"]["capped_holes"] == 0
     # frame 0 is excluded from the mean iteration count (it is the aligned scan)
