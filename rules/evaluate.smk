@@ -18,8 +18,12 @@ def motion_file(seq, method, variant):
 
 
 def motion_available(seq, method, variant):
-    """Whether the workflow can provide that motion: configured, or a track rule makes it."""
-    return bool(stage_params(seq, "evaluate")["motions"].get(f"{method}/{variant}")) or rules.has("track")
+    """Whether the workflow can provide that motion: configured in evaluate.motions, or some
+    rule (the track stage's) produces it. Call it after every rule file is included."""
+    if stage_params(seq, "evaluate")["motions"].get(f"{method}/{variant}"):
+        return True
+    path = motion_file(seq, method, variant)
+    return any(r.is_producer(path) for r in workflow.rules)
 
 
 def silhouette_dir(seq):

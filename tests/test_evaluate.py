@@ -197,3 +197,24 @@ def test_ground_truth_shape_mismatch_is_an_error(ds):
 def test_json_clean():
     assert json_clean({"a": [np.float64("nan"), 1.5, np.int64(3)], "b": float("inf")}) == {"a": [None, 1.5, 3],
                                                                                           "b": None}
+
+
+def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball_dataset, tmp_path):
+    """evaluate on a motion.npz for another mesh: one clear line in the log, no output; and the
+    default target (rule all) asks for the evaluation and report of a configured motion."""
+    from workflow_utils import run_snakemake, write_config
+
+    gt = np.load(ball_dataset / "ground_truth" / "vertices.npy")
+    np.savez(tmp_path / "bad.npz", vertices=gt[:, :10], faces=np.array([[0, 1, 2]], np.int32))
+    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {
+        "path": str(ball_dataset),
+        "evaluate": {"silhouettes": "ground_truth", "motions": {"brox/step_b": "bad.npz"}}}}})
+    dry = run_snakemake(tmp_path, cfg, "-n")
+    out = dry.stdout + dry.stderr
+    assert "results/ball/brox/step_b/metrics.json" in out and "results/ball/brox/report" in out
+    proc = run_snakemake(tmp_path, cfg, "results/ball/brox/step_b/metrics.json", check=False)
+    assert proc.returncode != 0
+    log = (tmp_path / "logs/ball/brox/step_b/evaluate.log").read_text()
+    assert "bad.npz: has 10 vertices per frame but the scan has 642" in log and "Traceback" not in log
+    assert not (tmp_path / "results/ball/brox/step_b").exists() or \
+        not any((tmp_path / "results/ball/brox/step_b").iterdir())
