@@ -261,8 +261,11 @@ def plot_per_frame(columns: dict[str, np.ndarray], path: str | Path, title: str 
             ax.legend(fontsize=8)
         ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
+    from matplotlib.ticker import MaxNLocator
+
     for ax in axes[1]:
         ax.set_xlabel("frame")
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     if title:
         fig.suptitle(title)
     fig.tight_layout()

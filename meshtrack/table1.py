@@ -177,12 +177,18 @@ def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highligh
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from matplotlib.ticker import MaxNLocator
+
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     ylabel = ""
+    others = iter(["tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink", "tab:gray",
+                   "tab:olive", "tab:cyan"] * 4)
     for label, columns in series:
         x, y, ylabel = _error_series(columns)
-        kw = {"lw": 2.4, "color": "tab:red", "zorder": 3} if label == highlight else {"lw": 1.5}
+        kw = ({"lw": 2.4, "color": "tab:red", "zorder": 3} if label == highlight
+              else {"lw": 1.5, "color": next(others)})  # red only for the reference (as the paper's Fig. 5)
         ax.plot(x, y, label=label, **kw)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("frame")
     ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=11)
