@@ -16,12 +16,16 @@ validate(config, "config/schema.yaml")
 include: "rules/common.smk"
 include: "rules/check.smk"
 include: "rules/flow.smk"
+include: "rules/evaluate.smk"
+include: "rules/table1.smk"
+include: "rules/report.smk"
 
 
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
         flow_targets(),
+        report_targets(),
 
 
 # Every rule is known now: a resources.<rule> of the config naming none is a typo.
