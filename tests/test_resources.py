@@ -48,8 +48,9 @@ def test_sizes_from_a_real_run(ball_dataset, tmp_path):
     cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"a": {"path": str(ball_dataset)},
                                                              "b": {"path": str(ball_dataset)}},
                                                "resources": {"check": {"mem_mb": 1200}}})
-    run_snakemake(tmp_path, cfg, "--benchmark-extended")
-    records = read_benchmarks((tmp_path / "benchmarks").rglob("*.tsv"))
+    # only the check stage matters here: ask for its outputs, not everything rule all wants
+    run_snakemake(tmp_path, cfg, "--benchmark-extended", "results/a/check.json", "results/b/check.json")
+    records = [r for r in read_benchmarks((tmp_path / "benchmarks").rglob("*.tsv")) if r["rule"] == "check"]
     assert sorted(r["wildcards"]["seq"] for r in records) == ["a", "b"]
     assert all(r["resources"]["mem_mb"] == 1200 for r in records)  # the config's resources reached the jobs
     sugg = suggest_resources(records)["check"]
