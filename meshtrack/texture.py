@@ -64,15 +64,19 @@ _REMAP_ROW = 4096
 
 
 # ---------------------------------------------------------------------------- sampling
-def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan) -> np.ndarray:
+def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan,
+                    min_support: float | None = None) -> np.ndarray:
     """Bilinear samples of ``image`` (H, W[, C]) at pixel coordinates ``uv`` (N, 2).
 
     Exact float64 arithmetic in numpy (use it for flows; :func:`sample_image` is
     the faster, 1/32-pixel-quantised OpenCV path for colours). Pixel coordinates
     follow DATASET.md: the centre of pixel (row j, column i) is (i + 0.5, j + 0.5).
     Points outside the image ([0, W] x [0, H]) or NaN get ``fill``; between the
-    outermost pixel centres and the image border the edge value is used. A NaN
-    among the four neighbours makes the sample NaN (undefined flow stays undefined).
+    outermost pixel centres and the image border the edge value is used.
+    NaN pixels (undefined flow): with ``min_support`` None, a NaN among the four
+    neighbours makes the sample NaN; otherwise the NaN neighbours are left out and
+    the bilinear weights of the others renormalised, and the sample is NaN only
+    when their total weight is below ``min_support`` (in (0, 1]).
     Returns (N,) or (N, C) float64.
     """
     image = np.asarray(image)
@@ -93,9 +97,21 @@ def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan) -> 
         y1 = np.minimum(y0 + 1, H - 1)
         fx = (x - x0)[:, None]
         fy = (y - y0)[:, None]
-        top = flat[y0 * W + x0] * (1.0 - fx) + flat[y0 * W + x1] * fx
-        bottom = flat[y1 * W + x0] * (1.0 - fx) + flat[y1 * W + x1] * fx
-        out[idx] = top * (1.0 - fy) + bottom * fy
+        if min_support is None:
+            top = flat[y0 * W + x0] * (1.0 - fx) + flat[y0 * W + x1] * fx
+            bottom = flat[y1 * W + x0] * (1.0 - fx) + flat[y1 * W + x1] * fx
+            out[idx] = top * (1.0 - fy) + bottom * fy
+        else:
+            acc = np.zeros((len(idx), C))
+            support = np.zeros((len(idx), C))
+            for yy, xx, wgt in ((y0, x0, (1 - fx) * (1 - fy)), (y0, x1, fx * (1 - fy)),
+                                (y1, x0, (1 - fx) * fy), (y1, x1, fx * fy)):
+                val = flat[yy * W + xx].astype(np.float64)
+                ok = np.isfinite(val)
+                acc += np.where(ok, val, 0.0) * wgt
+                support += ok * wgt
+            enough = support >= float(min_support) - 1e-12
+            out[idx] = np.where(enough, acc / np.where(enough, support, 1.0), np.nan)
     return out[:, 0] if image.ndim == 2 else out
 
 
