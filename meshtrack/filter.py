@@ -32,6 +32,11 @@ reused for the whole sequence:
   to sigma^2. Cheaper for large sigma; accurate for fairly regular meshes.
 
 The RAWFL baseline uses none of this.
+
+    gauss = MeshGaussian(rest_vertices, faces, sigma=0.03)     # once per sequence
+    res = filter_displacements(vertices, sf.displacement, sf.valid, cameras,
+                               silhouettes_t1, gauss, tolerance_px=1.0)
+    vertices = vertices + res.displacement                     # res.valid: which moved
 """
 from __future__ import annotations
 

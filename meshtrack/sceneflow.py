@@ -36,7 +36,7 @@ import numpy as np
 
 from .cameras import Camera
 from .mesh import vertex_normals
-from .render import MeshScene
+from .render import MeshScene, Render
 from .texture import sample_bilinear
 
 
@@ -66,7 +66,10 @@ def project_all(cameras: Sequence[Camera], points: np.ndarray) -> tuple[np.ndarr
     return np.stack([r[0] for r in res]), np.stack([r[1] for r in res])
 
 
-def vertex_flows(flows: Sequence[np.ndarray], uv: np.ndarray, min_support: float | None = 0.25) -> np.ndarray:
+def vertex_flows(flows: Sequence[np.ndarray], uv: np.ndarray, min_support: float | None = 0.25,
+                 depths: np.ndarray | None = None, renders: Sequence[Render] | None = None,
+                 depth_tol: float = 0.02, cosines: np.ndarray | None = None,
+                 focals: Sequence[float] | None = None, slope_px: float = 1.5) -> np.ndarray:
     """2D flows (K, N, 2) sampled bilinearly at pixel positions ``uv`` (K, N, 2).
 
     ``flows``: K arrays (H, W, 2). NaN outside the image. NaN flow pixels are left
@@ -75,9 +78,31 @@ def vertex_flows(flows: Sequence[np.ndarray], uv: np.ndarray, min_support: float
     any NaN neighbour give NaN (see texture.sample_bilinear). A vertex on the rim
     of the model projects within a pixel of the silhouette, where a ground-truth
     flow is NaN on the background side: the support rule keeps its camera.
+
+    With ``renders`` (K Render of the current mesh state, the renderings T_k was
+    drawn from) and the points' camera depths ``depths`` (K, N), neighbour pixels
+    that show another surface (rendered depth more than the tolerance from the
+    point's, or the background) are left out, too: at an occlusion edge (an arm
+    in front of the body) they carry the other surface's motion. The tolerance is
+    ``depth_tol`` metres plus, with the viewing-angle ``cosines`` (K, N) and the
+    cameras' ``focals`` (pixels), the depth change of the surface over
+    ``slope_px`` pixels at that angle (z / f * tan(theta), theta clamped at 84 deg).
     """
-    return np.stack([sample_bilinear(np.asarray(f), uv[k], min_support=min_support)
-                     for k, f in enumerate(flows)])
+    out = []
+    for k, f in enumerate(flows):
+        accept = None
+        if renders is not None and min_support is not None:
+            dmap, zk = renders[k].depth, depths[k]
+            tol = np.full(len(zk), float(depth_tol))
+            if cosines is not None and focals is not None:
+                c = np.clip(cosines[k], 0.1, 1.0)
+                tol = tol + slope_px * np.abs(zk) / float(focals[k]) * np.sqrt(1.0 - c * c) / c
+
+            def accept(rows, cols, idx, dmap=dmap, zk=zk, tol=tol):
+                return np.abs(dmap[rows, cols] - zk[idx]) <= tol[idx]
+
+        out.append(sample_bilinear(np.asarray(f), uv[k], min_support=min_support, accept=accept))
+    return np.stack(out)
 
 
 def viewing_cosines(vertices: np.ndarray, normals: np.ndarray, cameras: Sequence[Camera]) -> np.ndarray:
@@ -175,7 +200,8 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
                flows: Sequence[np.ndarray], visible: np.ndarray | None = None,
                weights: np.ndarray | str | None = "cosine", min_views: int = 2,
                min_condition: float = 1e-2, gauss_newton: int = 0, vis_tol: float = 1e-3,
-               flow_support: float | None = 0.25, nthreads: int = 0) -> SceneFlow:
+               flow_support: float | None = 0.25, renders: Sequence[Render] | None = None,
+               depth_tol: float = 0.02, nthreads: int = 0) -> SceneFlow:
     """Scene flow of the mesh state ``vertices`` (V, 3) from flow images ``flows`` (K of (H, W, 2)).
 
     visible (K, V) bool: cameras that see each vertex; None computes it on the
@@ -183,7 +209,10 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
     metres). weights: (K, V) array (e.g. the ProjectiveTexture blending weights),
     "cosine" (the cosine of the viewing angle, clipped at 0), or None (uniform).
     The flow of camera k is sampled bilinearly at the vertex's projection
-    (``flow_support``: see :func:`vertex_flows`); NaN drops the camera.
+    (``flow_support``, ``renders``, ``depth_tol``: see :func:`vertex_flows`; pass
+    the renderings of the current state that T_k was drawn from, so flow from an
+    occluding or occluded surface next to the vertex is not used); NaN drops the
+    camera.
     """
     X = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
@@ -194,9 +223,9 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
         if np.shape(fl) != (cam.height, cam.width, 2):
             raise ValueError(f"camera {cam.name}: flow of shape {np.shape(fl)}, expected "
                              f"({cam.height}, {cam.width}, 2)")
-    normals = None
+    normals = vertex_normals(X, faces) if renders is not None else None
     if visible is None:
-        normals = vertex_normals(X, faces)
+        normals = vertex_normals(X, faces) if normals is None else normals
         scene = MeshScene(X, faces, nthreads)
         visible = np.stack([scene.visible(cam, X, normals, vis_tol) for cam in cameras])
     visible = np.asarray(visible, dtype=bool)
@@ -210,7 +239,11 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
     else:
         w = np.asarray(weights, dtype=np.float64)
     w = np.where(visible, w, 0.0)
-    uv, _ = project_all(cameras, X)
-    o = vertex_flows(flows, uv, flow_support)
+    uv, z = project_all(cameras, X)
+    if renders is not None and len(renders) != K:
+        raise ValueError(f"{K} cameras but {len(renders)} renders")
+    cosines = viewing_cosines(X, normals, cameras) if renders is not None else None
+    o = vertex_flows(flows, uv, flow_support, depths=z, renders=renders, depth_tol=depth_tol,
+                     cosines=cosines, focals=[np.mean(c.focal) for c in cameras])
     return solve_scene_flow(X, cameras, o, w, min_views=min_views, min_condition=min_condition,
                             gauss_newton=gauss_newton)

@@ -10,6 +10,7 @@ draws the *currently deformed* mesh into a camera with that texture (Step A 2):
     tex = ProjectiveTexture(vertices_t, faces, cameras, images_t, renders=renders_t)
     out = tex.render(k, scene.render(cameras[k]), background=plates[k])
     out.image   # (H, W, 3) float32 in [0, 255]: T_k, composited over the plate
+                # (round and cast to uint8 for flow methods that want 8-bit input)
     out.mask    # (H, W) bool: rendered silhouette of the deformed mesh
 
 The lookup is per fragment (ray hit), never per-vertex colour: a 26K-triangle
@@ -61,11 +62,13 @@ from .render import MeshScene, Render
 
 # cv2.remap cannot take maps wider than SHRT_MAX; point lists are laid out in rows of this width.
 _REMAP_ROW = 4096
+# Fragments processed at a time by ProjectiveTexture.fragment_weights.
+_FRAGMENT_BLOCK = 4096
 
 
 # ---------------------------------------------------------------------------- sampling
 def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan,
-                    min_support: float | None = None) -> np.ndarray:
+                    min_support: float | None = None, accept=None) -> np.ndarray:
     """Bilinear samples of ``image`` (H, W[, C]) at pixel coordinates ``uv`` (N, 2).
 
     Exact float64 arithmetic in numpy (use it for flows; :func:`sample_image` is
@@ -76,7 +79,9 @@ def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan,
     NaN pixels (undefined flow): with ``min_support`` None, a NaN among the four
     neighbours makes the sample NaN; otherwise the NaN neighbours are left out and
     the bilinear weights of the others renormalised, and the sample is NaN only
-    when their total weight is below ``min_support`` (in (0, 1]).
+    when their total weight is below ``min_support`` (in (0, 1]). ``accept``
+    (with ``min_support``): a function (rows (n,), cols (n,), point indices (n,))
+    -> (n,) bool that can reject further neighbours (e.g. pixels of another surface).
     Returns (N,) or (N, C) float64.
     """
     image = np.asarray(image)
@@ -108,6 +113,8 @@ def sample_bilinear(image: np.ndarray, uv: np.ndarray, fill: float = np.nan,
                                 (y1, x0, (1 - fx) * fy), (y1, x1, fx * fy)):
                 val = flat[yy * W + xx].astype(np.float64)
                 ok = np.isfinite(val)
+                if accept is not None:
+                    ok &= np.asarray(accept(yy, xx, idx), dtype=bool)[:, None]
                 acc += np.where(ok, val, 0.0) * wgt
                 support += ok * wgt
             enough = support >= float(min_support) - 1e-12
@@ -263,7 +270,7 @@ class ProjectiveTexture:
 
         self._sizes = np.array([[c.width, c.height] for c in self.cameras], dtype=np.int64)
         self._offsets = np.concatenate([[0], np.cumsum(self._sizes[:, 0] * self._sizes[:, 1])[:-1]])
-        self._focal = np.array([np.mean(c.focal) for c in self.cameras])
+        self._focal = np.array([np.mean(c.focal) for c in self.cameras], dtype=np.float32)
         self._depth_flat = np.concatenate([d.ravel() for d in self.depth_maps])
         self._band_flat = np.concatenate([b.ravel() for b in self.band_masks])
 
@@ -289,6 +296,9 @@ class ProjectiveTexture:
                 px[:, 1] = np.clip(px[:, 1], 0, cam.height - 1)
                 vis[idx] = renders[k].mask[px[:, 1], px[:, 0]] & ~self.band_masks[k][px[:, 1], px[:, 0]]
             self.visible[k] = vis
+        # Per-vertex data the fragments interpolate, laid out (V, 4 K) for one gather per corner.
+        self._vdata = np.ascontiguousarray(np.stack([self.uv[..., 0], self.uv[..., 1], self.depth, self.cos],
+                                                    axis=0).transpose(2, 0, 1), dtype=np.float32).reshape(V, 4 * K)
         w = blending_weights(self.vertices, normals, self.cameras, self.visible, self.alpha)
         if self.min_weight > 0:
             w[w < self.min_weight] = 0.0
@@ -307,60 +317,76 @@ class ProjectiveTexture:
         gives its texture coordinates uv_j, its depth z_j in camera j (exact:
         depth is affine in the point) and the cosine of its viewing angle. It is
         visible in camera j when it faces j and z_j matches the depth map of
-        the rendering at t (outside the silhouette band); the Carranza weights
-        (METHODS 1a) are then evaluated over the cameras that see it.
+        the rendering at t (see the module docstring for the band and grazing
+        fallbacks); the Carranza weights (METHODS 1a) are then evaluated over
+        the cameras that see it.
 
         Returns pixel indices (N,) into the flattened image, the fragments'
-        normalised weights (K, N) float32, their texture coordinates (K, N, 2)
+        normalised weights (N, K) float32, their texture coordinates (N, K, 2)
         float32 (meaningful where the weight is > 0), and textured (N,) bool
         (seen by at least one camera at t).
         """
         pix = np.flatnonzero(render.mask.ravel())
         tri = render.tri.ravel()[pix]
         bary = render.bary.reshape(-1, 3)[pix]  # (N, 3) float32
-        corners = self.faces[tri]  # (N, 3)
-        uv = np.einsum("nc,kncd->knd", bary, self.uv[:, corners])  # (K, N, 2)
-        z = np.einsum("nc,knc->kn", bary, self.depth[:, corners])
-        cos = np.einsum("nc,knc->kn", bary, self.cos[:, corners])
-        sizes = self._sizes  # (K, 2) width, height
+        N, K = len(pix), len(self.cameras)
+        w = np.empty((N, K), dtype=np.float32)
+        uv = np.empty((N, K, 2), dtype=np.float32)
+        # Blocks of fragments keep the temporaries in cache (twice as fast as one pass).
+        for s in range(0, N, _FRAGMENT_BLOCK):
+            e = min(s + _FRAGMENT_BLOCK, N)
+            w[s:e], uv[s:e, :, 0], uv[s:e, :, 1] = self._fragment_block(tri[s:e], bary[s:e])
+        return pix, w, uv, w.sum(axis=1) > 0
+
+    def _fragment_block(self, tri: np.ndarray, bary: np.ndarray):
+        """Weights (n, K) and texture coordinates u, v (n, K) of n fragments."""
+        N, K = len(tri), len(self.cameras)
+        # Interpolate u, v, z, cos of the triangle's corners: (4, N, K), each (N, K) contiguous.
+        f = np.einsum("nc,ncj->nj", bary, self._vdata[self.faces[tri]])
+        u, v, z, cos = np.ascontiguousarray(f.reshape(N, 4, K).transpose(1, 0, 2))
+        # Candidate (fragment, camera) pairs, as linear indices into (N, K): facing, in front, inside.
+        lin = np.flatnonzero(cos > 0)
+        kk = lin % K
+        uu, vv, zz = u.ravel()[lin], v.ravel()[lin], z.ravel()[lin]
+        Wk, Hk = self._sizes[kk, 0], self._sizes[kk, 1]
         with np.errstate(invalid="ignore"):
-            ok = ((cos > 0) & (z > 0) & (uv[..., 0] >= 0) & (uv[..., 1] >= 0)
-                  & (uv[..., 0] < sizes[:, None, 0]) & (uv[..., 1] < sizes[:, None, 1]))
-        kk, nn = np.nonzero(ok)
-        px = np.floor(uv[kk, nn]).astype(np.int64)
-        flat = self._offsets[kk] + px[:, 1] * sizes[kk, 0] + px[:, 0]
-        zz = z[kk, nn]
-        with np.errstate(invalid="ignore"):
-            dz = np.abs(self._depth_flat[flat] - zz)  # NaN off the model at t: never seen
+            inside = (zz > 0) & (uu >= 0) & (vv >= 0) & (uu < Wk) & (vv < Hk)
+        lin, kk, uu, vv, zz, Wk = lin[inside], kk[inside], uu[inside], vv[inside], zz[inside], Wk[inside]
+        cc = cos.ravel()[lin]
+        flat = self._offsets[kk] + vv.astype(np.int64) * Wk + uu.astype(np.int64)
+        dz = np.abs(self._depth_flat[flat] - zz)  # NaN off the model at t: never seen
         tol = np.maximum(self.depth_tol, self.rel_depth_tol * zz)
         # The depth change over ``slope_px`` pixels of a surface seen at angle theta (the
         # depth map is read at the nearest pixel centre): the tolerance at grazing angles.
-        cc = np.clip(cos[kk, nn], 0.1, 1.0)
-        slope = self.slope_px * zz / self._focal[kk] * np.sqrt(1.0 - cc * cc) / cc
+        c1 = np.clip(cc, 0.1, 1.0)
+        slope = (self.slope_px / self._focal[kk]) * zz * np.sqrt(1.0 - c1 * c1) / c1
         # Visibility levels, best first: 0 depth test passed outside the silhouette band,
         # 1 passed in the band, 2 passed only with the grazing-angle tolerance. Each
         # fragment uses the cameras of its best level.
-        level = np.full(ok.shape, 3, dtype=np.int8)
         with np.errstate(invalid="ignore"):
             lv = np.where(dz <= tol, 0, np.where(dz <= tol + slope, 2, 3)).astype(np.int8)
         if self.band_px > 0:
             lv[(lv == 0) & self._band_flat[flat]] = 1
-        level[kk, nn] = lv
-        best_level = level.min(axis=0)
-        seen = (level == best_level[None]) & (best_level[None] < 3)
-        theta = np.maximum(np.arccos(np.clip(cos, -1.0, 1.0)), 1e-3)
-        inv = np.where(seen, 1.0 / theta, -np.inf)
-        best = inv.max(axis=0)
-        with np.errstate(invalid="ignore", over="ignore"):
-            w = np.where(seen, (1.0 + best[None] - inv) ** (-self.alpha), 0.0).astype(np.float32)
-        total = w.sum(axis=0)
-        textured = total > 0
-        w = np.divide(w, total[None], out=np.zeros_like(w), where=textured[None])
+        level = np.full(N * K, 3, dtype=np.int8)
+        level[lin] = lv
+        best_level = level.reshape(N, K).min(axis=1)
+        keep = (lv == best_level[lin // K]) & (lv < 3)
+        lin, cc = lin[keep], cc[keep]
+        # Carranza weights over the cameras that see the fragment.
+        inv_seen = 1.0 / np.maximum(np.arccos(np.minimum(cc, 1.0)), np.float32(1e-3))
+        inv = np.full(N * K, -np.inf, dtype=np.float32)
+        inv[lin] = inv_seen
+        best = inv.reshape(N, K).max(axis=1)
+        w = np.zeros(N * K, dtype=np.float32)
+        w[lin] = (1.0 + best[lin // K] - inv_seen) ** np.float32(-self.alpha)
+        w = w.reshape(N, K)
+        total = w.sum(axis=1, keepdims=True)
+        w = np.divide(w, total, out=np.zeros_like(w), where=total > 0)
         if self.min_weight > 0:
             w[w < self.min_weight] = 0.0
-            total = w.sum(axis=0)
-            w = np.divide(w, total[None], out=np.zeros_like(w), where=textured[None])
-        return pix, w, uv, textured
+            total = w.sum(axis=1, keepdims=True)
+            w = np.divide(w, total, out=np.zeros_like(w), where=total > 0)
+        return w, u, v
 
     def render(self, k: int, render: Render, background=None, fill=(128.0, 128.0, 128.0),
                return_weights: bool = False) -> TexturedRender:
@@ -386,12 +412,24 @@ class ProjectiveTexture:
         else:
             image = np.empty((H, W, 3), dtype=np.float32)
             image[:] = bg.reshape(3)
-        pix, w, uv, textured = self.fragment_weights(render)
-        color = np.zeros((len(pix), 3), dtype=np.float32)
-        for j in range(len(self.cameras)):
-            sel = np.flatnonzero(w[j] > 0)
-            if len(sel):
-                color[sel] += w[j, sel, None] * sample_image(self.images[j], uv[j, sel])
+        pix = np.flatnonzero(render.mask.ravel())
+        tri = render.tri.ravel()[pix]
+        bary = render.bary.reshape(-1, 3)[pix]
+        N, K = len(pix), len(self.cameras)
+        color = np.zeros((N, 3), dtype=np.float32)
+        textured = np.zeros(N, dtype=bool)
+        w_all = np.empty((N, K), dtype=np.float32) if return_weights else None
+        for s in range(0, N, _FRAGMENT_BLOCK):
+            e = min(s + _FRAGMENT_BLOCK, N)
+            w, u, v = self._fragment_block(tri[s:e], bary[s:e])
+            block = color[s:e]
+            for j in range(K):
+                sel = np.flatnonzero(w[:, j] > 0)
+                if len(sel):
+                    block[sel] += w[sel, j, None] * sample_image(self.images[j], np.stack([u[sel, j], v[sel, j]], 1))
+            textured[s:e] = w.sum(axis=1) > 0
+            if return_weights:
+                w_all[s:e] = w
         color[~textured] = np.asarray(fill, dtype=np.float32)
         flat = image.reshape(-1, 3)
         flat[pix] = color
@@ -400,7 +438,7 @@ class ProjectiveTexture:
         weight = None
         if return_weights:
             weight = np.zeros((H * W, len(self.cameras)), dtype=np.float32)
-            weight[pix] = w.T
+            weight[pix] = w_all
             weight = weight.reshape(H, W, -1)
         return TexturedRender(image=image, mask=render.mask.copy(), textured=tex_mask.reshape(H, W),
                               weight=weight, render=render)

@@ -213,3 +213,26 @@ def test_bad_shapes(ballcase):
         scene_flow(V, F, cams, [np.zeros((120, 160, 2))] * 3)
     with pytest.raises(ValueError, match="cam02"):
         scene_flow(V, F, cams, [np.zeros((120, 160, 2))] * 2 + [np.zeros((10, 10, 2))] * 2)
+
+
+def test_depth_aware_flow_sampling_at_occlusion_edges():
+    """Flow pixels next to a vertex that show another surface (an occluder moving differently)
+    are left out when the renderings of the current state are passed."""
+    a, Fa = ball(radius=0.3, subdivisions=4)
+    b, Fb = ball(radius=0.15, subdivisions=3)
+    V = np.vstack([a, b + [0.0, -0.6, 0.0]])
+    F = np.vstack([Fa, Fb + len(a)])
+    cams = four_cameras()
+    cams[0] = Camera.look_at("front", [0.2, -3, 0.1], [0, 0, 0], [0, 0, 1], 160, 120, 150.0)
+    d = np.zeros_like(V)
+    d[: len(a)] = [0.02, 0.0, 0.01]
+    d[len(a):] = [-0.03, 0.0, 0.0]  # the occluder moves the other way
+    flows = flow_images(cams, V, V + d, F)
+    renders = [MeshScene(V, F).render(c) for c in cams]
+    plain = scene_flow(V, F, cams, flows, gauss_newton=2)
+    aware = scene_flow(V, F, cams, flows, gauss_newton=2, renders=renders)
+    e_plain = np.linalg.norm(plain.displacement - d, axis=1)[plain.valid]
+    e_aware = np.linalg.norm(aware.displacement - d, axis=1)[aware.valid]
+    assert aware.valid.sum() > 0.9 * plain.valid.sum()
+    assert e_plain.max() > 5e-3  # mixing in the other surface's flow ...
+    assert e_aware.max() < 2e-3 and np.percentile(e_aware, 99) < 1e-3  # ... is gone
