@@ -152,7 +152,8 @@ def solve_scene_flow(vertices: np.ndarray, cameras: Sequence[Camera], flows2d: n
     o = np.where(use[..., None], o, 0.0)
     n_views = use.sum(axis=0)
 
-    J = np.stack([cam.jacobian(X0) for cam in cameras])  # (K, V, 2, 3)
+    with np.errstate(divide="ignore", invalid="ignore"):  # points behind a camera: dropped below
+        J = np.stack([cam.jacobian(X0) for cam in cameras])  # (K, V, 2, 3)
     J[~use] = 0.0
     A, b = _normal_equations(J, o, w)
     cond = _condition(A)
@@ -169,7 +170,8 @@ def solve_scene_flow(vertices: np.ndarray, cameras: Sequence[Camera], flows2d: n
             break
         X = X0[idx] + f[idx]
         u, z = project_all(cameras, X)
-        Jn = np.stack([cam.jacobian(X) for cam in cameras])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            Jn = np.stack([cam.jacobian(X) for cam in cameras])
         ok = use[:, idx] & np.isfinite(u).all(axis=2) & (z > 0)
         wn = np.where(ok, w[:, idx], 0.0)
         rn = np.where(ok[..., None], target[:, idx] - u, 0.0)
