@@ -216,11 +216,12 @@ class ProjectiveTexture:
     alpha: fall-off exponent of the blending weights;
     band_px: width in pixels of the band inside the silhouette boundary of the
     rendering at t that counts as invisible (0 disables);
-    depth_tol, rel_depth_tol, slope_px: shadow-map tolerance of the per-fragment
-    test, max(depth_tol, rel_depth_tol * z) + slope_px * (z / f) * tan(theta) metres
-    (the last term is the depth change over slope_px pixels of a surface seen at
-    angle theta, tan clamped at theta = 84 deg; the depth map is read at the
-    nearest pixel centre);
+    depth_tol, rel_depth_tol: shadow-map tolerance of the per-fragment test,
+    max(depth_tol, rel_depth_tol * z) metres; slope_px: the fallback tolerance
+    (used for a fragment only when no camera passes the first) adds
+    slope_px * (z / f) * tan(theta), the depth change over slope_px pixels of a
+    surface seen at angle theta (tan clamped at theta = 84 deg; the depth map is
+    read at the nearest pixel centre);
     ray_tol: occlusion tolerance (metres) of the per-vertex ray test;
     min_weight: normalised weights below it are dropped (and the rest renormalised),
     which saves sampling cameras that would contribute next to nothing.
@@ -230,7 +231,7 @@ class ProjectiveTexture:
     cosine of the angle between the normal and the direction to the camera;
     visible (K, V) bool; weights (K, V) float32 per-vertex Carranza weights (each
     column sums to 1 where n_views > 0); n_views (V,) int; depth_maps: K (H, W)
-    float32 depth at t, NaN off the model and in the band.
+    float32 depth at t, NaN off the model; band_masks: K (H, W) bool silhouette bands.
     """
 
     def __init__(self, vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera],
