@@ -33,6 +33,15 @@ properties:
         flow:
           description: Per-sequence overrides of the flow section.
           type: object
+        track:
+          description: Per-sequence overrides of the track section.
+          type: object
+        markers:
+          description: Per-sequence overrides of the markers section.
+          type: object
+        step_b:
+          description: Per-sequence overrides of the step_b section.
+          type: object
         evaluate:
           description: Per-sequence overrides of the evaluate section.
           type: object
@@ -365,3 +374,206 @@ properties:
           iterations: {description: Most iterations per level., type: integer, minimum: 1, default: 30}
           post_processing: {description: Fast global smoother on the interpolated flow., type: boolean, default: true}
           variational_refinement: {description: Variational refinement after interpolation., type: boolean, default: false}
+  track:
+    description: >
+      The tracking loop shared by RAWFL, Step A and Step B (paper Fig. 3;
+      meshtrack.tracking): per frame pair, texture the model at t, render it,
+      flow to frame t+1, scene flow, filter (not RAWFL), deform, until the
+      silhouette overlap error is small enough.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      variants:
+        description: >
+          Which tracking variants rule all builds for every method in
+          report.methods (table1 asks for what its table needs by itself).
+        type: array
+        items: {enum: [rawfl, step_a, step_b]}
+        default: [step_b]
+      tr_ov:
+        description: >
+          TR_OV: stop iterating a frame pair when the relative silhouette overlap
+          error E_ov = sum_k |S_model xor S_video| / sum_k |S_video| is below this.
+        type: number
+        minimum: 0
+        default: 0.02
+      max_iterations:
+        description: Most deformation iterations per frame pair.
+        type: integer
+        minimum: 1
+        default: 6
+      min_improvement:
+        description: >
+          Stop iterating when an iteration lowers E_ov by less than this fraction
+          of its value (the loop "stops improving").
+        type: number
+        minimum: 0
+        default: 0.01
+      keep_best:
+        description: Keep the iterate with the lowest E_ov (else the last one).
+        type: boolean
+        default: true
+      cached_flow_first_iteration:
+        description: >
+          In the first iteration of a pair the model is still at its pose of t,
+          so its rendering shows what frame t shows: use the flow stage's cached
+          frame-to-frame flow there instead of computing the flow of the rendering.
+        type: boolean
+        default: true
+      flow_mask_dilation_px:
+        description: >
+          Flow is computed around the union of the rendered and the video
+          silhouette, grown by this many pixels (saves time; no effect inside).
+        type: integer
+        minimum: 0
+        default: 24
+      texture:
+        description: Projective texturing (Carranza et al.; METHODS.md 1a).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          alpha:
+            description: Fall-off exponent of the blending weights (larger favours the best camera).
+            type: number
+            minimum: 0
+            default: 4.0
+          band_px:
+            description: Width of the band inside the rendered silhouette's rim treated as unseen.
+            type: number
+            minimum: 0
+            default: 2.0
+      sceneflow:
+        description: Scene flow from the 2D flows (Vedula et al.; METHODS.md 2).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          weights:
+            description: >
+              Per-camera weights of the least squares: cosine of the viewing angle,
+              or the texture's blending weights.
+            enum: [cosine, texture]
+            default: cosine
+          gauss_newton:
+            description: Gauss-Newton steps against the finite displacement (0 = linear).
+            type: integer
+            minimum: 0
+            default: 2
+          min_condition:
+            description: Vertices whose stacked Jacobian has sigma_min/sigma_max below this are invalid.
+            type: number
+            minimum: 0
+            default: 0.01
+          min_views:
+            description: Cameras a vertex must be seen by to get a scene flow.
+            type: integer
+            minimum: 2
+            default: 2
+      filter:
+        description: Step A 5 / B V filtering (not RAWFL).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          sigma:
+            description: Standard deviation of the Gaussian low-pass over the mesh, metres.
+            type: number
+            exclusiveMinimum: 0
+            default: 0.03
+          method:
+            description: >
+              Geodesic neighbourhoods: dijkstra (exact kernel on the mesh graph)
+              or diffusion (cheaper for large sigma).
+            enum: [dijkstra, diffusion]
+            default: dijkstra
+          tolerance_px:
+            description: Silhouettes are dilated by this many pixels for the validity test.
+            type: number
+            minimum: 0
+            default: 1.0
+  markers:
+    description: >
+      Automatic marker selection (paper 3.3): a curvature-based segmentation of the
+      aligned scan into patches of similar size, one candidate per patch, kept when
+      tsc (eq. 1) and mov (eq. 2) on the Step A motion are below their thresholds.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      candidates:
+        description: L, the number of patches and so of candidates.
+        type: integer
+        minimum: 4
+        default: 150
+      lam:
+        description: Weight of curvature in the segmentation's edge costs (0 = plain geodesic Voronoi).
+        type: number
+        minimum: 0
+        default: 3.0
+      iterations:
+        description: Most Lloyd iterations of the segmentation.
+        type: integer
+        minimum: 1
+        default: 50
+      balance_tol:
+        description: Target imbalance of the patch sizes (max deviation from the mean, fraction).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+      seed:
+        description: Seed of the segmentation's first farthest-point seed.
+        type: integer
+        default: 0
+      tr_tsc:
+        description: >
+          TR_TSC: a candidate is rejected when it projects outside the silhouettes
+          in this fraction of (frame, camera) pairs or more.
+        type: number
+        minimum: 0
+        default: 0.05
+      tr_mov:
+        description: >
+          TR_MOV, metres: a candidate is rejected when its displacement departs from
+          the mean displacement of all vertices by this much or more on average.
+        type: number
+        minimum: 0
+        default: 0.5
+      min_markers:
+        description: Fewest markers Step B may run with (fewer is an error saying why).
+        type: integer
+        minimum: 1
+        default: 20
+  step_b:
+    description: The Laplacian deformation of Step B (paper 3.4; meshtrack.deform).
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      marker_weight:
+        description: >
+          A_ii, the weight of the markers' positional constraints against the
+          preservation of the differential coordinates (dimensionless with the
+          normalised Laplacian).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      laplacian:
+        description: normalized (I - D^-1 W, cotangent; delta in metres) or meyer (-M^-1 C).
+        enum: [normalized, meyer]
+        default: normalized
+      min_neighbours:
+        description: Neighbour offsets per marker for its rotation (MST neighbours, augmented).
+        type: integer
+        minimum: 2
+        default: 3
+      remove_global_rotation:
+        description: Factor out the global rotation of all markers before blending local rotations.
+        type: boolean
+        default: true
+      harmonic_drop_tol:
+        description: Harmonic weights below this are dropped (sparse basis; 0 = exact dense basis).
+        type: number
+        minimum: 0
+        default: 0.0001

@@ -223,11 +223,12 @@ class MeshGaussian:
             x = self.matrix @ x
         return x
 
-    def smooth(self, field: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    def smooth(self, field: np.ndarray, valid: np.ndarray | None = None, return_support: bool = False):
         """Normalised convolution of ``field`` (V, ...) over the ``valid`` (V,) bool entries.
 
         Returns the smoothed field (same shape, float64); entries whose
-        neighbourhood holds no valid vector are 0.
+        neighbourhood holds no valid vector are 0. With ``return_support`` also
+        the (V,) kernel mass of valid neighbours (0: no support).
         """
         f = np.asarray(field, dtype=np.float64)
         shape = f.shape
@@ -235,7 +236,10 @@ class MeshGaussian:
         m = np.ones(len(f)) if valid is None else np.asarray(valid, dtype=np.float64)
         both = self._apply(np.hstack([f * m[:, None], m[:, None]]))
         den = both[:, -1:]
-        out = np.divide(both[:, :-1], den, out=np.zeros_like(f), where=den > 1e-12 * den.max(initial=0))
+        has = den[:, 0] > 1e-12 * den.max(initial=0)
+        out = np.divide(both[:, :-1], den, out=np.zeros_like(f), where=has[:, None])
+        if return_support:
+            return out.reshape(shape), np.where(has, den[:, 0], 0.0)
         return out.reshape(shape)
 
 
@@ -247,27 +251,46 @@ class FilteredFlow:
     displacement (V, 3) float64: smoothed displacements, 0 where invalid
     valid (V,) bool: valid scene flow whose displaced vertex is inside every silhouette
     inside (V,) bool: the silhouette test alone
+    moved (V,) bool: vertices with a non-zero displacement: valid ones and the
+          unmeasured ones filled from their neighbourhood
     """
 
     displacement: np.ndarray
     valid: np.ndarray
     inside: np.ndarray
+    moved: np.ndarray | None = None
 
 
 def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray | None,
                          cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
-                         smoother: MeshGaussian | None, tolerance_px: float = 0.0) -> FilteredFlow:
+                         smoother: MeshGaussian | None, tolerance_px: float = 0.0,
+                         fill_unmeasured: bool = True) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
 
-    displacement (V, 3): the scene flow; valid (V,) bool: its validity (None: all);
-    silhouettes: K (H, W) bool silhouettes at t+1; smoother: the mesh Gaussian
-    (None: no low-pass); tolerance_px: silhouette dilation in pixels.
+    displacement (V, 3): the scene flow; valid (V,) bool: where it could be measured
+    (seen by >= 2 cameras, well conditioned; None: all); silhouettes: K (H, W) bool
+    silhouettes at t+1; smoother: the mesh Gaussian (None: no low-pass);
+    tolerance_px: silhouette dilation in pixels.
+
+    A measured displacement whose displaced vertex leaves a silhouette is invalid
+    and set to zero (the paper). The low-pass runs "over the entire flow field":
+    with ``fill_unmeasured`` a vertex without a measurement (hidden from all but
+    one camera) takes the smoothed displacement of its valid neighbourhood, so
+    an occluded patch moves with the surface around it instead of tearing off;
+    it stays still where no valid vector lies within the kernel's reach.
     """
     X = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(displacement, dtype=np.float64)
-    ok = np.ones(len(X), dtype=bool) if valid is None else np.asarray(valid, dtype=bool).copy()
+    measured = np.ones(len(X), dtype=bool) if valid is None else np.asarray(valid, dtype=bool).copy()
     inside = inside_silhouettes(X + f, cameras, silhouettes, tolerance_px)
-    ok &= inside
-    out = smoother.smooth(f, ok) if smoother is not None else f.copy()
-    out[~ok] = 0.0
-    return FilteredFlow(displacement=out, valid=ok, inside=inside)
+    ok = measured & inside
+    if smoother is not None:
+        out, support = smoother.smooth(f, ok, return_support=True)
+    else:
+        out, support = f.copy(), ok.astype(float)
+    keep = ok | (fill_unmeasured & ~measured & (support > 0))
+    if fill_unmeasured and smoother is not None:
+        # an unmeasured vertex is filled only if its smoothed position stays consistent
+        keep &= ok | inside_silhouettes(X + out, cameras, silhouettes, tolerance_px)
+    out[~keep] = 0.0
+    return FilteredFlow(displacement=out, valid=ok, inside=inside, moved=keep)

@@ -1,0 +1,168 @@
+"""Stage-level glue: what the track and markers rules run, free of Snakemake.
+
+The workflow scripts call these with paths and the config sections; the
+functions read the inputs, run the library and return arrays to write.
+"""
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .dataset import Dataset, read_mask
+from .errors import DatasetError, MeshtrackError
+from .exr import read_flow
+from .mesh import read_mesh
+from .runtime import Progress
+from .tracking import (DatasetFrames, FlowProvider, OracleFlow, RawFlow, StepA, StepB, Tracker,
+                       TrackParams, TrackResult)
+
+log = logging.getLogger("meshtrack.pipeline")
+
+
+def silhouette_reader(folder: str | Path) -> Callable[[str, int], np.ndarray]:
+    """(camera, t) -> (H, W) bool from ``folder/<camera>/<frame>.png`` (the silhouettes stage)."""
+    folder = Path(folder)
+    return lambda cam, t: read_mask(folder / cam / f"{t:06d}.png")
+
+
+def flow_reader(folder: str | Path) -> Callable[[str, int], np.ndarray]:
+    """(camera, t) -> (H, W, 2) cached flow t -> t+1 from ``folder/<camera>/<frame>.exr``."""
+    folder = Path(folder)
+    return lambda cam, t: read_flow(folder / cam / f"{t:06d}.exr")
+
+
+def load_aligned(path: str | Path, n_vertices: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    V, F = read_mesh(path)
+    if n_vertices is not None and len(V) != n_vertices:
+        raise DatasetError(path, f"has {len(V)} vertices but the scan has {n_vertices}: the aligned "
+                                 "scan must keep the scan's vertices and their order")
+    return V, F
+
+
+def silhouette_inside(ds: Dataset, silhouette: Callable[[str, int], np.ndarray]):
+    """``inside(k, t, points) -> bool`` for the marker selection (meshtrack.markers)."""
+    names = ds.camera_names
+    cams = [ds.cameras[c] for c in names]
+    cache: dict = {}
+
+    def inside(k, t, points):
+        key = (k, t)
+        if key not in cache:
+            cache.clear()  # called frame-major, camera-minor: one mask at a time suffices
+            cache[key] = silhouette(names[k], t)
+        mask = cache[key]
+        uv, z = cams[k].project(points)
+        ok = (z > 0) & cams[k].in_image(uv)
+        out = np.zeros(len(points), dtype=bool)
+        ij = np.floor(uv[ok]).astype(np.int64)
+        ij[:, 0] = np.clip(ij[:, 0], 0, mask.shape[1] - 1)
+        ij[:, 1] = np.clip(ij[:, 1], 0, mask.shape[0] - 1)
+        out[ok] = mask[ij[:, 1], ij[:, 0]]
+        return out
+
+    return inside
+
+
+def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params: dict) -> dict:
+    """Segmentation of the aligned scan, candidates, eqs. 1 and 2, verdicts (paper 3.3).
+
+    Returns a JSON-ready dict (markers.json) and the (V,) int segmentation labels.
+    """
+    from .markers import select_markers
+    from .segmentation import segment
+
+    ds = Dataset(dataset_dir, check_frames=False)
+    V, F = load_aligned(aligned_ply)
+    with np.load(step_a_motion) as z:
+        motion = z["vertices"]
+    if motion.shape[1] != len(V):
+        raise DatasetError(step_a_motion, f"has {motion.shape[1]} vertices, the aligned scan {len(V)}")
+    seg = segment(V, F, n_patches=int(params["candidates"]), lam=float(params["lam"]),
+                  iterations=int(params["iterations"]), balance_tol=float(params["balance_tol"]),
+                  seed=int(params["seed"]))
+    log.info("segmentation: %d patches, sizes %d..%d (imbalance %.1f %%), %d Lloyd iterations",
+             len(seg.candidates), seg.sizes.min(), seg.sizes.max(), 100 * seg.imbalance, seg.iterations)
+    inside = silhouette_inside(ds, silhouette_reader(silhouettes_dir))
+    sel = select_markers(motion, seg.candidates, inside, len(ds.camera_names), tr_tsc=float(params["tr_tsc"]),
+                         tr_mov=float(params["tr_mov"]), min_markers=int(params["min_markers"]))
+    log.info("markers: %d of %d candidates (tsc median %.3f, mov median %.3f m)", len(sel.markers),
+             len(sel.candidates), float(np.median(sel.tsc)), float(np.median(sel.mov)))
+    doc = {
+        "markers": sel.markers.tolist(),
+        "n_markers": int(len(sel.markers)),
+        "n_candidates": int(len(sel.candidates)),
+        "thresholds": sel.thresholds,
+        "rejected": {"tsc": int(np.sum([v == "rejected: tsc" for v in sel.verdict])),
+                     "mov": int(np.sum([v == "rejected: mov" for v in sel.verdict])),
+                     "both": int(np.sum([v == "rejected: tsc+mov" for v in sel.verdict]))},
+        "segmentation": {"patches": int(len(seg.candidates)), "imbalance": float(seg.imbalance),
+                         "sizes_min": int(seg.sizes.min()), "sizes_max": int(seg.sizes.max()),
+                         "iterations": int(seg.iterations)},
+        "candidates": sel.as_records(),
+    }
+    return {"json": doc, "labels": seg.labels.astype(np.int32)}
+
+
+def read_markers(path: str | Path) -> np.ndarray:
+    try:
+        doc = json.loads(Path(path).read_text())
+        return np.asarray(doc["markers"], dtype=np.int64)
+    except (OSError, KeyError, ValueError) as exc:
+        raise DatasetError(path, f"not a markers.json of the markers stage ({exc})") from exc
+
+
+def build_deformer(V, F, markers, params: dict):
+    from .deform import LaplacianDeformer
+
+    return LaplacianDeformer(V, F, markers, weights=float(params["marker_weight"]),
+                             laplacian=params["laplacian"], min_neighbours=int(params["min_neighbours"]),
+                             remove_global_rotation=bool(params["remove_global_rotation"]),
+                             harmonic_drop_tol=float(params["harmonic_drop_tol"]))
+
+
+def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_params: dict | None,
+              variant: str, track: dict, flows_dir=None, markers_json=None, step_b: dict | None = None,
+              oracle: bool = False, frames: int | None = None) -> TrackResult:
+    """Track a sequence with one flow method and one deformation variant."""
+    ds = Dataset(dataset_dir, check_frames=False)
+    Vs, _ = ds.scan
+    V, F = load_aligned(aligned_ply, len(Vs))
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    p = TrackParams.from_config(track)
+    if flows_dir is None:
+        p.cached_flow_first_iteration = False
+    source = DatasetFrames(ds, silhouette_reader(silhouettes_dir), flow_reader(flows_dir) if flows_dir else None)
+    if oracle:
+        if not ds.has_ground_truth:
+            raise MeshtrackError("the oracle flow needs ground truth (synthetic data)")
+        flow = OracleFlow(np.asarray(ds.gt_vertices), F, cams)
+        p.cached_flow_first_iteration = False
+    else:
+        flow = FlowProvider(method, flow_params)
+    if variant == "rawfl":
+        deformation = RawFlow()
+    elif variant == "step_a":
+        deformation = StepA()
+    elif variant == "step_b":
+        if markers_json is None or step_b is None:
+            raise MeshtrackError("step_b needs the markers and the step_b parameters")
+        markers = read_markers(markers_json)
+        deformation = StepB(build_deformer(V, F, markers, step_b))
+        log.info("step_b: %d markers, Laplacian system factorised once", len(markers))
+    else:
+        raise MeshtrackError(f"unknown tracking variant {variant!r}")
+    n = ds.num_frames if frames is None else min(int(frames), ds.num_frames)
+    tracker = Tracker(cams, F, source, flow, p, rest_vertices=V)
+    prog = Progress(log, n - 1, "frame pair")
+
+    def report(t, res):
+        prog.step(f"frame {t}: {res.iterations} iterations, E_ov {res.overlap_start:.4f} -> "
+                  f"{res.overlap_error:.4f}, {res.seconds:.1f} s")
+
+    result = tracker.run(V, deformation, n, progress=report)
+    log.info("time per part (s): %s", ", ".join(f"{k} {v:.1f}" for k, v in result.timing.items()))
+    return result

@@ -1,0 +1,408 @@
+"""The tracking loop of the paper's Fig. 3, shared by RAWFL, Step A and Step B.
+
+For every pair of frames t, t+1 (paper Section 3.2 steps 1-8, Section 3.4 I-XI):
+
+1/I.   projectively texture the model at t from the images I_t (texture
+       coordinates, visibility and blending weights fixed for this pair);
+2/II.  render the textured, currently deformed model into every camera (T_k),
+       composited over the camera's clean plate so its background matches I_{t+1};
+3/III. optical flow T_k -> I_{t+1}^k (the first iteration, where the model is
+       still at its pose of t, may take the cached frame-to-frame flow I_t -> I_{t+1});
+4/IV.  scene flow of every vertex visible in >= 2 cameras;
+5/V.   filter it (silhouette consistency at t+1, geodesic Gaussian, invalid -> 0);
+       RAWFL skips this and moves along the unfiltered flow;
+6/VI-IX. deform: Step A moves every vertex by its filtered displacement; Step B
+       moves the markers' targets by theirs and reconstructs the mesh with the
+       Laplacian scheme (meshtrack.deform.LaplacianDeformer);
+7/X.   repeat from 2 until the silhouette overlap error E_ov(t+1) is below
+       ``tr_ov``, stops improving by ``min_improvement`` (relative), or after
+       ``max_iterations``; the iterate with the lowest E_ov is kept;
+8/XI.  d(t+1) = d(t) + d_ACCUM, i.e. the kept iterate is the model at t+1.
+
+Everything is vectorised over vertices and pixels; the per-iteration cost is
+the flows plus about a second at the paper's scale (bench/bench_track.py).
+
+    tracker = Tracker(cameras, faces, frames, flow=FlowProvider("dis"), params=TrackParams())
+    result = tracker.run(aligned_scan_vertices, deformation=StepA())
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+
+from .cameras import Camera
+from .errors import MeshtrackError
+from .filter import MeshGaussian, filter_displacements
+from .flow import compute_flow
+from .metrics import overlap_error
+from .render import MeshScene, Render
+from .sceneflow import scene_flow
+from .texture import ProjectiveTexture
+
+log = logging.getLogger("meshtrack.tracking")
+
+VARIANTS = ("rawfl", "step_a", "step_b")
+
+
+# ------------------------------------------------------------------ parameters
+@dataclass
+class TrackParams:
+    """The tracking loop's parameters (config section ``track``; see schema.yaml)."""
+
+    tr_ov: float = 0.02
+    max_iterations: int = 6
+    min_improvement: float = 0.01
+    keep_best: bool = True
+    cached_flow_first_iteration: bool = True
+    texture_alpha: float = 4.0
+    texture_band_px: float = 2.0
+    flow_mask_dilation_px: int = 24
+    sceneflow_weights: str = "cosine"
+    gauss_newton: int = 2
+    min_condition: float = 0.01
+    min_views: int = 2
+    filter_sigma: float = 0.03
+    filter_method: str = "dijkstra"
+    filter_tolerance_px: float = 1.0
+    nthreads: int = 0
+
+    @classmethod
+    def from_config(cls, section: dict) -> "TrackParams":
+        flat = {}
+        for key, value in section.items():
+            if isinstance(value, dict):
+                for k2, v2 in value.items():
+                    flat[f"{key}_{k2}"] = v2
+            else:
+                flat[key] = value
+        known = {f for f in cls.__dataclass_fields__}
+        return cls(**{k: v for k, v in flat.items() if k in known})
+
+
+# ------------------------------------------------------------------ inputs
+class FrameSource(Protocol):
+    """What the loop reads per frame (K cameras, in the order of ``cameras``)."""
+
+    def images(self, t: int) -> list[np.ndarray]: ...          # K (H, W, 3) uint8 RGB
+    def silhouettes(self, t: int) -> list[np.ndarray]: ...     # K (H, W) bool
+    def backgrounds(self) -> list[np.ndarray | tuple]: ...     # K plates (H, W, 3) or colours
+    def cached_flows(self, t: int) -> list[np.ndarray] | None: ...  # K (H, W, 2): I_t -> I_{t+1}
+
+
+FlowFn = Callable[[int, int, np.ndarray, np.ndarray, np.ndarray, "IterationState"], np.ndarray]
+
+
+@dataclass
+class FlowProvider:
+    """Optical flow of a registered method (meshtrack.flow) between T_k and I_{t+1}^k."""
+
+    method: str
+    params: dict | None = None
+
+    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+        return compute_flow(self.method, rendered, next_image, self.params, mask=mask)
+
+
+@dataclass
+class OracleFlow:
+    """Exact flow from the ground truth, for validating the geometry chain apart
+    from flow quality: every rendered fragment of the current model (triangle,
+    barycentrics) is carried to where that surface point is at t+1 in the ground
+    truth ``truth`` (F, V, 3), projected into camera k."""
+
+    truth: np.ndarray
+    faces: np.ndarray
+    cameras: Sequence[Camera]
+
+    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+        r = state.renders[k]
+        cam = self.cameras[k]
+        flow = np.full(r.tri.shape + (2,), np.nan, dtype=np.float32)
+        m = r.mask
+        pts = np.einsum("nk,nkd->nd", r.bary[m], np.asarray(self.truth[t + 1], dtype=np.float64)[self.faces[r.tri[m]]])
+        uv, _ = cam.project(pts)
+        jj, ii = np.nonzero(m)
+        flow[m] = (uv - np.stack([ii + 0.5, jj + 0.5], axis=1)).astype(np.float32)
+        return flow
+
+
+# ------------------------------------------------------------------ deformations
+class Deformation(Protocol):
+    """How a displacement field moves the model (Step A: directly; Step B: Laplacian)."""
+
+    filtered: bool
+
+    def start(self, t: int, vertices: np.ndarray) -> None: ...
+    def apply(self, vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray) -> np.ndarray: ...
+
+
+class RawFlow:
+    """RAWFL: move every vertex along its unfiltered scene flow (0 where unsolvable)."""
+
+    filtered = False
+
+    def start(self, t, vertices):
+        pass
+
+    def apply(self, vertices, displacement, valid):
+        return vertices + np.where(valid[:, None], displacement, 0.0)
+
+
+class StepA(RawFlow):
+    """Step A: move every vertex along its filtered scene flow (paper step 6)."""
+
+    filtered = True
+
+
+class StepB:
+    """Step B: the markers' targets move by their filtered flow; the Laplacian
+    scheme reconstructs the whole mesh from them (paper steps VI-IX).
+
+    ``deformer`` is a meshtrack.deform.LaplacianDeformer built on the rest mesh
+    with the marker indices ``deformer.markers``.
+    """
+
+    filtered = True
+
+    def __init__(self, deformer):
+        self.deformer = deformer
+        self.markers = np.asarray(deformer.markers)
+
+    def start(self, t, vertices):
+        pass
+
+    def apply(self, vertices, displacement, valid):
+        # b_i = p_i + d(t, m_i) + d_ACCUM(m_i): the markers' current positions plus
+        # this iteration's filtered displacement (IX resets d_ACCUM to p_REC - p - d(t)).
+        targets = vertices[self.markers] + displacement[self.markers]
+        return self.deformer.deform(targets).vertices
+
+
+# ------------------------------------------------------------------ the loop
+@dataclass
+class IterationState:
+    """What one iteration sees: the current model and its renders."""
+
+    t: int
+    iteration: int
+    vertices: np.ndarray
+    renders: list[Render]
+
+
+@dataclass
+class PairResult:
+    vertices: np.ndarray
+    overlap_error: float
+    overlap_start: float
+    iterations: int
+    seconds: float
+    history: list[float] = field(default_factory=list)
+
+
+@dataclass
+class TrackResult:
+    """vertices (F, V, 3) float32; overlap_error (F,) E_ov of each frame's model
+    against that frame's silhouettes; iterations (F,) int (0 at frame 0);
+    seconds (F,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
+
+    vertices: np.ndarray
+    overlap_error: np.ndarray
+    iterations: np.ndarray
+    seconds: np.ndarray
+    timing: dict
+
+    def to_npz_dict(self, faces: np.ndarray) -> dict:
+        out = {"vertices": self.vertices.astype(np.float32), "faces": np.asarray(faces, dtype=np.int32),
+               "overlap_error": self.overlap_error.astype(np.float64),
+               "iterations": self.iterations.astype(np.int32), "seconds": self.seconds.astype(np.float64)}
+        for k, v in self.timing.items():
+            out[f"time_{k}"] = np.float64(v)
+        return out
+
+
+class Tracker:
+    """The loop of the paper's Fig. 3 over a sequence (module docstring).
+
+    cameras: K Camera; faces (T, 3); frames: a FrameSource; flow: a FlowFn
+    (FlowProvider of a registered method, or OracleFlow); params: TrackParams;
+    rest_vertices (V, 3): the rest mesh (aligned scan) on which the filter's
+    geodesic kernel is built once.
+    """
+
+    def __init__(self, cameras: Sequence[Camera], faces: np.ndarray, frames: FrameSource, flow: FlowFn,
+                 params: TrackParams, rest_vertices: np.ndarray):
+        self.cameras = list(cameras)
+        self.faces = np.asarray(faces, dtype=np.int32)
+        self.frames = frames
+        self.flow = flow
+        self.p = params
+        self.timing = {k: 0.0 for k in ("render", "texture", "flow", "sceneflow", "filter", "deform", "io")}
+        self._gauss = None
+        self._rest = np.asarray(rest_vertices, dtype=np.float64)
+
+    @property
+    def gauss(self) -> MeshGaussian:
+        if self._gauss is None:
+            self._gauss = MeshGaussian(self._rest, self.faces, sigma=self.p.filter_sigma, method=self.p.filter_method)
+        return self._gauss
+
+    def _tick(self, part: str, t0: float) -> float:
+        t1 = time.perf_counter()
+        self.timing[part] += t1 - t0
+        return t1
+
+    def render(self, vertices: np.ndarray) -> list[Render]:
+        scene = MeshScene(vertices, self.faces, self.p.nthreads)
+        return [scene.render(c) for c in self.cameras]
+
+    def _flow_mask(self, rendered_mask: np.ndarray, sil_next: np.ndarray) -> np.ndarray:
+        import cv2
+
+        m = (rendered_mask | sil_next).astype(np.uint8)
+        d = int(self.p.flow_mask_dilation_px)
+        if d > 0:
+            m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
+        return m > 0
+
+    def track_pair(self, t: int, X_t: np.ndarray, deformation: Deformation,
+                   renders_t: list[Render] | None = None) -> tuple[PairResult, list[Render]]:
+        """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
+        renders of the kept model (they are the renders at t+1 of the next pair)."""
+        p = self.p
+        start = time.perf_counter()
+        t0 = start
+        images_t = self.frames.images(t)
+        images_n = self.frames.images(t + 1)
+        sil_n = self.frames.silhouettes(t + 1)
+        plates = self.frames.backgrounds()
+        cached = self.frames.cached_flows(t) if p.cached_flow_first_iteration else None
+        t0 = self._tick("io", t0)
+        if renders_t is None:
+            renders_t = self.render(X_t)
+            t0 = self._tick("render", t0)
+        tex = ProjectiveTexture(X_t, self.faces, self.cameras, images_t, renders=renders_t,
+                                alpha=p.texture_alpha, band_px=p.texture_band_px, nthreads=p.nthreads)
+        t0 = self._tick("texture", t0)
+        deformation.start(t, X_t)
+        Y, renders = X_t, renders_t
+        e_start = overlap_error([r.mask for r in renders], sil_n)
+        best = (e_start, Y, renders, 0)
+        history = [e_start]
+        e_prev = e_start
+        it = 0
+        for it in range(1, p.max_iterations + 1):
+            state = IterationState(t=t, iteration=it, vertices=Y, renders=renders)
+            if it == 1 and cached is not None:
+                flows = cached
+            else:
+                flows = []
+                for k, cam in enumerate(self.cameras):
+                    t0 = time.perf_counter()
+                    T = tex.render(k, renders[k], background=plates[k])
+                    t0 = self._tick("texture", t0)
+                    mask = self._flow_mask(T.mask, sil_n[k])
+                    flows.append(self.flow(k, t, T.image, images_n[k], mask, state))
+                    self._tick("flow", t0)
+            t0 = time.perf_counter()
+            weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
+            sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
+                            min_condition=p.min_condition, gauss_newton=p.gauss_newton,
+                            renders=renders, nthreads=p.nthreads)
+            t0 = self._tick("sceneflow", t0)
+            if deformation.filtered:
+                fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
+                                          tolerance_px=p.filter_tolerance_px)
+                disp, valid = fr.displacement, fr.moved
+            else:
+                disp, valid = sf.displacement, sf.valid
+            t0 = self._tick("filter", t0)
+            Y_new = deformation.apply(Y, disp, valid)
+            t0 = self._tick("deform", t0)
+            renders_new = self.render(Y_new)
+            t0 = self._tick("render", t0)
+            e = overlap_error([r.mask for r in renders_new], sil_n)
+            history.append(e)
+            if e < best[0] or not p.keep_best:
+                best = (e, Y_new, renders_new, it)
+            Y, renders = Y_new, renders_new
+            if e < p.tr_ov:
+                break
+            if e_prev - e < p.min_improvement * e_prev:
+                break
+            e_prev = e
+        e_best, Y_best, renders_best, _ = best
+        res = PairResult(vertices=Y_best, overlap_error=e_best, overlap_start=e_start, iterations=it,
+                         seconds=time.perf_counter() - start, history=history)
+        return res, renders_best
+
+    def run(self, X0: np.ndarray, deformation: Deformation, n_frames: int,
+            progress: Callable[[int, PairResult], None] | None = None) -> TrackResult:
+        """Track frames 0..n_frames-1 from the model X0 (V, 3) at frame 0."""
+        X0 = np.asarray(X0, dtype=np.float64)
+        F, V = int(n_frames), len(X0)
+        out = np.empty((F, V, 3), dtype=np.float32)
+        out[0] = X0
+        e_ov = np.zeros(F)
+        iters = np.zeros(F, dtype=np.int32)
+        secs = np.zeros(F)
+        renders = self.render(X0)
+        e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
+        X = X0
+        for t in range(F - 1):
+            res, renders = self.track_pair(t, X, deformation, renders)
+            X = res.vertices
+            if not np.isfinite(X).all():
+                raise MeshtrackError(f"tracking diverged at frame {t + 1}: non-finite vertex positions")
+            out[t + 1] = X
+            e_ov[t + 1], iters[t + 1], secs[t + 1] = res.overlap_error, res.iterations, res.seconds
+            if progress is not None:
+                progress(t + 1, res)
+        return TrackResult(vertices=out, overlap_error=e_ov, iterations=iters, seconds=secs, timing=dict(self.timing))
+
+
+# ------------------------------------------------------------------ reading frames
+class DatasetFrames:
+    """A FrameSource over a Dataset, silhouette masks and (optionally) cached flows.
+
+    silhouette(camera, t) -> (H, W) bool and flow(camera, t) -> (H, W, 2) are
+    callables (e.g. reading results/<seq>/silhouettes and results/<seq>/flow);
+    the last two frames read are kept, since every frame is the next frame of
+    one pair and the current frame of the following one.
+    """
+
+    def __init__(self, dataset, silhouette: Callable[[str, int], np.ndarray],
+                 flow: Callable[[str, int], np.ndarray] | None = None, cameras: Sequence[str] | None = None):
+        self.ds = dataset
+        self.names = list(cameras or dataset.camera_names)
+        self._sil = silhouette
+        self._flow = flow
+        self._cache: dict = {}
+        self._plates = None
+
+    def _cached(self, key, make):
+        if key not in self._cache:
+            if len(self._cache) >= 4:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def images(self, t):
+        return self._cached(("img", t), lambda: [self.ds.frame(c, t) for c in self.names])
+
+    def silhouettes(self, t):
+        return self._cached(("sil", t), lambda: [self._sil(c, t) for c in self.names])
+
+    def backgrounds(self):
+        if self._plates is None:
+            plates = [self.ds.background(c) for c in self.names]
+            self._plates = [p if p is not None else (0.0, 0.0, 0.0) for p in plates]
+        return self._plates
+
+    def cached_flows(self, t):
+        if self._flow is None:
+            return None
+        return [self._flow(c, t) for c in self.names]

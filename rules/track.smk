@@ -1,0 +1,113 @@
+# Tracking (paper Sections 3.2-3.4): RAWFL and Step A, the marker selection, Step B.
+#
+#   results/<seq>/<method>/<variant>/motion.npz      variant rawfl | step_a | step_b
+#   results/<seq>/<method>/markers/markers.json      (+ segmentation.npz)
+#   results/<seq>/<method>/step_b/meshes/            one PLY per frame
+#
+# <method> is a flow method of meshtrack.flow; the cached frame-to-frame flows of
+# the flow stage serve the first iteration of every frame pair.
+from meshtrack.flow import METHODS as _TRACK_FLOW_METHODS
+
+
+def track_flow_inputs(w):
+    """The cached flows of the method (first iteration), if the config uses them."""
+    if stage_params(w.seq, "track")["cached_flow_first_iteration"] and WF.num_frames(w.seq) > 1:
+        return flow_files(w.seq, w.method)
+    return []
+
+
+def track_inputs(w):
+    return {
+        "dataset": dataset_marker(w.seq),
+        "aligned": f"results/{w.seq}/align/scan_aligned.ply",
+        "silhouettes": silhouette_paths(w.seq),
+        "flows": track_flow_inputs(w),
+    }
+
+
+def motion_path(seq, method, variant):
+    return f"results/{seq}/{method}/{variant}/motion.npz"
+
+
+rule track:
+    """RAWFL or Step A over the whole sequence with one flow method."""
+    input:
+        unpack(track_inputs),
+    output:
+        "results/{seq}/{method}/{variant}/motion.npz",
+    wildcard_constraints:
+        method="|".join(_TRACK_FLOW_METHODS),
+        variant="rawfl|step_a",
+    params:
+        dataset=lambda w: dataset_dir(w.seq),
+        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
+        flows=lambda w: f"results/{w.seq}/flow/{w.method}" if track_flow_inputs(w) else None,
+        flow=lambda w: stage_params(w.seq, "flow")[w.method],
+        track=lambda w: stage_params(w.seq, "track"),
+    log:
+        "logs/{seq}/{method}/{variant}/track.log",
+    benchmark:
+        "benchmarks/{seq}/{method}/{variant}/track.tsv"
+    threads: res("track", "threads", 2)
+    resources:
+        mem_mb=res("track", "mem_mb", 6000),
+        runtime=res("track", "runtime", 600),
+    script:
+        "../workflow_scripts/track.py"
+
+
+rule markers:
+    """Curvature-based candidates on the aligned scan, eqs. 1 and 2 on Step A's motion."""
+    input:
+        dataset=lambda w: dataset_marker(w.seq),
+        aligned="results/{seq}/align/scan_aligned.ply",
+        motion="results/{seq}/{method}/step_a/motion.npz",
+        silhouettes=lambda w: silhouette_paths(w.seq),
+    output:
+        markers="results/{seq}/{method}/markers/markers.json",
+        segmentation="results/{seq}/{method}/markers/segmentation.npz",
+    wildcard_constraints:
+        method="|".join(_TRACK_FLOW_METHODS),
+    params:
+        dataset=lambda w: dataset_dir(w.seq),
+        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
+        markers=lambda w: stage_params(w.seq, "markers"),
+    log:
+        "logs/{seq}/{method}/markers.log",
+    benchmark:
+        "benchmarks/{seq}/{method}/markers.tsv"
+    threads: res("markers", "threads", 1)
+    resources:
+        mem_mb=res("markers", "mem_mb", 3000),
+        runtime=res("markers", "runtime", 60),
+    script:
+        "../workflow_scripts/markers.py"
+
+
+rule track_step_b:
+    """Step B: flow-driven Laplacian tracking from the selected markers."""
+    input:
+        unpack(track_inputs),
+        markers="results/{seq}/{method}/markers/markers.json",
+    output:
+        motion="results/{seq}/{method}/step_b/motion.npz",
+        meshes=directory("results/{seq}/{method}/step_b/meshes"),
+    wildcard_constraints:
+        method="|".join(_TRACK_FLOW_METHODS),
+    params:
+        dataset=lambda w: dataset_dir(w.seq),
+        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
+        flows=lambda w: f"results/{w.seq}/flow/{w.method}" if track_flow_inputs(w) else None,
+        flow=lambda w: stage_params(w.seq, "flow")[w.method],
+        track=lambda w: stage_params(w.seq, "track"),
+        step_b=lambda w: stage_params(w.seq, "step_b"),
+    log:
+        "logs/{seq}/{method}/step_b/track.log",
+    benchmark:
+        "benchmarks/{seq}/{method}/step_b/track.tsv"
+    threads: res("track", "threads", 2)
+    resources:
+        mem_mb=res("track", "mem_mb", 6000),
+        runtime=res("track", "runtime", 600),
+    script:
+        "../workflow_scripts/track.py"

@@ -1,0 +1,70 @@
+"""The tracking loop (meshtrack.tracking) on a small textured ball seen by 4 cameras."""
+import numpy as np
+import pytest
+
+from meshtrack.dataset import Dataset
+from meshtrack.metrics import overlap_error
+from meshtrack.render import MeshScene
+from meshtrack.tracking import (DatasetFrames, FlowProvider, OracleFlow, RawFlow, StepA, Tracker, TrackParams)
+
+
+@pytest.fixture(scope="module")
+def ball6(tmp_path_factory):
+    from helpers import make_ball_dataset
+
+    root = tmp_path_factory.mktemp("track") / "ball6"
+    make_ball_dataset(root, n_cams=4, frames=5, width=200, height=160)
+    ds = Dataset(root)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    V, F = ds.scan
+    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+
+
+def errors_mm(motion, gt):
+    return np.linalg.norm(motion - gt, axis=2).mean(axis=1) * 1000
+
+
+def test_ground_truth_mesh_has_near_zero_overlap_error(ball6):
+    ds, cams, V, F, gt = ball6
+    for t in range(ds.num_frames):
+        scene = MeshScene(gt[t], F)
+        e = overlap_error([scene.render(c).mask for c in cams], [ds.gt_silhouette(c, t) for c in ds.camera_names])
+        assert e < 1e-3
+
+
+def test_step_a_with_oracle_flow_follows_the_ground_truth(ball6):
+    """Exact flow in place of estimated flow: what remains is the geometry chain
+    (texture, rendering, scene flow, filter, deformation). The ball moves 30 mm per
+    frame; its bottom cap is seen by no camera and moves only by the filter's fill."""
+    ds, cams, V, F, gt = ball6
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    p = TrackParams(filter_sigma=0.05, cached_flow_first_iteration=False)
+    res = Tracker(cams, F, frames, OracleFlow(gt, F, cams), p, rest_vertices=V).run(gt[0], StepA(), ds.num_frames)
+    err = errors_mm(res.vertices, gt)
+    assert err[-1] < 5.0, err  # 4 frames x 30 mm of motion
+    assert (res.overlap_error[1:] < 0.02).all()
+    assert res.vertices.shape == gt.shape and res.iterations[0] == 0 and (res.iterations[1:] >= 1).all()
+
+
+def test_rawfl_leaves_unmeasured_vertices_behind(ball6):
+    """RAWFL moves only what has a scene flow: the unseen bottom cap stays put."""
+    ds, cams, V, F, gt = ball6
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    p = TrackParams(cached_flow_first_iteration=False, max_iterations=1)
+    res = Tracker(cams, F, frames, OracleFlow(gt, F, cams), p, rest_vertices=V).run(gt[0], RawFlow(), 2)
+    bottom = np.argmin(V[:, 2])
+    assert np.allclose(res.vertices[1, bottom], gt[0, bottom])
+    seen = np.linalg.norm(res.vertices[1] - gt[1], axis=1) < 1e-3
+    assert seen.mean() > 0.5
+
+
+def test_step_a_with_estimated_flow_beats_rawfl(ball6):
+    ds, cams, V, F, gt = ball6
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    p = TrackParams(filter_sigma=0.05, cached_flow_first_iteration=False)
+    out = {}
+    for name, deform in [("rawfl", RawFlow()), ("step_a", StepA())]:
+        res = Tracker(cams, F, frames, FlowProvider("dis"), p, rest_vertices=V).run(gt[0], deform, ds.num_frames)
+        out[name] = errors_mm(res.vertices, gt)
+    # 1 px is about 17 mm here: the estimated flow drifts, but filtering keeps it well below RAWFL
+    assert out["step_a"][-1] < 0.6 * out["rawfl"][-1], out

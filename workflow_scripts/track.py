@@ -1,0 +1,19 @@
+from pathlib import Path
+
+from meshtrack.io import atomic_dir, write_npz
+from meshtrack.mesh import read_mesh, write_ply
+from meshtrack.pipeline import run_track
+from meshtrack.runtime import stage
+
+variant = snakemake.wildcards.get("variant", "step_b")
+with stage(snakemake.log[0], f"track {variant}") as log:
+    p = snakemake.params
+    result = run_track(p.dataset, snakemake.input.aligned, p.silhouettes, snakemake.wildcards.method, p.flow,
+                       variant, p.track, flows_dir=p.flows, markers_json=snakemake.input.get("markers"),
+                       step_b=p.get("step_b"))
+    faces = read_mesh(snakemake.input.aligned)[1]
+    if variant == "step_b":
+        with atomic_dir(snakemake.output.meshes) as tmp:
+            for t, X in enumerate(result.vertices):
+                write_ply(Path(tmp) / f"{t:06d}.ply", X, faces)
+    write_npz(snakemake.output[0], **result.to_npz_dict(faces))
