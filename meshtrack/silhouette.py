@@ -1,0 +1,322 @@
+"""Silhouettes by colour-based background subtraction against a clean plate.
+
+The colour model is Horprasert et al.'s (ICCV'99 FRAME-RATE workshop): each
+pixel's colour ``I`` is compared with the plate's ``E`` by splitting the
+difference into a *brightness distortion* along E and a *chromaticity
+distortion* across it,
+
+    alpha = (I . E) / (E . E)          brightness ratio (1: as bright as the plate)
+    cd    = |I - alpha E|              distance from the plate colour's line (0-255 units)
+    beta  = (alpha - 1) |E|            signed brightness difference along E (0-255 units)
+
+For sensor noise of standard deviation sigma per channel, ``cd`` of a
+background pixel is Rayleigh(sigma) and ``beta`` is N(0, sigma^2), whatever
+the plate's brightness; a (soft) shadow scales I by a factor in (0, 1) and so
+changes alpha but not cd. A pixel is foreground when
+
+    cd > tau_cd                                     (another chromaticity), or
+    beta > tau_b and alpha > highlight_max_brightness   (brighter than the plate), or
+    alpha < shadow_min_brightness and -beta > tau_b     (darker than any shadow).
+
+The thresholds adapt to each camera: the distributions of cd and beta over a
+frame are dominated by background pixels, so their histogram modes and the
+half width of the peak on its upper side (normalised so that it equals sigma
+for pure Gaussian noise) give ``tau = mode + k * spread`` (``k_chroma``,
+``k_brightness``), floored at ``min_threshold``; ``threshold_chroma`` and
+``threshold_brightness`` override the estimates. The raw mask is then cleaned:
+a median filter against speckle, a closing, connected components smaller than a
+fraction of the largest dropped, and holes smaller than a fraction of the
+subject filled (large holes are real gaps, e.g. between an arm and the body).
+
+Everything is vectorised per image (float32 numpy and OpenCV).
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from .errors import MeshtrackError
+
+DEFAULTS = {
+    "source": "auto",
+    "k_chroma": 4.0,
+    "k_brightness": 4.0,
+    "threshold_chroma": None,
+    "threshold_brightness": None,
+    "min_threshold": 4.0,
+    "shadow_min_brightness": 0.45,
+    "highlight_max_brightness": 1.0,
+    "estimate_frames": 5,
+    "median_size": 3,
+    "close_radius": 0,
+    "keep_component_fraction": 0.02,
+    "fill_holes_fraction": 0.01,
+    "min_area_fraction": 0.0005,
+    "max_area_fraction": 0.9,
+    "max_background_difference": 20.0,
+}
+
+# Half width of the peak on its upper side at half height, in units of sigma:
+# Rayleigh(sigma) (the chromaticity distortion of 2D Gaussian noise) and N(0, sigma^2).
+_RAYLEIGH_HWHM = 0.9316
+_GAUSS_HWHM = 1.1774
+_BIN = 0.25  # histogram bin width, 0-255 intensity units
+
+
+def params_with_defaults(params: dict | None) -> dict:
+    p = dict(DEFAULTS)
+    p.update({k: v for k, v in (params or {}).items()})
+    return p
+
+
+@dataclass
+class Thresholds:
+    """A camera's decision thresholds (0-255 intensity units) and the noise figures behind them."""
+
+    chroma: float
+    brightness: float
+    chroma_mode: float = float("nan")
+    chroma_spread: float = float("nan")
+    brightness_mode: float = float("nan")
+    brightness_spread: float = float("nan")
+    estimated: bool = True
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def distortions(image: np.ndarray, plate: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Brightness ratio alpha, chromaticity distortion cd and brightness difference beta.
+
+    image, plate (H, W, 3) uint8 or float; returns three (H, W) float32 arrays.
+    """
+    I = np.asarray(image, dtype=np.float32)
+    E = np.asarray(plate, dtype=np.float32)
+    if I.shape != E.shape or I.ndim != 3 or I.shape[2] != 3:
+        raise ValueError(f"image {I.shape} and plate {E.shape} must both be (H, W, 3)")
+    D = I - E
+    ones = np.ones((1, 3), np.float32)  # cv2.transform sums the channels (faster than einsum)
+    ee = np.maximum(cv2.transform(E * E, ones), 1.0)
+    de = cv2.transform(D * E, ones)
+    dd = cv2.transform(D * D, ones)
+    beta = de / np.sqrt(ee)
+    alpha = 1.0 + de / ee
+    # |I - alpha E|^2 = |D|^2 - (D.E)^2 / |E|^2 (difference form: no cancellation of large terms)
+    cd = np.sqrt(np.maximum(dd - beta * beta, 0.0))
+    return alpha, cd, beta
+
+
+def _peak(values: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
+    """Mode of ``values`` and the half width of its peak on the upper side (same units)."""
+    n = int(round((hi - lo) / _BIN))
+    idx = ((values.ravel() - lo) * (1.0 / _BIN)).astype(np.int64)
+    idx = idx[(idx >= 0) & (idx < n)]
+    hist = np.bincount(idx, minlength=n).astype(np.float64)
+    hist = np.convolve(hist, np.array([1.0, 2.0, 3.0, 2.0, 1.0]) / 9.0, mode="same")
+    m = int(np.argmax(hist))
+    half = hist[m] / 2.0
+    above = np.flatnonzero(hist[m:] < half)
+    j = m + (int(above[0]) if len(above) else n - 1 - m)
+    # linear interpolation of the half-height crossing between bins j-1 and j
+    if j > m:
+        h0, h1 = hist[j - 1], hist[j]
+        frac = (h0 - half) / (h0 - h1) if h0 != h1 else 0.0
+        x_half = (j - 1 + frac) * _BIN
+    else:
+        x_half = _BIN
+    mode = lo + (m + 0.5) * _BIN
+    return mode, max(lo + x_half + 0.5 * _BIN - mode, _BIN / 2.0)
+
+
+def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dict | None = None) -> Thresholds:
+    """Per-camera thresholds from the distortion distributions of some of its frames.
+
+    The per-frame modes and spreads are combined by their medians. Config
+    overrides (``threshold_chroma``, ``threshold_brightness``) win over estimates.
+    """
+    p = params_with_defaults(params)
+    cm, cs, bm, bs = [], [], [], []
+    for img in images:
+        _, cd, beta = distortions(img, plate)
+        m, hw = _peak(cd, 0.0, 128.0)
+        cm.append(m)
+        cs.append(hw / _RAYLEIGH_HWHM)
+        m, hw = _peak(beta, -64.0, 64.0)
+        bm.append(m)
+        bs.append(hw / _GAUSS_HWHM)
+    cmode, cspread = float(np.median(cm)), float(np.median(cs))
+    bmode, bspread = float(np.median(bm)), float(np.median(bs))
+    floor = float(p["min_threshold"])
+    tc = max(floor, cmode + float(p["k_chroma"]) * cspread)
+    tb = max(floor, abs(bmode) + float(p["k_brightness"]) * bspread)
+    est = p["threshold_chroma"] is None and p["threshold_brightness"] is None
+    if p["threshold_chroma"] is not None:
+        tc = float(p["threshold_chroma"])
+    if p["threshold_brightness"] is not None:
+        tb = float(p["threshold_brightness"])
+    return Thresholds(chroma=tc, brightness=tb, chroma_mode=cmode, chroma_spread=cspread,
+                      brightness_mode=bmode, brightness_spread=bspread, estimated=est)
+
+
+def raw_foreground(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None) -> np.ndarray:
+    """(H, W) bool per-pixel decision, before any clean-up."""
+    p = params_with_defaults(params)
+    alpha, cd, beta = distortions(image, plate)
+    fg = cd > thr.chroma
+    fg |= (beta > thr.brightness) & (alpha > float(p["highlight_max_brightness"]))
+    fg |= (alpha < float(p["shadow_min_brightness"])) & (-beta > thr.brightness)
+    return fg
+
+
+def _disk(radius: int) -> np.ndarray:
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+
+
+def clean_mask(raw: np.ndarray, params: dict | None = None) -> np.ndarray:
+    """Median filter, closing, large components kept, small holes filled: (H, W) bool."""
+    p = params_with_defaults(params)
+    m = raw.astype(np.uint8) * 255
+    k = int(p["median_size"])
+    if k >= 3:
+        m = cv2.medianBlur(m, k if k % 2 else k + 1)
+    r = int(p["close_radius"])
+    if r > 0:
+        m = cv2.morphologyEx(m, cv2.MORPH_CLOSE, _disk(r), borderType=cv2.BORDER_REPLICATE)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(m, connectivity=8)
+    if n <= 1:
+        return np.zeros(raw.shape, dtype=bool)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    keep = np.zeros(n, dtype=bool)
+    keep[1:] = areas >= float(p["keep_component_fraction"]) * areas.max()
+    mask = keep[labels]
+    fill = float(p["fill_holes_fraction"])
+    if fill > 0:
+        inv = (~mask).astype(np.uint8)
+        n, labels, stats, _ = cv2.connectedComponentsWithStats(inv, connectivity=4)
+        if n > 1:
+            H, W = mask.shape
+            x, y = stats[:, cv2.CC_STAT_LEFT], stats[:, cv2.CC_STAT_TOP]
+            w, h = stats[:, cv2.CC_STAT_WIDTH], stats[:, cv2.CC_STAT_HEIGHT]
+            border = (x == 0) | (y == 0) | (x + w == W) | (y + h == H)
+            small = stats[:, cv2.CC_STAT_AREA] <= fill * max(int(mask.sum()), 1)
+            hole = ~border & small
+            hole[0] = False
+            mask |= hole[labels]
+    return mask
+
+
+def check_mask(mask: np.ndarray, camera: str, frame: int, params: dict | None = None,
+               where: str = "") -> None:
+    """Raise MeshtrackError if a silhouette is (nearly) empty or covers (nearly) the whole image."""
+    p = params_with_defaults(params)
+    frac = float(mask.mean())
+    tag = f"camera {camera}, frame {frame:06d}{' (' + where + ')' if where else ''}"
+    if frac < float(p["min_area_fraction"]):
+        raise MeshtrackError(
+            f"silhouette of {tag} is empty ({frac:.2%} of the image, under "
+            f"silhouettes.min_area_fraction = {p['min_area_fraction']}): the subject is not in this "
+            "view, or the frame equals its background plate, or the thresholds are too high "
+            "(silhouettes.threshold_chroma / threshold_brightness)")
+    if frac > float(p["max_area_fraction"]):
+        raise MeshtrackError(
+            f"silhouette of {tag} covers {frac:.1%} of the image (over silhouettes.max_area_fraction = "
+            f"{p['max_area_fraction']}): the background plate likely does not belong to this camera "
+            "or the lighting changed (exposure, white balance), or the thresholds are too low")
+
+
+def check_plate(thr: Thresholds, camera: str, params: dict | None = None, plate_path=None) -> None:
+    """Raise MeshtrackError if a camera's frames differ from its plate almost everywhere.
+
+    Most of a frame is background, so the typical (modal) difference between
+    frame and plate is sensor noise, a few units; tens of units mean the plate
+    does not fit the frames.
+    """
+    p = params_with_defaults(params)
+    worst = max(thr.chroma_mode, abs(thr.brightness_mode))
+    if worst > float(p["max_background_difference"]):
+        where = f" ({plate_path})" if plate_path else ""
+        raise MeshtrackError(
+            f"camera {camera}: its frames differ from its background plate{where} almost everywhere "
+            f"(typical colour difference {worst:.1f} of 255, over silhouettes.max_background_difference "
+            f"= {p['max_background_difference']}; sensor noise gives a few units): the silhouette would "
+            "cover the whole image. The plate likely does not belong to this camera, or the camera "
+            "moved, or the lighting or exposure changed since the plate was taken")
+
+
+def silhouette(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None) -> np.ndarray:
+    """The cleaned silhouette (H, W) bool of one frame."""
+    return clean_mask(raw_foreground(image, plate, thr, params), params)
+
+
+def sample_frames(n_frames: int, count: int) -> list[int]:
+    """Up to ``count`` frame indices spread evenly over the sequence (always frame 0)."""
+    count = max(1, min(int(count), n_frames))
+    return sorted({int(round(x)) for x in np.linspace(0, n_frames - 1, count)})
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    """Intersection over union of two masks (1 when both are empty)."""
+    u = np.count_nonzero(a | b)
+    return 1.0 if u == 0 else np.count_nonzero(a & b) / u
+
+
+def use_dataset_silhouettes(ds, params: dict | None = None) -> bool:
+    """Whether the stage takes the dataset's own silhouettes (``source``) or subtracts."""
+    from .errors import DatasetError
+
+    src = params_with_defaults(params)["source"]
+    if src == "dataset":
+        if not ds.has_silhouettes:
+            raise DatasetError(ds.root / "silhouettes", "silhouettes.source is 'dataset' but the dataset "
+                                                        "ships no silhouettes/ folder")
+        return True
+    if src == "background":
+        return False
+    if src != "auto":
+        raise MeshtrackError(f"silhouettes.source must be auto, background or dataset, got {src!r}")
+    return ds.has_silhouettes
+
+
+class CameraSilhouettes:
+    """The silhouettes of one camera of a :class:`~meshtrack.dataset.Dataset`.
+
+    ``params['source']``: ``auto`` takes the dataset's own silhouettes/ when it
+    ships them and subtracts the background otherwise; ``background`` always
+    subtracts; ``dataset`` requires the shipped silhouettes. When subtracting,
+    the camera's thresholds are estimated once, from ``estimate_frames``
+    frames spread over the sequence (``thresholds``). Calling the object with
+    a frame index returns its checked silhouette (H, W) bool.
+
+        sil = CameraSilhouettes(ds, "cam00", params)
+        mask = sil(0)
+    """
+
+    def __init__(self, ds, camera: str, params: dict | None = None):
+        from .errors import DatasetError
+
+        self.ds, self.camera = ds, camera
+        self.params = params_with_defaults(params)
+        self.from_dataset = use_dataset_silhouettes(ds, self.params)
+        self.thresholds: Thresholds | None = None
+        self.plate = None
+        if not self.from_dataset:
+            self.plate = ds.background(camera)
+            if self.plate is None:
+                raise DatasetError(ds.root / "background" / f"{camera}.png",
+                                   "background plate is missing: background subtraction needs it "
+                                   "(or ship silhouettes/ and set silhouettes.source to auto or dataset)")
+            frames = sample_frames(ds.num_frames, self.params["estimate_frames"])
+            self.thresholds = estimate_thresholds([ds.frame(camera, t) for t in frames], self.plate,
+                                                  self.params)
+            check_plate(self.thresholds, camera, self.params, ds.background_path(camera))
+
+    def __call__(self, t: int) -> np.ndarray:
+        if self.from_dataset:
+            m = self.ds.silhouette(self.camera, t)
+            check_mask(m, self.camera, t, self.params, where=str(self.ds.root / "silhouettes"))
+            return m
+        m = silhouette(self.ds.frame(self.camera, t), self.plate, self.thresholds, self.params)
+        check_mask(m, self.camera, t, self.params)
+        return m
