@@ -1,0 +1,23 @@
+"""hull: the visual hull of frame 0 (meshtrack.hull)."""
+from meshtrack.dataset import Dataset, read_mask
+from meshtrack.hull import silhouette_consistency, visual_hull
+from meshtrack.io import write_json
+from meshtrack.mesh import write_ply
+from meshtrack.runtime import stage
+
+with stage(snakemake.log[0], "hull") as log:
+    ds = Dataset(snakemake.params.dataset, check_frames=False)
+    names = list(snakemake.params.cameras)
+    cameras = [ds.cameras[n] for n in names]
+    masks = [read_mask(p) for p in snakemake.input.masks]
+    hull = visual_hull(cameras, masks, snakemake.params.hull, log)
+    consistency = silhouette_consistency(hull, cameras, masks)
+    for n in names:
+        c = consistency[n]
+        log.info("camera %s: the hull covers %.1f%% of its silhouette (IoU %.3f)", n, 100 * c["coverage"],
+                 c["iou"])
+    stats = dict(hull.stats, cameras=names, per_camera=consistency)
+    log.info("hull: volume %.4f m^3, extent %s m, %d vertices, %d faces", stats["volume_m3"],
+             [round(x, 3) for x in stats["extent_m"]], stats["vertices"], stats["faces"])
+    write_ply(snakemake.output.mesh, hull.vertices, hull.faces)
+    write_json(snakemake.output.stats, stats)
