@@ -15,8 +15,14 @@ validate(config, "config/schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/check.smk"
+include: "rules/silhouettes.smk"
+include: "rules/hull.smk"
+include: "rules/align.smk"
 
 
 rule all:
     input:
         expand("results/{seq}/check.json", seq=SEQS),
+        [p for seq in SEQS for p in silhouette_paths(seq)],
+        expand("results/{seq}/align/scan_aligned.ply", seq=SEQS),
+        [f"results/{seq}/align/overlay/{cam}.png" for seq in SEQS for cam in WF.cameras(seq)],

@@ -1,0 +1,36 @@
+"""align: the similarity taking the scan onto the subject of frame 0 (meshtrack.align)."""
+import json
+
+from meshtrack.align import align_scan, overlap_errors
+from meshtrack.dataset import Dataset, read_mask
+from meshtrack.hull import mesh_volume
+from meshtrack.io import write_json
+from meshtrack.mesh import read_mesh, write_ply
+from meshtrack.runtime import stage
+
+with stage(snakemake.log[0], "align") as log:
+    ds = Dataset(snakemake.params.dataset, check_frames=False)
+    names = list(snakemake.params.cameras)
+    cameras = [ds.cameras[n] for n in names]
+    masks = [read_mask(p) for p in snakemake.input.masks]
+    V, F = ds.scan
+    HV, HF = read_mesh(snakemake.input.hull)
+    hull_stats = json.loads(open(snakemake.input.hull_stats).read())
+    log.info("scan %d vertices, %d faces; hull %d faces, volume %.4f m^3", len(V), len(F), len(HF),
+             hull_stats["volume_m3"])
+    a = align_scan(V, F, HV, HF, cameras, masks, snakemake.params.align, log, scan_path=ds.root / "scan.ply")
+    errors, _ = overlap_errors(a.vertices, F, cameras, masks)
+    log.info("aligned: scale %.5f, overlap error (XOR / silhouette area, all cameras) %.4f", a.scale,
+             errors["total"])
+    for n in names:
+        log.info("camera %s: overlap error %.4f, IoU %.4f", n, errors[n]["relative"], errors[n]["iou"])
+    out = a.to_dict()
+    out.update({
+        "overlap_error": errors["total"],
+        "per_camera": {n: errors[n] for n in names},
+        "hull": {k: hull_stats[k] for k in ("volume_m3", "extent_m", "resolution", "faces")},
+        # enclosed volume of the aligned scan (meaningful when the scan is closed)
+        "scan_volume_m3": abs(mesh_volume(a.vertices, F)),
+    })
+    write_ply(snakemake.output.scan, a.vertices, F)
+    write_json(snakemake.output.transform, out)

@@ -1,0 +1,22 @@
+"""align_overlay: frame 0 of one camera with the aligned scan's contour (meshtrack.overlay)."""
+import numpy as np
+
+from meshtrack.dataset import Dataset, read_mask
+from meshtrack.io import write_image
+from meshtrack.mesh import read_mesh
+from meshtrack.overlay import contour_overlay
+from meshtrack.render import MeshScene
+from meshtrack.runtime import stage
+
+with stage(snakemake.log[0], "align_overlay") as log:
+    cam_name = snakemake.wildcards.cam
+    ds = Dataset(snakemake.params.dataset, check_frames=False)
+    cam = ds.cameras[cam_name]
+    V, F = read_mesh(snakemake.input.scan)
+    video = read_mask(snakemake.input.mask)
+    model = MeshScene(V, F).render(cam).mask
+    x = int(np.count_nonzero(model ^ video))
+    rel = x / max(int(np.count_nonzero(video)), 1)
+    log.info("camera %s: overlap error %.4f (%d pixels disagree)", cam_name, rel, x)
+    label = f"{cam_name}  overlap error {rel:.3f}  (green: aligned scan, magenta: silhouette)"
+    write_image(snakemake.output[0], contour_overlay(ds.frame(cam_name, 0), model, video, label))
