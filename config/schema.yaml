@@ -82,6 +82,13 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 4.0
+      k_chroma_weak:
+        description: >
+          Weak chromaticity threshold = mode + k_chroma_weak * spread: pixels above it count as
+          subject where they connect to confident subject pixels (hysteresis); null switches
+          hysteresis off.
+        type: [number, "null"]
+        default: 2.0
       k_brightness:
         description: Brightness threshold = |mode| + k_brightness * spread of the brightness difference.
         type: number
@@ -108,6 +115,15 @@ properties:
         minimum: 0
         maximum: 1
         default: 0.45
+      shadow_weak_brightness:
+        description: >
+          Pixels darker than this brightness ratio (and significantly darker than the plate)
+          count as subject where they connect to confident subject pixels (hysteresis); set it
+          below the darkest shadows of the studio; null switches it off.
+        type: [number, "null"]
+        minimum: 0
+        maximum: 1
+        default: 0.6
       highlight_max_brightness:
         description: >
           Brightness ratio above which a pixel brighter than the plate (by more than the
@@ -121,10 +137,12 @@ properties:
         minimum: 1
         default: 5
       median_size:
-        description: Median filter (pixels, odd) against speckle; 0 or 1 switches it off.
+        description: >
+          Median filter (pixels, odd) against speckle; 0 or 1 switches it off (the default:
+          isolated false pixels are dropped as small components, pinholes filled as holes).
         type: integer
         minimum: 0
-        default: 3
+        default: 0
       close_radius:
         description: Radius (pixels) of a morphological closing after the median filter; 0 switches it off.
         type: integer
@@ -174,11 +192,14 @@ properties:
         exclusiveMinimum: 0
         default: 0.01
       tolerance:
-        description: A voxel is kept when it is inside the silhouettes of all cameras but this many (bad masks).
+        description: >
+          A voxel is kept when it is inside the silhouettes of all cameras but this many, so
+          one bad mask (a limb missed against a similar background) does not cut the hull;
+          0 is the strict visual hull. At least 2 cameras must remain.
         type: integer
         minimum: 0
         maximum: 2
-        default: 0
+        default: 1
       margin_px:
         description: >
           Silhouettes are grown by this many pixels before carving; 0.5 makes the hull hold the

@@ -16,7 +16,11 @@
    bilinearly; positive inside), converted to metres at the voxel's depth. The
    hull's field is the minimum over cameras, or with a tolerance of m cameras
    the (m+1)-th smallest value: a voxel is kept when it is inside all but m
-   silhouettes.
+   silhouettes (default m = 1: one camera's mask missing a limb does not cut
+   it off). Silhouettes are grown by ``margin_px`` (half a pixel) so the hull
+   holds the subject although masks only sample pixel centres. Where a
+   silhouette touches the image border its camera does not carve beyond it.
+   The field is sampled coarse to fine (``coarse_factor``).
 3. Meshing. Components of kept voxels smaller than ``keep_component_fraction``
    of the largest are dropped, and the zero level set of the field is meshed
    with scikit-image's marching cubes: the surface falls between voxel centres
@@ -38,7 +42,7 @@ from .errors import MeshtrackError
 
 DEFAULTS = {
     "resolution": 0.01,
-    "tolerance": 0,
+    "tolerance": 1,
     "max_voxels": 40_000_000,
     "keep_component_fraction": 0.05,
     "padding": 2,
@@ -46,7 +50,8 @@ DEFAULTS = {
     "coarse_factor": 4,
 }
 
-_OUTSIDE = -1.0e3  # field value (metres) of voxels projecting outside an image
+_OUTSIDE = -1.0e3  # field value (metres) of points behind a camera
+_FAR = 50.0  # normalised-coordinate offset opening a viewing cone where a silhouette leaves the image
 
 
 def params_with_defaults(params: dict | None) -> dict:
@@ -84,6 +89,16 @@ def cone_halfspaces(camera: Camera, mask: np.ndarray, margin_px: float = 1.5,
     corners = (pix[:, None, :] + np.array([[0, 0], [1, 0], [0, 1], [1, 1]], float)[None]).reshape(-1, 2)
     corners = np.unique(corners, axis=0)
     xn = camera.normalized_from_pixels(corners)
+    # where the silhouette touches the image border the subject goes on beyond the view: open the cone
+    # there (points far out in normalised coordinates), so this camera does not bound it on that side
+    far = []
+    for side, (axis, value, direction) in enumerate(((0, 0.0, (-1, 0)), (0, camera.width, (1, 0)),
+                                                     (1, 0.0, (0, -1)), (1, camera.height, (0, 1)))):
+        on = corners[:, axis] == value
+        if on.any():
+            far.append(xn[on] + _FAR * np.asarray(direction, float))
+    if far:
+        xn = np.vstack([xn, *far])
     try:
         ch = ConvexHull(xn)
         eq = ch.equations  # a . x + c <= 0 inside, |a| = 1
@@ -181,8 +196,13 @@ def signed_distance_image(mask: np.ndarray) -> np.ndarray:
 
 
 def _sample(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear samples of (H, W) float32 ``img`` at (N, 2) pixel coordinates (centre convention)."""
+    """Bilinear samples of (H, W) float32 ``img`` at (N, 2) pixel coordinates (centre convention).
+
+    Outside the image the border's values continue (replicated).
+    """
     n = len(uv)
+    H, W = img.shape
+    uv = np.column_stack([np.clip(uv[:, 0], 0.0, W), np.clip(uv[:, 1], 0.0, H)])
     w = 1024
     rows = -(-n // w)
     pad = rows * w - n
@@ -192,7 +212,7 @@ def _sample(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
     step = 30000  # cv2.remap's maps must stay under SHRT_MAX rows
     for r0 in range(0, rows, step):
         out[r0:r0 + step] = cv2.remap(img, mx[r0:r0 + step], my[r0:r0 + step], cv2.INTER_LINEAR,
-                                      borderMode=cv2.BORDER_CONSTANT, borderValue=float(_OUTSIDE))
+                                      borderMode=cv2.BORDER_REPLICATE)
     return out.ravel()[:n]
 
 
@@ -200,10 +220,13 @@ def camera_field(camera: Camera, sdf: np.ndarray, points: np.ndarray, margin_px:
     """(N,) float32 signed distance in metres of ``points`` (N, 3) to camera's silhouette cone.
 
     ``margin_px`` grows the silhouette: 0.5 px makes the hull hold the true
-    subject although the mask only samples pixel centres.
+    subject although the mask only samples pixel centres. Beyond the image
+    border the border's verdict continues: where the silhouette touches the
+    border, the camera cannot see the rest and does not carve it. Points
+    behind the camera are outside.
     """
     uv, depth = camera.project(points)
-    ok = (depth > 0) & camera.in_image(uv)
+    ok = (depth > 0) & np.isfinite(uv).all(axis=1)
     out = np.full(len(points), _OUTSIDE, np.float32)
     if ok.any():
         px = _sample(sdf, uv[ok]) + np.float32(margin_px)

@@ -12,21 +12,32 @@ distortion* across it,
 For sensor noise of standard deviation sigma per channel, ``cd`` of a
 background pixel is Rayleigh(sigma) and ``beta`` is N(0, sigma^2), whatever
 the plate's brightness; a (soft) shadow scales I by a factor in (0, 1) and so
-changes alpha but not cd. A pixel is foreground when
+changes alpha but not cd. A pixel is confidently foreground when
 
     cd > tau_cd                                     (another chromaticity), or
     beta > tau_b and alpha > highlight_max_brightness   (brighter than the plate), or
-    alpha < shadow_min_brightness and -beta > tau_b     (darker than any shadow).
+    alpha < shadow_min_brightness and -beta > tau_b     (darker than any shadow),
+
+and, by hysteresis (as in Canny's edge linking), a pixel with weaker evidence
+counts when it is connected to confident foreground: ``cd > tau_cd_weak`` or
+``alpha < shadow_weak_brightness`` (darker than most shadows). This recovers
+subject regions whose colour is close to the plate's (skin against a brown
+wall, dark trousers against a dark floor) without taking isolated noise or
+detached shadows.
 
 The thresholds adapt to each camera: the distributions of cd and beta over a
 frame are dominated by background pixels, so their histogram modes and the
 half width of the peak on its upper side (normalised so that it equals sigma
 for pure Gaussian noise) give ``tau = mode + k * spread`` (``k_chroma``,
-``k_brightness``), floored at ``min_threshold``; ``threshold_chroma`` and
-``threshold_brightness`` override the estimates. The raw mask is then cleaned:
-a median filter against speckle, a closing, connected components smaller than a
-fraction of the largest dropped, and holes smaller than a fraction of the
-subject filled (large holes are real gaps, e.g. between an arm and the body).
+``k_chroma_weak``, ``k_brightness``), floored at ``min_threshold``;
+``threshold_chroma`` and ``threshold_brightness`` override the estimates. A
+modal difference far above sensor noise (``max_background_difference``) means
+the plate does not fit the frames: an error naming the camera. The raw mask is
+then cleaned: a median filter against speckle, an optional closing, connected
+components smaller than a fraction of the largest dropped, and holes smaller
+than a fraction of the subject filled (large holes are real gaps, e.g. between
+an arm and the body). Finally a silhouette that is (nearly) empty or covers
+(nearly) the whole image is an error naming the camera and frame.
 
 Everything is vectorised per image (float32 numpy and OpenCV).
 """
@@ -43,13 +54,15 @@ DEFAULTS = {
     "source": "auto",
     "k_chroma": 4.0,
     "k_brightness": 4.0,
+    "k_chroma_weak": 2.0,
     "threshold_chroma": None,
     "threshold_brightness": None,
     "min_threshold": 4.0,
     "shadow_min_brightness": 0.45,
+    "shadow_weak_brightness": 0.6,
     "highlight_max_brightness": 1.0,
     "estimate_frames": 5,
-    "median_size": 3,
+    "median_size": 0,
     "close_radius": 0,
     "keep_component_fraction": 0.02,
     "fill_holes_fraction": 0.01,
@@ -77,6 +90,9 @@ class Thresholds:
 
     chroma: float
     brightness: float
+    chroma_weak: float = float("inf")
+    shadow_weak: float = 0.0
+    darkest_shadow: float = float("nan")
     chroma_mode: float = float("nan")
     chroma_spread: float = float("nan")
     brightness_mode: float = float("nan")
@@ -130,16 +146,42 @@ def _peak(values: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     return mode, max(lo + x_half + 0.5 * _BIN - mode, _BIN / 2.0)
 
 
+def _strong(alpha, cd, beta, chroma: float, brightness: float, p: dict) -> np.ndarray:
+    fg = cd > chroma
+    fg |= (beta > brightness) & (alpha > float(p["highlight_max_brightness"]))
+    fg |= (alpha < float(p["shadow_min_brightness"])) & (-beta > brightness)
+    return fg
+
+
+def _darkest_shadow(alpha, cd, beta, thr: "Thresholds", p: dict) -> float | None:
+    """Brightness ratio of the darkest shadows away from the subject (1st percentile), or None.
+
+    Pixels beyond a band around the confident foreground (3 % of the image
+    size) that keep the plate's chromaticity but are significantly darker are
+    shadows (or nothing); with fewer than 50 of them no shadow was seen.
+    """
+    strong = _strong(alpha, cd, beta, thr.chroma, thr.brightness, p).astype(np.uint8)
+    r = max(3, int(round(0.03 * max(strong.shape))))
+    near = cv2.dilate(strong, _disk(r)) > 0
+    cand = ~near & (cd < thr.chroma_weak) & (-beta > thr.brightness) & (alpha > 0.02)
+    if np.count_nonzero(cand) < 50:
+        return None
+    return float(np.percentile(alpha[cand], 1.0))
+
+
 def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dict | None = None) -> Thresholds:
     """Per-camera thresholds from the distortion distributions of some of its frames.
 
     The per-frame modes and spreads are combined by their medians. Config
     overrides (``threshold_chroma``, ``threshold_brightness``) win over estimates.
+    The weak darkness threshold (``shadow_weak_brightness``) is lowered below
+    the darkest shadow seen away from the subject, so hysteresis never grows
+    the silhouette into a shadow.
     """
     p = params_with_defaults(params)
     cm, cs, bm, bs = [], [], [], []
-    for img in images:
-        _, cd, beta = distortions(img, plate)
+    dist = [distortions(img, plate) for img in images]
+    for _, cd, beta in dist:
         m, hw = _peak(cd, 0.0, 128.0)
         cm.append(m)
         cs.append(hw / _RAYLEIGH_HWHM)
@@ -156,17 +198,34 @@ def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dic
         tc = float(p["threshold_chroma"])
     if p["threshold_brightness"] is not None:
         tb = float(p["threshold_brightness"])
-    return Thresholds(chroma=tc, brightness=tb, chroma_mode=cmode, chroma_spread=cspread,
-                      brightness_mode=bmode, brightness_spread=bspread, estimated=est)
+    kw = p["k_chroma_weak"]
+    tw = tc if kw is None else min(tc, max(floor, cmode + float(kw) * cspread))
+    thr = Thresholds(chroma=tc, brightness=tb, chroma_weak=tw, chroma_mode=cmode, chroma_spread=cspread,
+                     brightness_mode=bmode, brightness_spread=bspread, estimated=est)
+    sw = p["shadow_weak_brightness"]
+    if sw is not None:
+        smin = float(p["shadow_min_brightness"])
+        dark = [d for d in (_darkest_shadow(a, c, b, thr, p) for a, c, b in dist) if d is not None]
+        thr.darkest_shadow = min(dark) if dark else float("nan")
+        thr.shadow_weak = max(smin, min(float(sw), thr.darkest_shadow - 0.03)) if dark else float(sw)
+    return thr
 
 
 def raw_foreground(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None) -> np.ndarray:
-    """(H, W) bool per-pixel decision, before any clean-up."""
+    """(H, W) bool per-pixel decision (with hysteresis), before any clean-up."""
     p = params_with_defaults(params)
     alpha, cd, beta = distortions(image, plate)
-    fg = cd > thr.chroma
-    fg |= (beta > thr.brightness) & (alpha > float(p["highlight_max_brightness"]))
-    fg |= (alpha < float(p["shadow_min_brightness"])) & (-beta > thr.brightness)
+    fg = _strong(alpha, cd, beta, thr.chroma, thr.brightness, p)
+    weak = cd > thr.chroma_weak if thr.chroma_weak < thr.chroma else np.zeros_like(fg)
+    if thr.shadow_weak > float(p["shadow_min_brightness"]):
+        weak |= (alpha < thr.shadow_weak) & (-beta > thr.brightness)
+    if weak.any():
+        # hysteresis: weak evidence counts where it touches confident foreground
+        n, labels = cv2.connectedComponents((weak | fg).astype(np.uint8), connectivity=8)
+        keep = np.zeros(n, dtype=bool)
+        keep[np.unique(labels[fg])] = True
+        keep[0] = False
+        fg = keep[labels]
     return fg
 
 

@@ -190,7 +190,7 @@ def studio_plate(camera, seed):
 
 
 def make_subject_dataset(root: Path, n_cams=6, frames=1, width=200, height=200, focal=240.0,
-                         noise=2.5, shadow=0.45, scan_scale=0.97, seed=0, model="PINHOLE",
+                         noise=2.5, shadow=0.35, scan_scale=0.97, seed=0, model="PINHOLE",
                          distortion=(), silhouettes=False, plate_noise=0.5):
     """The asymmetric subject in a ring of cameras, with noise and soft shadows.
 

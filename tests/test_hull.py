@@ -57,7 +57,7 @@ def test_sphere_hull_contains_the_sphere_and_matches_the_exact_visual_hull(spher
     viewing cones, which itself exceeds the sphere by ~5 % here (octagonal cross-section, cusps,
     and the half pixel of margin), so V_sphere <= V_hull <= 1.07 V_sphere."""
     cams, masks = sphere_setup
-    hull = visual_hull(cams, masks, {"resolution": 0.01})
+    hull = visual_hull(cams, masks, {"resolution": 0.01, "tolerance": 0})
     v_sphere = 4 / 3 * np.pi * R_SPHERE ** 3
     v_exact = exact_hull_volume(cams, margin_px=0.5)
     assert hull.stats["volume_m3"] == pytest.approx(v_exact, rel=0.015)
@@ -73,8 +73,8 @@ def test_sphere_hull_contains_the_sphere_and_matches_the_exact_visual_hull(spher
 
 def test_coarse_to_fine_carving_gives_the_same_hull(sphere_setup):
     cams, masks = sphere_setup
-    a = visual_hull(cams, masks, {"resolution": 0.02, "coarse_factor": 1})
-    b = visual_hull(cams, masks, {"resolution": 0.02, "coarse_factor": 4})
+    a = visual_hull(cams, masks, {"resolution": 0.02, "coarse_factor": 1, "tolerance": 0})
+    b = visual_hull(cams, masks, {"resolution": 0.02, "coarse_factor": 4, "tolerance": 0})
     assert b.stats["volume_m3"] == pytest.approx(a.stats["volume_m3"], rel=1e-6)
     assert len(a.faces) == len(b.faces)
 
@@ -98,7 +98,7 @@ def subject_setup():
 
 def test_hull_contains_the_subject(subject_setup):
     V, F, cams, masks = subject_setup
-    hull = visual_hull(cams, masks)
+    hull = visual_hull(cams, masks, {"tolerance": 0})
     rng = np.random.default_rng(0)
     from meshtrack.align import surface_samples
 
@@ -138,10 +138,16 @@ def test_silhouettes_that_do_not_intersect_name_the_camera(subject_setup):
     bad = [m.copy() for m in masks]
     # cam04's mask moved to the image's corner: its cone misses the others (a wrong pose looks the same)
     m = np.zeros_like(bad[4])
-    m[:25, :25] = True
+    m[5:30, 5:30] = True
     bad[4] = m
     with pytest.raises(MeshtrackError, match=r"do not intersect in 3D.*cam04.*calibration is likely wrong"):
-        visual_hull(cams, bad)
+        visual_hull(cams, bad, {"tolerance": 0})
+    # tolerating one camera, the others still carve a hull that cam04 is left out of
+    assert visual_hull(cams, bad, {"tolerance": 1, "resolution": 0.03}).stats["volume_m3"] > 0.05
+    bad[5] = np.zeros_like(m)
+    bad[5][170:195, 170:195] = True  # a second camera off: even tolerating one, no intersection
+    with pytest.raises(MeshtrackError, match=r"do not intersect in 3D \(even leaving out 1 camera"):
+        visual_hull(cams, bad, {"tolerance": 1, "resolution": 0.03})
 
 
 def test_empty_mask_is_an_error(subject_setup):

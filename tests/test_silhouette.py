@@ -13,7 +13,7 @@ from meshtrack.silhouette import (DEFAULTS, CameraSilhouettes, check_mask, clean
 @pytest.fixture(scope="module")
 def subject_dataset(tmp_path_factory):
     root = tmp_path_factory.mktemp("sil") / "subject"
-    make_subject_dataset(root, frames=2, noise=2.5, shadow=0.45)
+    make_subject_dataset(root, frames=2, noise=2.5, shadow=0.35)
     return root
 
 
@@ -101,6 +101,40 @@ def test_iou_against_ground_truth_on_noisy_shadowed_frames(subject_dataset):
     vals = np.array(list(scores.values()))
     assert vals.mean() >= 0.985, scores
     assert vals.min() >= 0.975, scores
+
+
+def test_dark_shadows_with_the_weak_darkness_cue_off(tmp_path):
+    """Shadows darker (0.55) than the default shadow_weak_brightness (0.6): switching the cue off
+    keeps the silhouettes out of the shadows; with it on they would leak (in the cameras where the
+    shadow's core is too close to the subject for the estimate to see it)."""
+    root = tmp_path / "dark"
+    make_subject_dataset(root, n_cams=4, frames=1, noise=2.5, shadow=0.45, seed=5)
+    ds = Dataset(root)
+    off = [iou(CameraSilhouettes(ds, c, {"shadow_weak_brightness": None})(0), ds.gt_silhouette(c, 0))
+           for c in ds.camera_names]
+    assert np.mean(off) >= 0.985 and min(off) >= 0.975, off
+
+
+def test_hysteresis_recovers_subject_pixels_close_to_the_plate():
+    """A subject patch whose colour differs from the plate by only ~4 sigma, attached to a clearly
+    different part, is recovered by hysteresis; without it most of the patch is lost. Noise alone
+    is not grown into foreground."""
+    rng = np.random.default_rng(4)
+    plate = _plate(120, 160).astype(np.float64)
+    img = plate.copy()
+    img[20:100, 20:50] = (230, 20, 20)  # clearly different
+    v = np.cross(plate[20:100, 50:80], [0.0, 0.0, 1.0])
+    v = v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-6)
+    img[20:100, 50:80] += 10.0 * v  # chromaticity off by 10 (4 sigma), attached
+    img = np.clip(img + rng.normal(0, 2.5, img.shape), 0, 255)
+    thr = estimate_thresholds([img], plate)
+    assert thr.chroma_weak < 10.0 < thr.chroma
+    fg = raw_foreground(img, plate, thr)
+    assert fg[22:98, 52:78].mean() > 0.85
+    assert fg[:, 90:].mean() < 0.002  # background
+    assert clean_mask(fg)[22:98, 52:78].mean() > 0.97  # pinholes filled
+    off = raw_foreground(img, plate, estimate_thresholds([img], plate, {"k_chroma_weak": None}))
+    assert off[22:98, 52:78].mean() < 0.3
 
 
 def test_shipped_silhouettes_are_used_when_present(tmp_path):
