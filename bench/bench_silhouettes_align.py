@@ -52,7 +52,7 @@ def paper_scene(root: Path) -> Path:
     helpers.asymmetric_subject = dense_subject
     try:
         helpers.make_subject_dataset(root, n_cams=8, frames=3, width=1004, height=1004, focal=1000.0,
-                                     noise=2.5, shadow=0.45, seed=0)
+                                     noise=2.5, shadow=0.35, seed=0)
     finally:
         helpers.asymmetric_subject = orig
     return root

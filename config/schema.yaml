@@ -262,20 +262,24 @@ properties:
         type: integer
         minimum: 1
         default: 40
-      coarse_downsample:
-        description: Image downsampling factor at which the 24 candidate orientations are compared.
+      coarse_size:
+        description: >
+          Image size (cells along the longer side, by an integer downsampling factor) at which
+          the 24 candidate orientations are compared.
         type: integer
-        minimum: 1
-        default: 8
+        minimum: 16
+        default: 128
       refine:
         description: Refine the similarity by minimising the silhouette overlap error in all cameras.
         type: boolean
         default: true
       refine_levels:
-        description: Image downsampling factors of the refinement, coarse to fine.
+        description: >
+          Image sizes of the refinement levels, coarse to fine, in cells along the longer side
+          (each level downsamples by the integer factor nearest to it; 1004 px -> 1/8, 1/4).
         type: array
-        items: {type: integer, minimum: 1}
-        default: [8, 4, 2]
+        items: {type: integer, minimum: 16}
+        default: [128, 256]
       refine_step:
         description: Metres of surface motion per unit of the refinement's parameters (sets the simplex).
         type: number

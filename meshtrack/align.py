@@ -21,7 +21,8 @@ the subject's). We find the similarity ``world = s R scan + t`` in three steps:
    silhouettes, over the 7 similarity parameters (log-scale, a rotation
    vector about the scan's centroid, a translation; each scaled so that one
    unit moves the surface by about ``refine_step`` metres) with Nelder-Mead,
-   coarse to fine over ``refine_levels`` (image downsampling factors).
+   coarse to fine over ``refine_levels`` (image sizes in cells along the
+   longer side: the image is downsampled by an integer factor to about that).
    Rendering is by ray casting into a BVH of the scan built once: the rays of
    each camera are moved into the scan's frame by the inverse similarity. The
    objective is a soft XOR: per low-resolution cell, ``|model - coverage|``,
@@ -48,9 +49,9 @@ DEFAULTS = {
     "max_scale_ratio": 3.0,
     "icp_distances": [0.3, 0.12, 0.05],
     "icp_iterations": 40,
-    "coarse_downsample": 8,
+    "coarse_size": 128,
     "refine": True,
-    "refine_levels": [8, 4, 2],
+    "refine_levels": [128, 256],
     "refine_step": 0.01,
     "refine_max_evaluations": 400,
     "seed": 0,
@@ -319,7 +320,7 @@ def align_scan(scan_vertices: np.ndarray, scan_faces: np.ndarray, hull_vertices:
     obj = SilhouetteObjective(Vs, Fs, cameras, masks)
     dists = [float(f) * rho_h for f in p["icp_distances"]]
     iters = int(p["icp_iterations"])
-    d_coarse = int(p["coarse_downsample"])
+    d_coarse = downsample_factor(cameras, int(p["coarse_size"]))
 
     # 1. coarse start: every principal-axis correspondence, a short ICP each, best silhouette overlap
     cands = []
@@ -358,6 +359,12 @@ def align_scan(scan_vertices: np.ndarray, scan_faces: np.ndarray, hull_vertices:
     return Alignment(scale=s, rotation=R, translation=t, vertices=V_world, stats=stats)
 
 
+def downsample_factor(cameras: list[Camera], size: int) -> int:
+    """The integer factor taking the largest image's longer side to about ``size`` cells."""
+    longest = max(max(c.width, c.height) for c in cameras)
+    return max(1, int(round(longest / max(int(size), 1))))
+
+
 def refine_silhouette(obj: SilhouetteObjective, s: float, R: np.ndarray, t: np.ndarray,
                       scan_vertices: np.ndarray, params: dict, log=None):
     """Nelder-Mead over (log-scale, rotation vector, translation), coarse to fine."""
@@ -367,8 +374,8 @@ def refine_silhouette(obj: SilhouetteObjective, s: float, R: np.ndarray, t: np.n
     c = scan_vertices.mean(axis=0)
     step = float(p["refine_step"])
     info = []
-    for d in p["refine_levels"]:
-        d = int(d)
+    for size in p["refine_levels"]:
+        d = downsample_factor(obj.cameras, int(size))
         rho = float(np.sqrt(((s * (scan_vertices - c)) ** 2).sum(axis=1).mean()))
         unit = np.array([step / rho] * 4 + [step] * 3)  # parameter units: ~``step`` metres of motion
         cw = apply(s, R, t, c[None])[0]  # the centroid in the world
@@ -388,7 +395,7 @@ def refine_silhouette(obj: SilhouetteObjective, s: float, R: np.ndarray, t: np.n
         simplex = np.vstack([np.zeros(7), np.eye(7) * scale])
         n_eval0 = obj.evaluations
         res = minimize(f, np.zeros(7), method="Nelder-Mead",
-                       options={"initial_simplex": simplex, "xatol": 0.02, "fatol": 1e-6,
+                       options={"initial_simplex": simplex, "xatol": 0.05, "fatol": 1e-6,
                                 "maxfev": int(p["refine_max_evaluations"])})
         if res.fun < e0:
             s, R, t = unpack(res.x)

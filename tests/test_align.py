@@ -69,12 +69,13 @@ def aligned(request, tmp_path_factory):
 
 
 def test_alignment_recovers_the_subject(aligned):
-    """200x200 images (1.3 cm per pixel at the subject): mean vertex error under 1 cm."""
+    """200x200 images (1.3 cm per pixel at the subject): mean vertex error under 3 mm (measured:
+    0.1-0.4 mm), largest under 1 cm."""
     ds, info, cams, masks, hull, a = aligned
     gt = ds.gt_vertices[0]
     err = np.linalg.norm(a.vertices - gt, axis=1)
-    assert err.mean() < 0.01, err.mean()
-    assert err.max() < 0.03, err.max()
+    assert err.mean() < 0.003, err.mean()
+    assert err.max() < 0.01, err.max()
     assert a.scale == pytest.approx(info["similarity"][0], rel=0.01)
     assert np.allclose(apply(a.scale, a.rotation, a.translation, ds.scan[0]), a.vertices)
     errors, _ = overlap_errors(a.vertices, ds.scan[1], cams, masks)
@@ -135,7 +136,7 @@ def test_workflow_writes_silhouettes_hull_alignment_and_overlays(workflow_run):
     assert hull_stats["faces"] == len(HF) and hull_stats["volume_m3"] > 0
     V, F = read_mesh(res / "align/scan_aligned.ply")
     assert V.shape == ds.scan[0].shape and np.array_equal(F, ds.scan[1])  # scan order kept
-    assert np.linalg.norm(V - ds.gt_vertices[0], axis=1).mean() < 0.01
+    assert np.linalg.norm(V - ds.gt_vertices[0], axis=1).mean() < 0.005
     tr = json.loads((res / "align/transform.json").read_text())
     assert tr["scale"] == pytest.approx(info["similarity"][0], rel=0.01)
     assert np.allclose(apply(tr["scale"], np.array(tr["rotation"]), np.array(tr["translation"]), ds.scan[0]),
@@ -162,7 +163,7 @@ def test_workflow_reruns_only_align_when_its_parameters_change(workflow_run):
     dry = run_snakemake(work, cfg, "-n")
     assert "Nothing to be done" in dry.stdout + dry.stderr
     cfg2 = write_config(work / "cfg2.yaml", {"sequences": {"subj": {"path": str(work / "data"),
-                                                                   "align": {"refine_levels": [4, 2]}}}})
+                                                                   "align": {"refine_levels": [64, 128]}}}})
     out = run_snakemake(work, cfg2, "-n")
     text = out.stdout + out.stderr
     assert "rule align:" in text and "rule align_overlay:" in text
