@@ -18,7 +18,9 @@ for _seq in SEQS:
         name:
             "silhouettes_" + _re_sil.sub(r"[^A-Za-z0-9_]", "_", _seq)
         input:
-            dataset_marker(_seq),
+            marker=dataset_marker(_seq),
+            # the check stage validates the dataset first: a broken one stops there, clearly
+            check="results/" + _seq + "/check.json",
         output:
             masks=expand("results/" + _seq + "/silhouettes/{{cam}}/{frame}.png", frame=WF.frames(_seq)),
             stats="results/" + _seq + "/silhouettes/{cam}.json",

@@ -22,8 +22,13 @@ with stage(snakemake.log[0], "align") as log:
     errors, _ = overlap_errors(a.vertices, F, cameras, masks)
     log.info("aligned: scale %.5f, overlap error (XOR / silhouette area, all cameras) %.4f", a.scale,
              errors["total"])
+    median = sorted(errors[n]["relative"] for n in names)[len(names) // 2]
     for n in names:
         log.info("camera %s: overlap error %.4f, IoU %.4f", n, errors[n]["relative"], errors[n]["iou"])
+        if errors[n]["relative"] > max(0.1, 3 * median):
+            log.warning("camera %s: the aligned scan disagrees with its silhouette (overlap error %.3f, the "
+                        "cameras' median %.3f): its calibration or its silhouettes are likely wrong; see "
+                        "align/overlay/%s.png", n, errors[n]["relative"], median, n)
     out = a.to_dict()
     out.update({
         "overlap_error": errors["total"],

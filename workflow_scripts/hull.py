@@ -16,6 +16,10 @@ with stage(snakemake.log[0], "hull") as log:
         c = consistency[n]
         log.info("camera %s: the hull covers %.1f%% of its silhouette (IoU %.3f)", n, 100 * c["coverage"],
                  c["iou"])
+        if c["coverage"] < 0.9:
+            log.warning("camera %s: the hull covers only %.0f%% of its silhouette: the other cameras carve "
+                        "away what it sees, so its calibration or its mask is likely wrong (hull.tolerance "
+                        "lets the hull ignore it; see align/overlay/%s.png)", n, 100 * c["coverage"], n)
     stats = dict(hull.stats, cameras=names, per_camera=consistency)
     log.info("hull: volume %.4f m^3, extent %s m, %d vertices, %d faces", stats["volume_m3"],
              [round(x, 3) for x in stats["extent_m"]], stats["vertices"], stats["faces"])
