@@ -35,19 +35,13 @@ REPO = Path(__file__).resolve().parents[1]
 
 def paper_scene(root: Path) -> Path:
     """Write the generated paper-scale dataset into ``root`` and return it."""
-    import trimesh
-
     sys.path.insert(0, str(REPO / "tests"))
     import helpers
 
     orig = helpers.asymmetric_subject
 
-    def dense_subject(sections: int = 40):
-        V, F = orig(sections)
-        m = trimesh.Trimesh(V, F, process=False)
-        while len(m.faces) < 24000:
-            m = m.subdivide()
-        return np.asarray(m.vertices), np.asarray(m.faces, dtype=np.int32)
+    def dense_subject(sections: int = 57):
+        return orig(sections)  # about 26K triangles
 
     helpers.asymmetric_subject = dense_subject
     try:

@@ -54,11 +54,13 @@ def test_scale_check_names_the_scan_and_the_likely_cause():
     assert check_scale(0.45, 0.5, 3.0) == pytest.approx(0.5 / 0.45)
 
 
-@pytest.fixture(scope="module", params=[0, 1])
+@pytest.fixture(scope="module", params=[0, 1], ids=["pinhole", "opencv-distortion"])
 def aligned(request, tmp_path_factory):
-    """The subject dataset (random scan frame per seed) through silhouettes, hull and alignment."""
+    """The subject dataset (random scan frame per seed) through silhouettes, hull and alignment;
+    the second with OPENCV lens distortion."""
     root = tmp_path_factory.mktemp("align") / f"subject{request.param}"
-    info = make_subject_dataset(root, seed=request.param, scan_scale=0.95 + 0.05 * request.param)
+    lens = {"model": "OPENCV", "distortion": (-0.12, 0.03, 0.001, -0.001)} if request.param else {}
+    info = make_subject_dataset(root, seed=request.param, scan_scale=0.95 + 0.05 * request.param, **lens)
     ds = Dataset(root)
     cams = [ds.cameras[c] for c in ds.camera_names]
     masks = [CameraSilhouettes(ds, c, {})(0) for c in ds.camera_names]
