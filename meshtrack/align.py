@@ -391,7 +391,7 @@ def refine_silhouette(obj: SilhouetteObjective, s: float, R: np.ndarray, t: np.n
             return obj(*unpack(x), d)
 
         e0 = f(np.zeros(7))
-        scale = 2.0 * d / 2.0  # initial simplex: about d cm at 1/d resolution
+        scale = float(d)  # initial simplex: about d * refine_step (d cells of 1/d resolution)
         simplex = np.vstack([np.zeros(7), np.eye(7) * scale])
         n_eval0 = obj.evaluations
         res = minimize(f, np.zeros(7), method="Nelder-Mead",
