@@ -15,6 +15,7 @@ validate(config, "config/schema.yaml")
 
 include: "rules/common.smk"
 include: "rules/check.smk"
+include: "rules/synthesize.smk"
 
 
 rule all:
