@@ -110,7 +110,7 @@ properties:
             type: number
             minimum: 20
             maximum: 85
-            default: 45.0
+            default: 38.0
           weight_blend:
             description: Width (m) over which skinning weights blend across a joint.
             type: number
@@ -260,7 +260,13 @@ properties:
             minimum: 0
             maximum: 1
             default: 0.75
-          detail: {description: Finest texture wavelength (m)., type: number, exclusiveMinimum: 0, default: 0.012}
+          detail:
+            description: >
+              Finest texture wavelength (m); null = 2.5 pixel footprints at the
+              capture centre (at least 6 mm), so the cameras do not alias the texture.
+            type: [number, "null"]
+            exclusiveMinimum: 0
+            default: null
       lighting:
         description: A directional light (area light for the shadow) plus ambient; Lambert shading.
         type: object

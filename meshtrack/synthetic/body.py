@@ -466,6 +466,38 @@ def _graph_laplacian(V: np.ndarray, F: np.ndarray) -> tuple[sp.csr_matrix, float
     return (D - A).tocsr(), D, h
 
 
+# leg capsules: (upper joint, lower joint, upper radius, lower radius) at the reference height
+LEG_SEGMENTS = [("hip", "knee", 0.078, 0.052), ("knee", "ankle", 0.05, 0.033)]
+
+
+def smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray):
+    """Distance of points ``p (..., V, 3)`` to segments a-b (..., 1, 3): (distance, parameter u, foot)."""
+    ab = b - a
+    u = np.clip(np.einsum("...k,...k->...", p - a, ab) / np.einsum("...k,...k->...", ab, ab), 0.0, 1.0)
+    foot = a + u[..., None] * ab
+    return np.linalg.norm(p - foot, axis=-1), u, foot
+
+
+def leg_clearance(shape: BodyShape, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rest distance (V,) of points to the nearest leg capsule's surface, and that leg (0 left, 1 right)."""
+    s = shape.height / REFERENCE_HEIGHT
+    best = np.full(len(V), np.inf)
+    side = np.zeros(len(V), dtype=np.int8)
+    for k, sd in enumerate(("l", "r")):
+        for up, lo, r1, r2 in LEG_SEGMENTS:
+            a, b = shape.joints[J[f"{sd}_{up}"]], shape.joints[J[f"{sd}_{lo}"]]
+            d, u, _ = segment_distance(V, a[None], b[None])
+            c = d - (r1 + u * (r2 - r1)) * s
+            side = np.where(c < best, k, side)
+            best = np.minimum(best, c)
+    return best, side
+
+
 def skinning_weights(shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: float = 0.03,
                      max_influences: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Smooth weights from nearest-primitive labels diffused over the mesh.
@@ -480,13 +512,24 @@ def skinning_weights(shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: floa
     W0 = np.zeros((len(V), nl))
     W0[np.arange(len(V)), labels] = 1.0
     L, D, h = _graph_laplacian(V, F)
-    t = (blend * shape.height / REFERENCE_HEIGHT / h) ** 2
+    width = max(blend * shape.height / REFERENCE_HEIGHT, 1.5 * h)  # at least a couple of rings on coarse meshes
+    t = (width / h) ** 2
     solve = spla.factorized((D + t * L).tocsc())
     DW = D @ W0
     W = np.stack([solve(DW[:, k]) for k in range(nl)], axis=1)
     W = np.clip(W, 0.0, None)
     W /= W.sum(axis=1, keepdims=True)
+    if shape.skirt_geometry is not None:
+        # the skirt's underside joins the legs: hand it over to the thigh smoothly across the
+        # annulus between leg and rim, so hip flexion stretches it instead of folding it
+        clear, side = leg_clearance(shape, V)
+        fade = smoothstep(clear / (0.08 * shape.height / REFERENCE_HEIGHT))
+        moved = W[:, SKIRT_LABEL] * (1.0 - fade)
+        W[:, SKIRT_LABEL] -= moved
+        hips = np.where(side == 0, J["l_hip"], J["r_hip"])
+        np.add.at(W, (np.arange(len(V)), hips), moved)
     skirt = W[:, SKIRT_LABEL].copy()
+    skirt[skirt < 0.01] = 0.0  # the diffusion's faint tail: the body itself is no cloth
     Wl = W[:, :SKIRT_LABEL].copy()
     Wl[:, J["pelvis"]] += W[:, SKIRT_LABEL]
     if max_influences < Wl.shape[1]:
@@ -513,7 +556,7 @@ class Template:
         return self.shape.skirt_geometry is not None
 
 
-def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "none", arm_angle: float = 45.0,
+def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "none", arm_angle: float = 38.0,
                    skirt: dict | None = None, blend: float = 0.03) -> Template:
     """The subject at rest (see module docstring); deterministic for given arguments."""
     if clothing not in ("none", "skirt"):

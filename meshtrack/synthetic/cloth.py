@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .body import J, Template, linear_blend
+from .body import LEG_SEGMENTS, J, Template, leg_clearance, linear_blend, segment_distance, smoothstep
 
 DEFAULTS = {
     "frequency": 1.3,      # Hz, natural frequency of the hem springs
@@ -38,28 +38,10 @@ DEFAULTS = {
     "substep": 0.002,      # s, integration step
 }
 
-# leg capsules: (upper joint, lower joint, upper radius, lower radius) at the reference height
-_SEGMENTS = [("hip", "knee", 0.078, 0.052), ("knee", "ankle", 0.05, 0.033)]
-
-
 def cloth_params(params: dict | None) -> dict:
     out = dict(DEFAULTS)
     out.update(params or {})
     return out
-
-
-def _smoothstep(x):
-    x = np.clip(x, 0.0, 1.0)
-    return x * x * (3 - 2 * x)
-
-
-def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray):
-    """Distance of points p (..., V, 3) to segments a-b (..., 1, 3); also the parameter u and the foot."""
-    ab = b - a
-    u = np.clip(np.einsum("...k,...k->...", p - a, ab) / np.einsum("...k,...k->...", ab, ab), 0.0, 1.0)
-    foot = a + u[..., None] * ab
-    d = np.linalg.norm(p - foot, axis=-1)
-    return d, u, foot
 
 
 class SkirtModel:
@@ -81,14 +63,8 @@ class SkirtModel:
         self.length = z_attach - z_hem
         hem = np.clip((z_attach - V[:, 2]) / self.length, 0.0, 1.0)
         # underside: fade towards the legs, which carry it with their own skinning
-        rest_clear = np.full(len(V), np.inf)
-        for side in ("l", "r"):
-            for up, lo, r1, r2 in _SEGMENTS:
-                a = tpl.skeleton.rest[J[f"{side}_{up}"]]
-                b = tpl.skeleton.rest[J[f"{side}_{lo}"]]
-                d, u, _ = _segment_distance(V, a[None], b[None])
-                rest_clear = np.minimum(rest_clear, d - (r1 + u * (r2 - r1)) * s)
-        fade = _smoothstep(rest_clear / (0.07 * s))
+        rest_clear, _ = leg_clearance(tpl.shape, V)
+        fade = smoothstep(rest_clear / (0.08 * s))
         self.amplitude = tpl.skirt * fade * hem ** params["exponent"]
         self.theta = np.arctan2(V[:, 1] - c[1], V[:, 0] - c[0])
         n = int(params["sectors"])
@@ -107,10 +83,10 @@ class SkirtModel:
         self.segments = []
         Va = V[self.active]
         for side in ("l", "r"):
-            for up, lo, r1, r2 in _SEGMENTS:
+            for up, lo, r1, r2 in LEG_SEGMENTS:
                 ja, jb = J[f"{side}_{up}"], J[f"{side}_{lo}"]
                 a, b = tpl.skeleton.rest[ja], tpl.skeleton.rest[jb]
-                d, u, _ = _segment_distance(Va, a[None], b[None])
+                d, u, _ = segment_distance(Va, a[None], b[None])
                 clear = np.minimum((r1 + u * (r2 - r1)) * s + params["margin"], d)
                 self.segments.append((ja, jb, r1 * s, r2 * s, clear))
 
@@ -187,7 +163,7 @@ class SkirtModel:
         for ja, jb, _, _, clear in self.segments:
             A = G[:, ja, :3, 3][:, None, :]
             B = G[:, jb, :3, 3][:, None, :]
-            d, _, foot = _segment_distance(pts, A, B)
+            d, _, foot = segment_distance(pts, A, B)
             push = np.maximum(clear[None, :] - d, 0.0)
             if push.any():
                 dirn = (pts - foot) / np.maximum(d, 1e-9)[..., None]

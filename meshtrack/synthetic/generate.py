@@ -25,6 +25,7 @@ the two equal). The dataset holds:
 from __future__ import annotations
 
 import copy
+import functools
 import logging
 import shutil
 import time
@@ -38,6 +39,8 @@ from ..errors import MeshtrackError
 from ..io import write_json
 from ..render import MeshScene
 from ..runtime import Progress
+from . import cloth as cloth_mod
+from . import motion as motion_mod
 from .animation import animate
 from .body import build_template
 from .studio import Studio, forward_flow, random_rotation
@@ -52,18 +55,17 @@ DEFAULTS: dict = {
     "frames": 24,
     "fps": 25.0,
     "subject": None,
-    "template": {"faces": 8000, "height": 1.68, "arm_angle": 45.0, "weight_blend": 0.03},
+    "template": {"faces": 8000, "height": 1.68, "arm_angle": 38.0, "weight_blend": 0.03},
     "skirt": {"hem_height": 0.58, "hem_radius": 0.30, "folds": 9, "fold_amplitude": 0.04},
-    "blend": 0.5,
-    "walk": {"speed": 0.7, "radius": 0.6, "step_length": 0.55, "arm_swing": 22.0, "arm_angle": None},
-    "kick": {"period": 2.2, "first": "right", "arm_angle": None},
-    "turn": {"rate": 90.0, "direction": "left", "step_rate": 1.6, "arm_angle": None},
-    "cloth": {"frequency": 1.3, "damping": 0.15, "drag": 5.0, "leg_drag": 0.45, "flare": 0.03,
-              "exponent": 1.6, "sectors": 12, "max_offset": 0.15, "margin": 0.012, "substep": 0.002},
+    "blend": motion_mod.DEFAULTS["blend"],
+    "walk": dict(motion_mod.DEFAULTS["walk"]),
+    "kick": dict(motion_mod.DEFAULTS["kick"]),
+    "turn": dict(motion_mod.DEFAULTS["turn"]),
+    "cloth": dict(cloth_mod.DEFAULTS),
     "cameras": {"count": 8, "resolution": [320, 320], "focal": None, "frame_extent": 1.3, "distance": 4.0,
                 "height": 1.6, "target_height": 0.9, "jitter": 0.03, "distortion": "none",
                 "opencv_coeffs": [-0.06, 0.015, 0.0004, -0.0003]},
-    "texture": {"richness": 0.75, "detail": 0.012},
+    "texture": {"richness": 0.75, "detail": None},
     "lighting": {"ambient": 0.4, "elevation": 55.0, "azimuth": None, "exposure": 0.95,
                  "shadow_strength": 0.35, "shadow_softness": 6.0, "shadow_samples": 8, "shadow_cell": 0.01},
     "background": {"wall_radius": 6.5, "wall_height": 3.2},
@@ -114,6 +116,13 @@ def _rigid(R: np.ndarray, t: np.ndarray, s: float = 1.0) -> dict:
     return {"scale": float(s), "R": np.asarray(R).tolist(), "t": np.asarray(t).tolist()}
 
 
+@functools.lru_cache(maxsize=4)
+def _template(faces: int, height: float, clothing: str, arm_angle: float, skirt: tuple, blend: float):
+    # building takes seconds; a process making several sequences of one subject builds it once
+    return build_template(faces=faces, height=height, clothing=clothing, arm_angle=arm_angle,
+                          skirt=dict(skirt), blend=blend)
+
+
 class Sequence:
     """Everything of a synthetic sequence but the images: template, motion, placement, studio."""
 
@@ -122,9 +131,8 @@ class Sequence:
         self.p = p
         seed = int(p["seed"])
         tp = p["template"]
-        self.template = build_template(faces=int(tp["faces"]), height=float(tp["height"]),
-                                       clothing=p["clothing"], arm_angle=float(tp["arm_angle"]),
-                                       skirt=p["skirt"], blend=float(tp["weight_blend"]))
+        self.template = _template(int(tp["faces"]), float(tp["height"]), p["clothing"], float(tp["arm_angle"]),
+                                  tuple(sorted(p["skirt"].items())), float(tp["weight_blend"]))
         mparams = {"blend": p["blend"], "walk": p["walk"], "kick": p["kick"], "turn": p["turn"]}
         self.animation = animate(self.template, p["motion"], int(p["frames"]), float(p["fps"]), mparams,
                                  p["cloth"])
@@ -151,7 +159,18 @@ class Sequence:
         self.scan_from_world = (scale, Rs, ts)
         self.scan_vertices = scale * (self.gt[0].astype(np.float64) @ Rs.T) + ts
         self.texture = BodyTexture(self.template.shape, seed, richness=float(p["texture"]["richness"]),
-                                   detail=float(p["texture"]["detail"]))
+                                   detail=self.texture_detail())
+
+    def texture_detail(self) -> float:
+        """The finest texture wavelength (m): ``texture.detail``, or 2.5 pixel footprints at the
+        capture centre (at least 6 mm), so no camera aliases the texture."""
+        d = self.p["texture"]["detail"]
+        if d is not None:
+            return float(d)
+        cams = list(self.studio.cameras_studio.values())
+        footprint = max(np.linalg.norm(c.center - [0.0, 0.0, self.p["cameras"]["target_height"]]) / min(c.focal)
+                        for c in cams)
+        return float(max(2.5 * footprint, 0.006))
 
     @property
     def faces(self) -> np.ndarray:
@@ -202,13 +221,14 @@ def synthesize(root: str | Path, params: dict | None = None, threads: int = 1, r
     """
     root = Path(root)
     t_setup = time.perf_counter()
+    resolve(params)
+    _prepare_root(root)
     seq = Sequence(params)
     p = seq.p
     F = int(p["frames"])
     log.info("template: %d vertices, %d faces; motion %s, %d frames at %g fps (%.1f s)",
              len(seq.template.vertices), len(seq.faces), p["motion"], F, p["fps"],
              time.perf_counter() - t_setup)
-    _prepare_root(root)
     cams = seq.studio.cameras
     rest = seq.template.vertices
     faces = seq.faces

@@ -143,7 +143,7 @@ def _walk(t: np.ndarray, prm: dict, shape, blend: float):
         sgn = _side_sign(side)
         p.add(p.flex, f"{side}_hip", deg(4.0) + deg(18.0) * np.sin(ph))
         swing = np.maximum(0.0, np.cos(ph + 0.25)) ** 1.5
-        p.add(p.flex, f"{side}_knee", -(deg(6.0) + deg(52.0) * swing))
+        p.add(p.flex, f"{side}_knee", -(deg(6.0) + deg(46.0) * swing))
         p.add(p.flex, f"{side}_ankle", deg(8.0) * np.cos(ph) - deg(2.0))
         p.add(p.abd, f"{side}_hip", sgn * deg(1.5) * np.cos(ph))
         # arms: lowered from the scan pose, swinging against the legs

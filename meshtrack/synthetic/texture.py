@@ -10,7 +10,11 @@ hands, legs under a skirt), a short-sleeved top, trousers or tights, a skirt,
 shoes. ``richness`` in [0, 1] goes from large uniformly coloured patches (0:
 each garment one flat colour, the paper's hard case for optical flow) to rich
 texture (1: stripes, plaid, denim, fine multi-scale detail down to ``detail``
-metres, finer than the triangles). Eyes and mouth are painted on in any case.
+metres, finer than the triangles at the paper's scale). ``detail`` band-limits
+the texture so the cameras do not alias it (generate.py derives it from the
+pixel footprint: an aliased texture would not move consistently with the
+surface, and the ground-truth flow would not match the images). Eyes and mouth
+are painted on in any case.
 """
 from __future__ import annotations
 
@@ -91,6 +95,14 @@ class BodyTexture:
         self.eyes = L["eyes"]
         self.mouth = L["mouth"]
 
+    def _period(self, nominal: float) -> float:
+        """A pattern's period (m): ``nominal`` at the reference height, never under 4 x detail."""
+        return max(nominal * self.s, 4.0 * self.detail)
+
+    def _sharp(self, period: float) -> float:
+        """Edge sharpness of a square-ish pattern: edges about ``detail`` wide."""
+        return float(np.clip(period / (2.0 * self.detail), 1.0, 4.0))
+
     # -------------------------------------------------------------- garments
     def regions(self, p: np.ndarray) -> np.ndarray:
         """Garment index (N,) int8 of rest-pose points ``p (N, 3)``."""
@@ -139,17 +151,19 @@ class BodyTexture:
             wob = self.coarse(p)
             m = reg == TOP
             if m.any():
-                pat[m] = _smooth_square(2 * np.pi * z[m] / (0.05 * s) + 0.6 * wob[m])
+                period = self._period(0.05)
+                pat[m] = _smooth_square(2 * np.pi * z[m] / period + 0.6 * wob[m], self._sharp(period))
             m = reg == SKIRT
             if m.any():
+                period = self._period(0.07)
                 th = np.arctan2(y[m], x[m]) * 0.22 * s
-                a = _smooth_square(2 * np.pi * th / (0.07 * s), 3.0)
-                b = _smooth_square(2 * np.pi * z[m] / (0.07 * s), 3.0)
+                a = _smooth_square(2 * np.pi * th / period, self._sharp(period))
+                b = _smooth_square(2 * np.pi * z[m] / period, self._sharp(period))
                 pat[m] = np.clip(0.6 * a + 0.6 * b - 0.2, 0, 1)
             m = reg == BOTTOM
             if m.any():
-                diag = (x[m] + z[m]) / (0.008 * s) + 2.0 * wob[m]
-                pat[m] = 0.5 + 0.35 * np.sin(diag) * np.sin(z[m] / (0.02 * s))
+                diag = 2 * np.pi * (x[m] + z[m]) / self._period(0.045) + 2.0 * wob[m]
+                pat[m] = 0.5 + 0.35 * np.sin(diag) * np.sin(2 * np.pi * z[m] / self._period(0.12))
             m = reg == HAIR
             if m.any():
                 pat[m] = 0.5 + 0.5 * np.sin((np.arctan2(y[m] - self.head_center[1], x[m]) * 9.0) + 1.5 * wob[m])

@@ -1,0 +1,438 @@
+"""Synthetic sequences: the template, the motions, the skirt, and the datasets' ground truth."""
+from __future__ import annotations
+
+import filecmp
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from meshtrack.cameras import mean_up
+from meshtrack.check import summarize
+from meshtrack.dataset import Dataset
+from meshtrack.errors import MeshtrackError
+from meshtrack.mesh import edges, vertex_normals
+from meshtrack.render import MeshScene
+from meshtrack.synthetic import DEFAULTS, Sequence, resolve, synthesize
+from meshtrack.synthetic import generate as gen
+from meshtrack.synthetic import motion as motion_mod
+from meshtrack.synthetic.animation import animate
+from meshtrack.synthetic.body import J, build_template, leg_clearance, mesh_topology, segment_distance, signed_volume
+from meshtrack.synthetic.cloth import SkirtModel, cloth_params
+from meshtrack.synthetic.studio import Studio
+from meshtrack.synthetic.texture import BOTTOM, SKIRT, TOP, BodyTexture
+from meshtrack.workflow_config import deep_merge
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+def tiny_params(**over) -> dict:
+    """The synthetic settings of config/tiny.yaml's sequence, with overrides."""
+    cfg = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
+    p = deep_merge(cfg.get("synthetic", {}), cfg["sequences"]["tiny"]["synthetic"])
+    return deep_merge(p, over)
+
+
+# A second dataset exercising the options: skirt, OPENCV lens distortion, non-square
+# images, no shadow, another seed.
+VARIANT = {"seed": 5, "clothing": "skirt", "frames": 4, "cameras": {"count": 3, "resolution": [128, 112],
+           "distortion": "opencv"}, "lighting": {"shadow_strength": 0.0}}
+
+
+@pytest.fixture(scope="session")
+def tiny(tmp_path_factory):
+    root = tmp_path_factory.mktemp("synth") / "tiny"
+    seq = synthesize(root, tiny_params())
+    return root, seq
+
+
+@pytest.fixture(scope="session")
+def variant(tmp_path_factory):
+    root = tmp_path_factory.mktemp("synth") / "variant"
+    seq = synthesize(root, tiny_params(**VARIANT))
+    return root, seq
+
+
+@pytest.fixture(params=["tiny", "variant"])
+def dataset(request):
+    root, seq = request.getfixturevalue(request.param)
+    return Dataset(root), seq
+
+
+def _schema_defaults(node: dict):
+    if node.get("type") == "object" and "properties" in node:
+        return {k: _schema_defaults(v) for k, v in node["properties"].items()}
+    return node.get("default")
+
+
+# ------------------------------------------------------------------ configuration
+def test_schema_documents_and_defaults_every_library_setting():
+    schema = yaml.safe_load((REPO / "config" / "schema.yaml").read_text())
+    section = schema["properties"]["synthetic"]
+    assert section["default"] == {}
+    assert "synthetic" in schema["properties"]["sequences"]["additionalProperties"]["properties"]
+    assert _schema_defaults(section) == DEFAULTS
+
+    def documented(node, path):
+        for k, v in node.get("properties", {}).items():
+            assert "description" in v and "default" in v, f"{path}.{k} lacks a description or default"
+            documented(v, f"{path}.{k}")
+    documented(section, "synthetic")
+
+
+def test_bad_settings_fail_clearly(tmp_path):
+    with pytest.raises(MeshtrackError, match=r"synthetic\.cameras\.fov is not a setting"):
+        resolve({"cameras": {"fov": 40}})
+    with pytest.raises(MeshtrackError, match=r"synthetic\.motion must be one of"):
+        resolve({"motion": "dance"})
+    # a folder that is not ours is never overwritten
+    other = tmp_path / "precious"
+    other.mkdir()
+    (other / "notes.txt").write_text("keep me")
+    with pytest.raises(MeshtrackError, match="not a synthetic dataset written by meshtrack"):
+        synthesize(other, tiny_params())
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]
+
+
+# ------------------------------------------------------------------ the template
+def test_template_is_one_closed_manifold_person():
+    tpl = build_template(faces=3000)
+    V, F = tpl.vertices, tpl.faces
+    topo = mesh_topology(F, len(V))
+    assert topo == {"boundary_edges": 0, "nonmanifold_edges": 0, "misoriented_edges": 0, "components": 1,
+                    "euler": 2}
+    assert signed_volume(V, F) > 0.03  # outward-facing, a body's volume (m^3)
+    assert abs(len(F) - 3000) <= 150
+    assert V[:, 2].min() == pytest.approx(0.0, abs=0.015) and V[:, 2].max() == pytest.approx(1.68, abs=0.015)
+    # head on top, hands at the end of the arms, feet on the floor, pointing forward (+y)
+    rest, L = tpl.skeleton.rest, tpl.shape.landmarks
+    for side in ("l", "r"):
+        along = (V - rest[J[f"{side}_wrist"]]) @ L[f"{side}_arm_dir"]
+        assert along.max() > 0.14, "the arm ends in a hand"
+        foot = tpl.labels == J[f"{side}_ankle"]
+        assert foot.sum() > 10 and V[foot, 1].max() > 0.12 and V[foot, 2].min() < 0.01
+    assert (tpl.labels == J["head"]).sum() > 50
+    W = tpl.weights
+    assert np.allclose(W.sum(axis=1), 1.0) and W.min() >= 0 and ((W > 0).sum(axis=1) <= 4).all()
+    # smooth, not a rigid segmentation: a good share of vertices blend two or more joints
+    assert (W.max(axis=1) < 0.9).mean() > 0.1
+    e = edges(F)
+    jump = np.abs(W[e[:, 0]] - W[e[:, 1]]).max(axis=1)  # no seams: weights change gradually along edges
+    assert jump.max() < 0.7 and np.percentile(jump, 90) < 0.3
+
+
+def test_skirt_is_part_of_the_mesh_around_the_legs():
+    tpl = build_template(faces=3000, clothing="skirt")
+    topo = mesh_topology(tpl.faces, len(tpl.vertices))
+    assert topo["boundary_edges"] == 0 and topo["components"] == 1 and topo["euler"] == 2
+    V, g = tpl.vertices, tpl.shape.skirt_geometry
+    bell = (V[:, 2] > g["z_bottom"] + 0.03) & (V[:, 2] < 0.8)
+    r = np.hypot(V[bell, 0], V[bell, 1])
+    assert np.median(tpl.skirt[bell][r > 0.2]) > 0.9  # the bell's surface belongs to the skirt
+    assert r.max() == pytest.approx(g["bottom_radii"][0], rel=0.1)
+    assert tpl.skirt[V[:, 2] > 1.2].max() < 0.05  # the torso is not
+
+
+# ------------------------------------------------------------------ motions
+@pytest.mark.parametrize("motion,fastest", [("walk", 0.15), ("kick", 0.3), ("turn", 0.1)])
+def test_motions_start_in_the_scan_pose_and_blend_in_smoothly(motion, fastest):
+    tpl = build_template(faces=3000)
+    local, root = motion_mod.pose(motion, np.array([0.0, 1e-3, 2.0]), tpl.shape)
+    assert np.allclose(local[0], np.eye(3), atol=1e-12) and np.allclose(root[0], 0.0, atol=1e-12)
+    assert np.abs(local[1] - np.eye(3)).max() < 1e-6 and np.abs(root[1]).max() < 1e-8  # C2 ramp: zero velocity
+    an = animate(tpl, motion, 60, 25.0)
+    assert np.abs(an.vertices[0] - tpl.vertices).max() < 1e-12
+    step = np.linalg.norm(np.diff(an.vertices, axis=0), axis=2).max(axis=1)
+    assert step[0] < 0.005 and step[0] < 0.2 * step[12] and step.max() < fastest  # ramps in, never jumps
+    G = an.joints
+    if motion == "walk":
+        assert np.linalg.norm(G[-1, J["pelvis"], :2, 3] - G[0, J["pelvis"], :2, 3]) > 0.5
+    elif motion == "kick":
+        feet = G[:, [J["l_ankle"], J["r_ankle"]], 2, 3]
+        assert feet.max() > 0.3  # a foot comes well off the floor
+        assert np.linalg.norm(G[:, J["pelvis"], :2, 3] - G[0, J["pelvis"], :2, 3], axis=1).max() < 0.2
+    else:
+        fwd = G[:, J["pelvis"], :2, 1]
+        heading = np.unwrap(np.arctan2(fwd[:, 1], fwd[:, 0]))
+        assert abs(heading[-1] - heading[0]) > np.deg2rad(120)
+        assert np.linalg.norm(G[:, J["pelvis"], :2, 3] - G[0, J["pelvis"], :2, 3], axis=1).max() < 0.05
+
+
+def test_walk_crosses_the_capture_area_and_stays_in_it():
+    tpl = build_template(faces=3000)
+    t = np.linspace(0, 12, 300)
+    local, root = motion_mod.pose("walk", t, tpl.shape)
+    xy = tpl.skeleton.forward(local, root)[:, J["pelvis"], :2, 3]
+    extent = xy.max(axis=0) - xy.min(axis=0)
+    assert (extent > 1.0).all() and (extent < 1.6).all()
+
+
+# ------------------------------------------------------------------ the skirt
+@pytest.fixture(scope="module")
+def skirt_walk():
+    tpl = build_template(faces=3000, clothing="skirt")
+    an = animate(tpl, "walk", 36, 25.0)
+    return tpl, an
+
+
+def test_skirt_deviates_from_any_rigid_leg_skinning(skirt_walk):
+    tpl, an = skirt_walk
+    bones = [J[n] for n in ("pelvis", "l_hip", "r_hip", "l_knee", "r_knee")]
+    M = tpl.skeleton.skinning_matrices(an.joints)[:, bones]                       # (F, B, 3, 4)
+    Xr = np.concatenate([tpl.vertices, np.ones((len(tpl.vertices), 1))], axis=1)
+    per_bone = np.einsum("fbij,vj->vfbi", M, Xr)                                  # (V, F, B, 3)
+
+    def best_lbs_residual(idx):
+        """RMS residual (m) of the best per-vertex weights over these bones (unconstrained LS)."""
+        out = []
+        for i in idx:
+            A = per_bone[i].transpose(0, 2, 1).reshape(-1, len(bones))
+            b = an.vertices[:, i].reshape(-1)
+            w, *_ = np.linalg.lstsq(A, b, rcond=None)
+            out.append(np.sqrt(np.mean((A @ w - b) ** 2)))
+        return np.array(out)
+
+    model = SkirtModel(tpl, cloth_params(None))
+    hem = np.flatnonzero(model.amplitude > 0.6)
+    control = np.flatnonzero((tpl.weights[:, bones].sum(axis=1) > 0.999) & (model.amplitude <= 1e-4))
+    assert len(hem) > 30 and len(control) > 30
+    assert np.median(best_lbs_residual(hem)) > 0.015
+    assert best_lbs_residual(control[:: max(1, len(control) // 60)]).max() < 1e-4  # the fit itself works
+    # amplitude grows towards the hem
+    dev = np.linalg.norm(an.vertices - an.rigid, axis=2).mean(axis=0)
+    V = tpl.vertices
+    low = (tpl.skirt > 0.9) & (V[:, 2] < 0.68)
+    high = (tpl.skirt > 0.9) & (V[:, 2] > 0.85)
+    assert dev[low].mean() > 3 * dev[high].mean() and dev[low].mean() > 0.02
+
+
+def test_skirt_does_not_pass_through_the_legs(skirt_walk):
+    import pymeshlab
+
+    tpl, an = skirt_walk
+    prm = cloth_params(None)
+    model = SkirtModel(tpl, prm)
+    a = np.flatnonzero(model.amplitude > 0.05)
+    rest = tpl.skeleton.rest
+    for side in ("l", "r"):
+        for up, lo, r1, r2 in (("hip", "knee", 0.078, 0.052), ("knee", "ankle", 0.05, 0.033)):
+            ja, jb = J[f"{side}_{up}"], J[f"{side}_{lo}"]
+            d0, u0, _ = segment_distance(tpl.vertices[a], rest[ja][None], rest[jb][None])
+            need = np.minimum(r1 + u0 * (r2 - r1), d0) - 0.002
+            d, _, _ = segment_distance(an.vertices[:, a], an.joints[:, ja, None, :3, 3], an.joints[:, jb, None, :3, 3])
+            assert (d >= need[None]).all(), f"skirt inside the {side} {up}-{lo} segment"
+    worst = 0
+    for f in range(0, len(an.vertices), 5):
+        ms = pymeshlab.MeshSet()
+        ms.add_mesh(pymeshlab.Mesh(an.vertices[f], tpl.faces))
+        ms.compute_selection_by_self_intersections_per_face()
+        worst = max(worst, int(ms.current_mesh().face_selection_array().sum()))
+    assert worst < 0.01 * len(tpl.faces)
+    assert leg_clearance(tpl.shape, tpl.vertices)[0].min() < 0.01  # the underside does meet the legs
+
+
+# ------------------------------------------------------------------ texture
+def test_texture_richness_goes_from_uniform_patches_to_detail_finer_than_triangles():
+    tpl = build_template(faces=3000)
+    rng = np.random.default_rng(0)
+    F = tpl.faces
+    tri = rng.integers(len(F), size=400)
+    b = rng.dirichlet([1, 1, 1], size=(400, 12))
+    pts = np.einsum("tsk,tkd->tsd", b, tpl.vertices[F[tri]])                      # 12 points in each triangle
+    flat = pts.reshape(-1, 3)
+    plain = BodyTexture(tpl.shape, seed=3, richness=0.0, detail=0.008)
+    rich = BodyTexture(tpl.shape, seed=3, richness=1.0, detail=0.008)
+    reg = plain.regions(flat)
+    body = flat[:, 2] < 1.4  # below the face (eyes and mouth are painted in any case)
+    for r in (TOP, BOTTOM):
+        m = (reg == r) & body
+        assert np.ptp(plain.albedo(flat[m]), axis=0).max() == 0.0
+        assert rich.albedo(flat[m]).std(axis=0).max() > 0.05
+    # texture varies inside single triangles: it is evaluated per hit, not per vertex
+    colours = rich.albedo(flat).reshape(400, 12, 3)
+    inside = (reg.reshape(400, 12) == TOP).all(axis=1) | (reg.reshape(400, 12) == BOTTOM).all(axis=1)
+    assert inside.sum() > 50 and np.median(colours[inside].std(axis=1).max(axis=1)) > 0.02
+    skirt = BodyTexture(build_template(faces=3000, clothing="skirt").shape, seed=3, richness=1.0)
+    assert (skirt.regions(np.array([[0.0, 0.25, 0.65]])) == SKIRT).all()
+
+
+# ------------------------------------------------------------------ datasets
+def test_dataset_passes_check(dataset):
+    ds, seq = dataset
+    s = summarize(ds, decode_all=True)
+    assert s["has_ground_truth"] and s["has_background"] and not s["has_silhouettes"]
+    assert s["frames"] == seq.p["frames"] and len(s["cameras"]) == seq.p["cameras"]["count"]
+    assert all(c["sees_scene_center"] for c in s["cameras"])
+    assert s["scan"]["faces"] == len(seq.faces)
+    W, H = seq.p["cameras"]["resolution"]
+    assert s["image_sizes"] == [f"{W}x{H}"]
+    assert all(c["model"] == ("OPENCV" if seq.p["cameras"]["distortion"] == "opencv" else "PINHOLE")
+               for c in s["cameras"])
+    assert ds.gt_vertices.dtype == np.float32
+
+
+def test_frame0_is_the_scan_pose_placed_in_the_world(tiny):
+    root, seq = tiny
+    ds = Dataset(root)
+    meta = json.loads((root / "ground_truth" / "synthetic.json").read_text())
+    V, F = ds.scan
+    gt0 = np.asarray(ds.gt_vertices[0], dtype=np.float64)
+    T = meta["world_from_scan"]
+    back = T["scale"] * V @ np.asarray(T["R"]).T + np.asarray(T["t"])
+    assert np.abs(back - gt0).max() < 1e-4
+    assert np.abs(V - gt0).max() > 0.3  # the scan is in its own frame: alignment has work to do
+    e = edges(F)
+    rest = seq.template.vertices
+    L0 = np.linalg.norm(gt0[e[:, 0]] - gt0[e[:, 1]], axis=1)
+    assert np.abs(L0 - np.linalg.norm(rest[e[:, 0]] - rest[e[:, 1]], axis=1)).max() < 1e-5
+    assert np.array_equal(F, seq.faces)
+
+
+def test_world_frame_has_no_up_axis_but_the_cameras_tell_it(tiny):
+    root, seq = tiny
+    ds = Dataset(root)
+    meta = json.loads((root / "ground_truth" / "synthetic.json").read_text())
+    up = mean_up(list(ds.cameras.values()))
+    assert np.degrees(np.arccos(np.clip(up @ meta["up_world"], -1, 1))) < 2.0
+    assert np.abs(up).max() < 0.95  # no coordinate axis is up
+    gt0 = np.asarray(ds.gt_vertices[0], dtype=np.float64)
+    height = (gt0 - np.asarray(meta["floor_point_world"])) @ np.asarray(meta["up_world"])
+    assert height.min() == pytest.approx(0.0, abs=0.01) and height.max() == pytest.approx(1.68, abs=0.02)
+    off = Studio(resolve(tiny_params(world={"random_transform": False})), 0)
+    assert mean_up(list(off.cameras.values())) @ [0, 0, 1] > np.cos(np.deg2rad(2.0))
+
+
+def test_gt_silhouettes_equal_the_rendered_coverage(dataset):
+    ds, _ = dataset
+    V, F = ds.scan
+    for t in range(ds.num_frames):
+        scene = MeshScene(np.asarray(ds.gt_vertices[t], dtype=np.float64), F)
+        for name, cam in ds.cameras.items():
+            sil = ds.gt_silhouette(name, t)
+            assert sil.any()
+            assert np.array_equal(scene.render(cam).mask, sil), f"{name} frame {t}"
+
+
+def test_gt_vertices_project_inside_the_gt_silhouettes(dataset):
+    ds, _ = dataset
+    F = ds.scan[1]
+    for t in range(ds.num_frames):
+        X = np.asarray(ds.gt_vertices[t], dtype=np.float64)
+        scene = MeshScene(X, F)
+        n = vertex_normals(X, F)
+        for name, cam in ds.cameras.items():
+            sil = ds.gt_silhouette(name, t)
+            away = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 5)  # pixels off the silhouette
+            uv, depth = cam.project(X)
+            inside = cam.in_image(uv, margin=1.0) & (depth > 0)
+            ij = np.floor(uv[inside]).astype(int)
+            assert inside.sum() > 0.9 * len(X) and sil.mean() < 0.5
+            d = away[ij[:, 1], ij[:, 0]]
+            # on the silhouette or its boundary pixel; rays through pixel centres may miss
+            # a sliver thinner than a pixel (a fingertip at 160 px), never by more than 2 px
+            assert (d > 1.0).mean() < 0.005 and d.max() <= 2.0, f"{name} frame {t}: {d.max()} px off"
+            # and the visible ones are where the silhouette says (not merely inside its bounding box)
+            vis = scene.visible(cam, X, n) & inside
+            ij = np.floor(uv[vis]).astype(int)
+            box = np.zeros_like(sil)
+            box[ij[:, 1].min():ij[:, 1].max() + 1, ij[:, 0].min():ij[:, 0].max() + 1] = True
+            assert sil[box].mean() < 0.8
+
+
+def _warp_residuals(ds: Dataset, offsets):
+    """Mean |I_t - I_{t+1}(x + flow + offset)| on pixels seen in both frames, per offset; and zero flow."""
+    F = ds.scan[1]
+    k = np.ones((3, 3), np.uint8)
+    sums = np.zeros(len(offsets) + 1)
+    diffs = []
+    count = 0
+    for t in range(ds.num_frames - 1):
+        X1 = np.asarray(ds.gt_vertices[t + 1], dtype=np.float64)
+        s0, s1 = MeshScene(np.asarray(ds.gt_vertices[t], dtype=np.float64), F), MeshScene(X1, F)
+        for name, cam in ds.cameras.items():
+            I0 = ds.frame(name, t).astype(np.float32)
+            I1 = ds.frame(name, t + 1).astype(np.float32)
+            flow = ds.gt_flow(name, t)
+            assert np.array_equal(np.isfinite(flow[..., 0]), ds.gt_silhouette(name, t))
+            r0, r1 = s0.render(cam), s1.render(cam)
+            # interior pixels, away from silhouette and depth edges, whose point stays visible at t+1
+            d1 = np.where(np.isfinite(r1.depth), r1.depth, 1e3).astype(np.float32)
+            edge1 = cv2.dilate((cv2.morphologyEx(d1, cv2.MORPH_GRADIENT, k) > 0.05).astype(np.uint8), k) > 0
+            d0 = np.where(np.isfinite(r0.depth), r0.depth, 1e3).astype(np.float32)
+            ok = cv2.erode(r0.mask.astype(np.uint8), k, iterations=2) > 0
+            ok &= ~(cv2.dilate((cv2.morphologyEx(d0, cv2.MORPH_GRADIENT, k) > 0.05).astype(np.uint8), k) > 0)
+            H, W = ok.shape
+            jj, ii = np.mgrid[0:H, 0:W].astype(np.float32)
+            mx, my = np.nan_to_num(ii + flow[..., 0], nan=-9), np.nan_to_num(jj + flow[..., 1], nan=-9)
+            m = r0.mask
+            Xt1 = np.einsum("nk,nkd->nd", r0.bary[m].astype(np.float64), X1[F[r0.tri[m]]])
+            z = np.full((H, W), np.nan, np.float32)
+            z[m] = cam.project(Xt1)[1]
+            zt = cv2.remap(d1, mx, my, cv2.INTER_NEAREST, borderValue=1e3)
+            ok &= np.abs(zt - z) < 0.01
+            ok &= cv2.remap((~edge1 & r1.mask).astype(np.uint8), mx, my, cv2.INTER_NEAREST) > 0
+            for q, (du, dv) in enumerate(list(offsets) + [(None, None)]):
+                if du is None:
+                    warped = I1
+                else:
+                    warped = cv2.remap(I1, mx + du, my + dv, cv2.INTER_LINEAR)
+                d = np.abs(warped - I0).mean(axis=2)[ok]
+                sums[q] += d.sum()
+                if q == 0:
+                    diffs.append(d)
+            count += ok.sum()
+    return sums / count, np.concatenate(diffs), count
+
+
+def test_gt_flow_agrees_with_the_images(dataset):
+    """Warping frame t+1 back by the GT flow reproduces frame t within the noise, and better
+    than the flow shifted by half a pixel either way (the pixel-centre convention is right)."""
+    ds, seq = dataset
+    offsets = [(0, 0), (0.5, 0), (-0.5, 0), (0, 0.5), (0, -0.5)]
+    means, d, count = _warp_residuals(ds, offsets)
+    assert count > 1000
+    sigma = seq.p["noise"]["sigma"]
+    assert np.median(d) < 2.0 * sigma
+    assert means[0] < 0.4 * means[-1]          # far better than no flow at all
+    assert means[0] < means[1:-1].min()        # and than half a pixel off
+    assert not (Path(ds.root) / "ground_truth" / "flow" / ds.camera_names[0] /
+                f"{ds.num_frames - 1:06d}.exr").exists()
+
+
+def test_plates_are_textured_and_the_shadow_is_soft_and_not_in_the_silhouette(tiny, variant):
+    def darker_outside(root):
+        ds = Dataset(root)
+        frac = []
+        for name in ds.camera_names:
+            plate = ds.background(name).astype(np.float32)
+            assert plate.std() > 15  # a textured studio, not a flat backdrop
+            for t in range(ds.num_frames):
+                d = (ds.frame(name, t).astype(np.float32) - plate).mean(axis=2)
+                out = ~ds.gt_silhouette(name, t)
+                frac.append((d[out] < -8).mean())
+        return np.array(frac)
+
+    assert darker_outside(tiny[0]).max() > 1e-3        # the subject's shadow darkens the floor
+    assert darker_outside(variant[0]).max() < 1e-4      # shadow_strength 0: only noise
+    seq = tiny[1]
+    scene = MeshScene(seq.gt[3].astype(np.float64), seq.faces)
+    occ = seq.studio.shadow_map(scene, seq.vertices_studio[3])[0]
+    shadowed = occ > 0.05
+    assert shadowed.sum() > 100 and ((occ > 0.05) & (occ < 0.95)).sum() > 0.3 * shadowed.sum()  # penumbra
+
+
+def test_same_seed_gives_identical_files(tiny, tmp_path):
+    root, _ = tiny
+    gen._template.cache_clear()  # rebuild the template too
+    again = tmp_path / "again"
+    synthesize(again, tiny_params())
+    files = sorted(p.relative_to(root) for p in root.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again) for p in again.rglob("*") if p.is_file())
+    assert len(files) > 50
+    match, mismatch, errors = filecmp.cmpfiles(root, again, [str(f) for f in files], shallow=False)
+    assert not mismatch and not errors
+    other = Sequence(tiny_params(seed=9))
+    assert not np.allclose(other.gt[0], np.load(root / "ground_truth" / "vertices.npy")[0], atol=0.1)
