@@ -15,16 +15,21 @@ Timings on a shared machine are noisy: CPU seconds are printed beside wall secon
 """
 from __future__ import annotations
 
-import argparse
-import resource
-import shutil
-import sys
-import tempfile
-import time
-from pathlib import Path
+import os
 
-import numpy as np
-import yaml
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as workflow_scripts/synthesize.py
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse  # noqa: E402
+import resource  # noqa: E402
+import shutil  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+import yaml  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))

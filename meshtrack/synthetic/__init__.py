@@ -6,6 +6,6 @@ motions that start from the scan pose (motion.py), a skirt with secondary motion
 ring of cameras, shading, soft shadows and sensor noise (studio.py), and the
 dataset writer tying them together (generate.py).
 """
-from .generate import DEFAULTS, Sequence, camera_names, resolve, synthesize
+from .generate import DEFAULTS, Sequence, resolve, synthesize
 
-__all__ = ["DEFAULTS", "Sequence", "camera_names", "resolve", "synthesize"]
+__all__ = ["DEFAULTS", "Sequence", "resolve", "synthesize"]

@@ -108,10 +108,6 @@ def resolve(params: dict | None) -> dict:
     return p
 
 
-def camera_names(params: dict) -> list[str]:
-    return [f"cam{k:02d}" for k in range(int(resolve(params)["cameras"]["count"]))]
-
-
 def _rigid(R: np.ndarray, t: np.ndarray, s: float = 1.0) -> dict:
     return {"scale": float(s), "R": np.asarray(R).tolist(), "t": np.asarray(t).tolist()}
 
