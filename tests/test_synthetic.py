@@ -20,13 +20,21 @@ from meshtrack.synthetic import DEFAULTS, Sequence, resolve, synthesize
 from meshtrack.synthetic import generate as gen
 from meshtrack.synthetic import motion as motion_mod
 from meshtrack.synthetic.animation import animate
-from meshtrack.synthetic.body import J, build_template, leg_clearance, mesh_topology, segment_distance, signed_volume
+from meshtrack.synthetic.body import (LEG_SEGMENTS, J, build_template, leg_clearance, mesh_topology,
+                                      segment_distance, signed_volume)
 from meshtrack.synthetic.cloth import SkirtModel, cloth_params
 from meshtrack.synthetic.studio import Studio
 from meshtrack.synthetic.texture import BOTTOM, SKIRT, TOP, BodyTexture
 from meshtrack.workflow_config import deep_merge
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+def template(clothing: str = "none"):
+    """The 3000-face test subject (built once per process, as synthesize does)."""
+    t = DEFAULTS["template"]
+    return gen._template(3000, t["height"], clothing, t["arm_angle"], tuple(sorted(DEFAULTS["skirt"].items())),
+                         t["weight_blend"])
 
 
 def tiny_params(**over) -> dict:
@@ -125,7 +133,7 @@ def test_template_is_one_closed_manifold_person():
 
 
 def test_skirt_is_part_of_the_mesh_around_the_legs():
-    tpl = build_template(faces=3000, clothing="skirt")
+    tpl = template("skirt")
     topo = mesh_topology(tpl.faces, len(tpl.vertices))
     assert topo["boundary_edges"] == 0 and topo["components"] == 1 and topo["euler"] == 2
     V, g = tpl.vertices, tpl.shape.skirt_geometry
@@ -139,7 +147,7 @@ def test_skirt_is_part_of_the_mesh_around_the_legs():
 # ------------------------------------------------------------------ motions
 @pytest.mark.parametrize("motion,fastest", [("walk", 0.15), ("kick", 0.3), ("turn", 0.1)])
 def test_motions_start_in_the_scan_pose_and_blend_in_smoothly(motion, fastest):
-    tpl = build_template(faces=3000)
+    tpl = template()
     local, root = motion_mod.pose(motion, np.array([0.0, 1e-3, 2.0]), tpl.shape)
     assert np.allclose(local[0], np.eye(3), atol=1e-12) and np.allclose(root[0], 0.0, atol=1e-12)
     assert np.abs(local[1] - np.eye(3)).max() < 1e-6 and np.abs(root[1]).max() < 1e-8  # C2 ramp: zero velocity
@@ -162,7 +170,7 @@ def test_motions_start_in_the_scan_pose_and_blend_in_smoothly(motion, fastest):
 
 
 def test_walk_crosses_the_capture_area_and_stays_in_it():
-    tpl = build_template(faces=3000)
+    tpl = template()
     t = np.linspace(0, 12, 300)
     local, root = motion_mod.pose("walk", t, tpl.shape)
     xy = tpl.skeleton.forward(local, root)[:, J["pelvis"], :2, 3]
@@ -173,7 +181,7 @@ def test_walk_crosses_the_capture_area_and_stays_in_it():
 # ------------------------------------------------------------------ the skirt
 @pytest.fixture(scope="module")
 def skirt_walk():
-    tpl = build_template(faces=3000, clothing="skirt")
+    tpl = template("skirt")
     an = animate(tpl, "walk", 36, 25.0)
     return tpl, an
 
@@ -218,7 +226,7 @@ def test_skirt_does_not_pass_through_the_legs(skirt_walk):
     a = np.flatnonzero(model.amplitude > 0.05)
     rest = tpl.skeleton.rest
     for side in ("l", "r"):
-        for up, lo, r1, r2 in (("hip", "knee", 0.078, 0.052), ("knee", "ankle", 0.05, 0.033)):
+        for up, lo, r1, r2 in LEG_SEGMENTS:
             ja, jb = J[f"{side}_{up}"], J[f"{side}_{lo}"]
             d0, u0, _ = segment_distance(tpl.vertices[a], rest[ja][None], rest[jb][None])
             need = np.minimum(r1 + u0 * (r2 - r1), d0) - 0.002
@@ -236,7 +244,7 @@ def test_skirt_does_not_pass_through_the_legs(skirt_walk):
 
 # ------------------------------------------------------------------ texture
 def test_texture_richness_goes_from_uniform_patches_to_detail_finer_than_triangles():
-    tpl = build_template(faces=3000)
+    tpl = template()
     rng = np.random.default_rng(0)
     F = tpl.faces
     tri = rng.integers(len(F), size=400)
@@ -255,7 +263,7 @@ def test_texture_richness_goes_from_uniform_patches_to_detail_finer_than_triangl
     colours = rich.albedo(flat).reshape(400, 12, 3)
     inside = (reg.reshape(400, 12) == TOP).all(axis=1) | (reg.reshape(400, 12) == BOTTOM).all(axis=1)
     assert inside.sum() > 50 and np.median(colours[inside].std(axis=1).max(axis=1)) > 0.02
-    skirt = BodyTexture(build_template(faces=3000, clothing="skirt").shape, seed=3, richness=1.0)
+    skirt = BodyTexture(template("skirt").shape, seed=3, richness=1.0)
     assert (skirt.regions(np.array([[0.0, 0.25, 0.65]])) == SKIRT).all()
 
 

@@ -172,7 +172,8 @@ class SkirtModel:
         return out
 
 
-def skirt_vertices(tpl: Template, times: np.ndarray, joints_at, params: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+def skirt_vertices(tpl: Template, times: np.ndarray, joints_at,
+                   params: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Posed vertices (N, V, 3) with the skirt's secondary motion, and the rigid LBS ones."""
     prm = cloth_params(params)
     G = joints_at(times)

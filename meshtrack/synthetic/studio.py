@@ -150,7 +150,8 @@ class Studio:
         col[fl] = self.studio_texture.floor(X[fl]) * (amb + (1 - amb) * max(self.light[2], 0.0))
         wl = which == 1
         n_wall = -np.stack([X[wl, 0], X[wl, 1], np.zeros(wl.sum())], axis=1) / Rw
-        col[wl] = self.studio_texture.wall(X[wl], Rw) * (amb + (1 - amb) * 0.6 * np.clip(n_wall @ self.light, 0, 1))[:, None]
+        lit = amb + (1 - amb) * 0.6 * np.clip(n_wall @ self.light, 0, 1)
+        col[wl] = self.studio_texture.wall(X[wl], Rw) * lit[:, None]
         ce = which == 2
         col[ce] = 0.82
         img = (col * self.gain).reshape(cam.height, cam.width, 3).astype(np.float32)
