@@ -30,6 +30,27 @@ properties:
         check:
           description: Per-sequence overrides of the check section.
           type: object
+        flow:
+          description: Per-sequence overrides of the flow section.
+          type: object
+        track:
+          description: Per-sequence overrides of the track section.
+          type: object
+        markers:
+          description: Per-sequence overrides of the markers section.
+          type: object
+        step_b:
+          description: Per-sequence overrides of the step_b section.
+          type: object
+        evaluate:
+          description: Per-sequence overrides of the evaluate section.
+          type: object
+        table1:
+          description: Per-sequence overrides of the table1 section.
+          type: object
+        report:
+          description: Per-sequence overrides of the report section.
+          type: object
       oneOf:
         - required: [path]
         - required: [synthetic]
@@ -50,6 +71,512 @@ properties:
         type: integer
         minimum: 2
         default: 2
+  evaluate:
+    description: >
+      The evaluate stage: metrics of a tracked motion (results/<seq>/<method>/<variant>/metrics.json
+      and per_frame.csv): vertex error against ground truth (when the dataset has it), volume
+      change, mesh quality MQLT, silhouette overlap error E_ov, iterations and run time.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      silhouettes:
+        description: >
+          The silhouettes E_ov is measured against. stage: the silhouettes stage's masks
+          (results/<seq>/silhouettes/), what the tracker saw; the only choice for real
+          captures. ground_truth: a synthetic dataset's exact masks
+          (ground_truth/silhouettes/), which separates tracking error from segmentation error.
+        enum: [stage, ground_truth]
+        default: stage
+      motions:
+        description: >
+          Motions to evaluate and report that the track stage does not make, as
+          "<method>/<variant>": path of a motion.npz (DESIGN.md format; a relative path is
+          relative to the working directory), e.g. another tracker's result or a run kept
+          from elsewhere. Such an entry replaces results/<seq>/<method>/<variant>/motion.npz
+          as the evaluation's (and report's) input; the track stage is not run for it.
+        type: object
+        propertyNames:
+          pattern: "^[A-Za-z0-9_]+/(rawfl|step_a|step_b)$"
+        additionalProperties: {type: string}
+        default: {}
+  table1:
+    description: >
+      The paper's Table 1 and Figs. 5 and 6 for a sequence (results/<seq>/table1.md,
+      table1.csv, fig5.png, fig6.png): RAWFL, ST-A and ST-AB with the reference flow method,
+      and ST-AB with every other flow method, our figures beside the paper's.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      reference:
+        description: The flow method of the RAWFL / ST-A / ST-AB rows and of Fig. 6 (the paper's BR).
+        type: string
+        default: brox
+      methods:
+        description: >
+          Flow methods with an ST-AB row (and a curve in Fig. 5). Empty: brox, ba, lk (the
+          paper's three) followed by every other method the flow section lists (flow.methods).
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        default: []
+  report:
+    description: >
+      The report of a tracked sequence (results/<seq>/<method>/report/): Fig.-7 panels, an
+      overlay video per camera, the animated glTF, per-frame PLYs, one NPZ and index.html.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      methods:
+        description: >
+          Flow methods whose report (and the evaluation it shows) the default target
+          (rule all, make run) builds. A report of any other method is the target
+          results/<seq>/<method>/report.
+        type: array
+        items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
+        default: [brox]
+      variant:
+        description: The tracking variant the report shows (step_b is the paper's full method ST-AB).
+        enum: [rawfl, step_a, step_b]
+        default: step_b
+      frames:
+        description: >
+          Frames (0-based; negative counts from the end) that get Fig.-7 panels. Empty:
+          panel_count frames evenly spread from the first to the last.
+        type: array
+        items: {type: integer}
+        default: []
+      panel_count:
+        description: How many frames get panels when frames is empty.
+        type: integer
+        minimum: 1
+        default: 4
+      cameras:
+        description: "Cameras that get panels. Empty: every camera."
+        type: array
+        items: {type: string}
+        default: []
+      video:
+        description: Write an overlay video per camera over the whole sequence (video/<camera>.mp4).
+        type: boolean
+        default: true
+      video_cameras:
+        description: "Cameras that get a video. Empty: every camera."
+        type: array
+        items: {type: string}
+        default: []
+      video_scale:
+        description: Size of the videos relative to the input frames.
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 1.0
+      preview_width:
+        description: >
+          Width in pixels of the animated WebP preview of each video shown inline in
+          index.html (browsers do not play the mp4v codec). 0: no previews.
+        type: integer
+        minimum: 0
+        default: 320
+      glb_normals:
+        description: >
+          Store smooth vertex normals and their per-frame changes in tracked.glb (smooth
+          shading that follows the motion; about doubles the file). Off: viewers shade flat.
+        type: boolean
+        default: true
+      contour_px:
+        description: "Outline thickness in pixels in panels and videos. 0: about 1/400 of the image size."
+        type: integer
+        minimum: 0
+        default: 0
+      silhouettes:
+        description: >
+          Also draw the video silhouette's outline (the masks evaluate.silhouettes names) in
+          panels and videos, so a glance shows where mesh and subject part.
+        type: boolean
+        default: true
+  resources:
+    description: >
+      Per-rule resources, sized from measurements at the paper's scale
+      (8 cameras of 1004x1004, 26K triangles). threads is an upper bound; the
+      scheduler may give fewer with --cores.
+    type: object
+    default: {}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        threads: {type: integer, minimum: 1}
+        mem_mb: {type: integer, minimum: 1}
+        runtime: {description: minutes, type: integer, minimum: 1}
+  flow:
+    description: >
+      The optical-flow stage (meshtrack.flow): forward flow frame t -> t+1 of
+      every camera, results/<seq>/flow/<method>/<camera>/<frame>.exr, and its
+      end-point error against ground truth (results/<seq>/flow/<method>/epe.json)
+      for sequences that have ground-truth flow. One sub-section per method
+      holds that method's parameters; only that sub-section reaches the method's
+      jobs, so changing it re-runs that method's flows (and what uses them).
+      Intensities are 0..255 throughout.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      methods:
+        description: >
+          The methods `rule all` computes (and scores, where ground truth
+          exists) for every sequence. The tracking stages request the flows
+          of their own <method> whatever this list says.
+        type: array
+        items: {enum: [brox, deepflow, ba, lk, dis, farneback, tvl1, rlof]}
+        uniqueItems: true
+        default: [brox]
+      brox:
+        description: >
+          Brox et al. 2004 (the paper's BR): coarse-to-fine warping pyramid
+          around OpenCV's VariationalRefinement, which minimises
+          delta*Psi(brightness) + gamma*Psi(gradient constancy) +
+          alpha*Psi(smoothness), Psi(s^2) = sqrt(s^2 + eps^2). Grey input.
+          The defaults are OpenCV's DeepFlow (same scheme and weights), here tunable.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          alpha: {description: Smoothness weight (VariationalRefinement's alpha; DeepFlow uses 4)., type: number, exclusiveMinimum: 0, default: 4.0}
+          delta: {description: Brightness-constancy weight (DeepFlow uses 1/6)., type: number, minimum: 0, default: 0.16666666666666666}
+          gamma: {description: Gradient-constancy weight (DeepFlow uses 5/3; 0 drops the term)., type: number, minimum: 0, default: 1.6666666666666667}
+          scale_factor: {description: "Size ratio of consecutive pyramid levels (Brox's eta). 0.8 with level_sigma 1.5 is about 4x faster and as accurate on large smoothly moving texture, but under-estimates small objects moving over a static background (few levels to accumulate the motion).", type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.95}
+          min_size: {description: Levels are added while both sides stay above this (px)., type: integer, minimum: 4, default: 25}
+          fixed_point_iterations: {description: Outer fixed-point (warping / lagged non-linearity) iterations per level., type: integer, minimum: 1, default: 5}
+          sor_iterations: {description: Red-black SOR sweeps per fixed-point iteration., type: integer, minimum: 1, default: 25}
+          omega: {description: SOR relaxation factor., type: number, exclusiveMinimum: 0, exclusiveMaximum: 2, default: 1.6}
+          presmooth_sigma: {description: Gaussian pre-smoothing of both images (px; 0 = none)., type: number, minimum: 0, default: 0.6}
+          level_sigma: {description: "Gaussian blur (px) before each pyramid downscale (0 = DeepFlow's plain cascade of linear resizes; use about 1.5 with scale_factor 0.8).", type: number, minimum: 0, default: 0.0}
+      deepflow:
+        description: >
+          OpenCV's DeepFlow (cv2.optflow.createOptFlow_DeepFlow): the Brox-like
+          variational scheme with fixed parameters, no matching step. Grey
+          input. It has no parameters.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties: {}
+      ba:
+        description: >
+          A Black & Anandan 1996 stand-in (the paper's BA): meshtrack's own
+          numpy implementation of the robust model with Lorentzian data and
+          4-neighbour smoothness penalties, optimised by graduated
+          non-convexity (quadratic to Lorentzian), coarse-to-fine warping and
+          IRLS with red-black SOR. Not the authors' code. Grey input; one core.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          lambda: {description: Smoothness weight relative to the data term., type: number, exclusiveMinimum: 0, default: 0.06}
+          sigma_d: {description: Lorentzian scale of the data term (intensity units)., type: number, exclusiveMinimum: 0, default: 3.0}
+          sigma_s: {description: Lorentzian scale of the smoothness term (px of flow difference between neighbours)., type: number, exclusiveMinimum: 0, default: 0.03}
+          gnc_stages: {description: "Graduated non-convexity stages: the penalty goes from quadratic (first) to Lorentzian (last); 1 = Lorentzian only.", type: integer, minimum: 1, default: 3}
+          pyramid_factor: {description: Size ratio of pyramid levels in the first (quadratic) stage., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5}
+          gnc_pyramid_factor: {description: Size ratio of pyramid levels in the later GNC stages., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.8}
+          gnc_pyramid_levels: {description: Pyramid levels of the later GNC stages (1 = full resolution only)., type: integer, minimum: 1, default: 2}
+          min_size: {description: Levels are added while both sides stay above this (px)., type: integer, minimum: 4, default: 16}
+          warps: {description: Warping (re-linearisation) iterations per pyramid level., type: integer, minimum: 1, default: 3}
+          irls_iterations: {description: Re-weightings of the robust penalties per warp., type: integer, minimum: 1, default: 1}
+          sor_iterations: {description: Red-black SOR sweeps per re-weighting., type: integer, minimum: 1, default: 10}
+          omega: {description: SOR relaxation factor., type: number, exclusiveMinimum: 0, exclusiveMaximum: 2, default: 1.9}
+          max_update: {description: Largest flow change (px) per warp (clipped)., type: number, exclusiveMinimum: 0, default: 1.0}
+          median_size: {description: "Median filter of the flow after each warp (0, 3 or 5 px; Sun et al.'s 'classic' trick, not part of BA).", enum: [0, 3, 5], default: 0}
+          presmooth_sigma: {description: Gaussian pre-smoothing of both images (px; 0 = none)., type: number, minimum: 0, default: 0.0}
+      lk:
+        description: >
+          Dense pyramidal Lucas-Kanade (the paper's local LK):
+          cv2.calcOpticalFlowPyrLK at every pixel centre. Grey input. Pixels
+          where LK fails (too little texture) get NaN.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          window: {description: Side (px) of the square integration window., type: integer, minimum: 3, default: 15}
+          levels: {description: Pyramid levels above full resolution., type: integer, minimum: 0, default: 3}
+          iterations: {description: Most Gauss-Newton iterations per level., type: integer, minimum: 1, default: 30}
+          epsilon: {description: Stop when the update is below this (px)., type: number, exclusiveMinimum: 0, default: 0.01}
+          min_eigen: {description: Smallest normalised eigenvalue of the structure tensor; below it LK fails (NaN)., type: number, minimum: 0, default: 0.0001}
+      dis:
+        description: >
+          OpenCV's DIS (Kroeger et al. 2016: inverse-search patches,
+          densification, variational refinement). Grey input. A preset, then
+          every key that is not null overrides the preset's value.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          preset: {description: "Base preset (ultrafast, fast, medium).", enum: [ultrafast, fast, medium], default: medium}
+          finest_scale: {description: "Finest pyramid level computed (0 = full resolution; medium 1, fast 2); null = preset.", type: [integer, "null"], minimum: 0, default: null}
+          patch_size: {description: "Patch side (px; presets 8); null = preset.", type: [integer, "null"], minimum: 2, default: null}
+          patch_stride: {description: "Stride between patches (px; medium 3, fast 4); null = preset.", type: [integer, "null"], minimum: 1, default: null}
+          gradient_descent_iterations: {description: "Inverse-search iterations per patch (medium 25, fast 16); null = preset.", type: [integer, "null"], minimum: 1, default: null}
+          variational_refinement_iterations: {description: "Variational refinement iterations per level (0 = none; presets 5, ultrafast 0); null = preset.", type: [integer, "null"], minimum: 0, default: null}
+          variational_refinement_alpha: {description: "Refinement smoothness weight (preset 20); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          variational_refinement_delta: {description: "Refinement brightness weight (preset 5); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          variational_refinement_gamma: {description: "Refinement gradient weight (preset 10); null = preset.", type: [number, "null"], minimum: 0, default: null}
+          use_mean_normalization: {description: "Normalise patch means (robust to brightness change; preset true); null = preset.", type: [boolean, "null"], default: null}
+          use_spatial_propagation: {description: "Propagate good patch matches to neighbours (preset true); null = preset.", type: [boolean, "null"], default: null}
+      farneback:
+        description: >
+          OpenCV's Farneback flow (local polynomial expansion, no global
+          regulariser). Grey input.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          pyr_scale: {description: Size ratio of pyramid levels., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.5}
+          levels: {description: Pyramid levels (1 = full resolution only)., type: integer, minimum: 1, default: 5}
+          window: {description: Averaging window (px); larger is more robust and blurrier., type: integer, minimum: 3, default: 15}
+          iterations: {description: Iterations per pyramid level., type: integer, minimum: 1, default: 3}
+          poly_n: {description: Neighbourhood (px) of the polynomial expansion (5 or 7)., enum: [5, 7], default: 5}
+          poly_sigma: {description: "Gaussian sigma of the polynomial expansion (1.1 for poly_n 5, 1.5 for 7).", type: number, exclusiveMinimum: 0, default: 1.1}
+          gaussian_window: {description: Gaussian instead of box averaging window., type: boolean, default: false}
+      tvl1:
+        description: >
+          OpenCV's Dual TV-L1 (Zach et al. 2007, Sanchez et al. 2012): L1
+          brightness constancy, total-variation smoothness. Grey input; slow.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          tau: {description: Time step of the numerical scheme., type: number, exclusiveMinimum: 0, default: 0.25}
+          lambda: {description: Data-term weight (smaller is smoother; depends on the range of motion)., type: number, exclusiveMinimum: 0, default: 0.15}
+          theta: {description: Coupling of the two variables of the dual scheme., type: number, exclusiveMinimum: 0, default: 0.3}
+          scales: {description: Pyramid levels., type: integer, minimum: 1, default: 5}
+          warps: {description: Warps per level., type: integer, minimum: 1, default: 5}
+          epsilon: {description: Stopping threshold of the inner iterations., type: number, exclusiveMinimum: 0, default: 0.01}
+          inner_iterations: {description: Inner iterations per warp., type: integer, minimum: 1, default: 30}
+          outer_iterations: {description: Outer iterations per warp., type: integer, minimum: 1, default: 10}
+          scale_step: {description: Size ratio of pyramid levels., type: number, exclusiveMinimum: 0, exclusiveMaximum: 1, default: 0.8}
+          gamma: {description: Weight of the illumination-variation term (0 = none)., type: number, minimum: 0, default: 0.0}
+          median_filtering: {description: Median filter size applied to the flow (1 = none)., type: integer, minimum: 1, default: 5}
+      rlof:
+        description: >
+          OpenCV's dense RLOF (robust local flow on a grid of points, then
+          edge-aware interpolation). Colour input (cross-based support regions
+          need RGB).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          grid_step: {description: Spacing (px) of the grid of tracked points., type: integer, minimum: 1, default: 6}
+          forward_backward_threshold: {description: Drop grid points whose forward-backward error exceeds this (px; 0 = no check)., type: number, minimum: 0, default: 1.0}
+          interpolation: {description: "Densification: geo (geodesic), epic (edge-preserving; here it fails at 1004x1004, EPE 2 px) or ric (fails on small images: too few points for its k).", enum: [geo, epic, ric], default: geo}
+          small_window: {description: Small support window (px)., type: integer, minimum: 3, default: 9}
+          large_window: {description: Large support window (px)., type: integer, minimum: 3, default: 21}
+          levels: {description: Pyramid levels., type: integer, minimum: 0, default: 4}
+          iterations: {description: Most iterations per level., type: integer, minimum: 1, default: 30}
+          post_processing: {description: Fast global smoother on the interpolated flow., type: boolean, default: true}
+          variational_refinement: {description: Variational refinement after interpolation., type: boolean, default: false}
+  track:
+    description: >
+      The tracking loop shared by RAWFL, Step A and Step B (paper Fig. 3;
+      meshtrack.tracking): per frame pair, texture the model at t, render it,
+      flow to frame t+1, scene flow, filter (not RAWFL), deform, until the
+      silhouette overlap error is small enough.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      variants:
+        description: >
+          Which tracking variants rule all builds for every method in
+          report.methods (table1 asks for what its table needs by itself).
+        type: array
+        items: {enum: [rawfl, step_a, step_b]}
+        default: [step_b]
+      tr_ov:
+        description: >
+          TR_OV: stop iterating a frame pair when the relative silhouette overlap
+          error E_ov = sum_k |S_model xor S_video| / sum_k |S_video| is below this.
+        type: number
+        minimum: 0
+        default: 0.02
+      max_iterations:
+        description: Most deformation iterations per frame pair.
+        type: integer
+        minimum: 1
+        default: 6
+      min_improvement:
+        description: >
+          Stop iterating when an iteration lowers E_ov by less than this fraction
+          of its value (the loop "stops improving").
+        type: number
+        minimum: 0
+        default: 0.01
+      keep_best:
+        description: Keep the iterate with the lowest E_ov (else the last one).
+        type: boolean
+        default: true
+      cached_flow_first_iteration:
+        description: >
+          In the first iteration of a pair the model is still at its pose of t,
+          so its rendering shows what frame t shows: use the flow stage's cached
+          frame-to-frame flow there instead of computing the flow of the rendering.
+        type: boolean
+        default: true
+      flow_mask_dilation_px:
+        description: >
+          Flow is computed around the union of the rendered and the video
+          silhouette, grown by this many pixels (saves time; no effect inside).
+        type: integer
+        minimum: 0
+        default: 24
+      texture:
+        description: Projective texturing (Carranza et al.; METHODS.md 1a).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          alpha:
+            description: Fall-off exponent of the blending weights (larger favours the best camera).
+            type: number
+            minimum: 0
+            default: 4.0
+          band_px:
+            description: Width of the band inside the rendered silhouette's rim treated as unseen.
+            type: number
+            minimum: 0
+            default: 2.0
+      sceneflow:
+        description: Scene flow from the 2D flows (Vedula et al.; METHODS.md 2).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          weights:
+            description: >
+              Per-camera weights of the least squares: cosine of the viewing angle,
+              or the texture's blending weights.
+            enum: [cosine, texture]
+            default: cosine
+          gauss_newton:
+            description: Gauss-Newton steps against the finite displacement (0 = linear).
+            type: integer
+            minimum: 0
+            default: 2
+          min_condition:
+            description: Vertices whose stacked Jacobian has sigma_min/sigma_max below this are invalid.
+            type: number
+            minimum: 0
+            default: 0.01
+          min_views:
+            description: Cameras a vertex must be seen by to get a scene flow.
+            type: integer
+            minimum: 2
+            default: 2
+      filter:
+        description: Step A 5 / B V filtering (not RAWFL).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          sigma:
+            description: Standard deviation of the Gaussian low-pass over the mesh, metres.
+            type: number
+            exclusiveMinimum: 0
+            default: 0.03
+          method:
+            description: >
+              Geodesic neighbourhoods: dijkstra (exact kernel on the mesh graph)
+              or diffusion (cheaper for large sigma).
+            enum: [dijkstra, diffusion]
+            default: dijkstra
+          tolerance_px:
+            description: Silhouettes are dilated by this many pixels for the validity test.
+            type: number
+            minimum: 0
+            default: 1.0
+  markers:
+    description: >
+      Automatic marker selection (paper 3.3): a curvature-based segmentation of the
+      aligned scan into patches of similar size, one candidate per patch, kept when
+      tsc (eq. 1) and mov (eq. 2) on the Step A motion are below their thresholds.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      candidates:
+        description: L, the number of patches and so of candidates.
+        type: integer
+        minimum: 4
+        default: 150
+      lam:
+        description: Weight of curvature in the segmentation's edge costs (0 = plain geodesic Voronoi).
+        type: number
+        minimum: 0
+        default: 3.0
+      iterations:
+        description: Most Lloyd iterations of the segmentation.
+        type: integer
+        minimum: 1
+        default: 50
+      balance_tol:
+        description: Target imbalance of the patch sizes (max deviation from the mean, fraction).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.1
+      seed:
+        description: Seed of the segmentation's first farthest-point seed.
+        type: integer
+        default: 0
+      tr_tsc:
+        description: >
+          TR_TSC: a candidate is rejected when it projects outside the silhouettes
+          in this fraction of (frame, camera) pairs or more.
+        type: number
+        minimum: 0
+        default: 0.05
+      tr_mov:
+        description: >
+          TR_MOV, metres: a candidate is rejected when its displacement departs from
+          the mean displacement of all vertices by this much or more on average.
+        type: number
+        minimum: 0
+        default: 0.5
+      min_markers:
+        description: Fewest markers Step B may run with (fewer is an error saying why).
+        type: integer
+        minimum: 1
+        default: 20
+  step_b:
+    description: The Laplacian deformation of Step B (paper 3.4; meshtrack.deform).
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      marker_weight:
+        description: >
+          A_ii, the weight of the markers' positional constraints against the
+          preservation of the differential coordinates (dimensionless with the
+          normalised Laplacian).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      laplacian:
+        description: normalized (I - D^-1 W, cotangent; delta in metres) or meyer (-M^-1 C).
+        enum: [normalized, meyer]
+        default: normalized
+      min_neighbours:
+        description: Neighbour offsets per marker for its rotation (MST neighbours, augmented).
+        type: integer
+        minimum: 2
+        default: 3
+      remove_global_rotation:
+        description: Factor out the global rotation of all markers before blending local rotations.
+        type: boolean
+        default: true
+      harmonic_drop_tol:
+        description: Harmonic weights below this are dropped (sparse basis; 0 = exact dense basis).
+        type: number
+        minimum: 0
+        default: 0.0001
   synthetic:
     description: >
       The synthesize stage: synthetic sequences with exact ground truth (the
@@ -319,17 +846,3 @@ properties:
           random_transform: {description: Rotate (uniformly at random) and offset the scan., type: boolean, default: true}
           offset: {description: Largest translation per axis (m)., type: number, minimum: 0, default: 1.0}
           scale: {description: Scale of the scan relative to the world (1 = metres)., type: number, exclusiveMinimum: 0, default: 1.0}
-  resources:
-    description: >
-      Per-rule resources, sized from measurements at the paper's scale
-      (8 cameras of 1004x1004, 26K triangles). threads is an upper bound; the
-      scheduler may give fewer with --cores.
-    type: object
-    default: {}
-    additionalProperties:
-      type: object
-      additionalProperties: false
-      properties:
-        threads: {type: integer, minimum: 1}
-        mem_mb: {type: integer, minimum: 1}
-        runtime: {description: minutes, type: integer, minimum: 1}

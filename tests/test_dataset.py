@@ -180,3 +180,14 @@ def test_image_size_jpeg(tmp_path):
     p = tmp_path / "a.jpg"
     cv2.imwrite(str(p), np.zeros((37, 53, 3), np.uint8))
     assert image_size(p) == (53, 37)
+
+
+def test_outputs_get_normal_permissions(tmp_path):
+    import os
+
+    from meshtrack.io import write_json
+
+    write_json(tmp_path / "a.json", {"x": 1})
+    mask = os.umask(0)
+    os.umask(mask)
+    assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o666 & ~mask
