@@ -423,6 +423,31 @@ properties:
           frame-to-frame flow there instead of computing the flow of the rendering.
         type: boolean
         default: true
+      predict:
+        description: >
+          Constant-velocity prediction (an addition to the paper): start a pair's
+          iterations from X_t + predict * (X_t - X_t-1) when that fits the
+          silhouettes of t+1 better than X_t (0 = the paper: start from X_t). The
+          flow then only measures the change of velocity, which keeps fast limbs.
+        type: number
+        minimum: 0
+        maximum: 1
+        default: 0.0
+      background:
+        description: >
+          What surrounds the subject in the two flow images. plate: the rendering
+          T_k is composited over the camera's clean plate, so its background
+          matches frame t+1 (METHODS.md 1a). mask: both images show a uniform grey
+          outside their silhouettes (grown by background_margin_px), so the flow's
+          regulariser cannot drag the subject's motion towards the static
+          background (thin limbs at low resolution).
+        enum: [plate, mask]
+        default: plate
+      background_margin_px:
+        description: With background mask, pixels of real image kept around each silhouette.
+        type: integer
+        minimum: 0
+        default: 3
       flow_mask_dilation_px:
         description: >
           Flow is computed around the union of the rendered and the video
@@ -495,6 +520,44 @@ properties:
             type: number
             minimum: 0
             default: 1.0
+          camera_tolerance:
+            description: >
+              A displaced vertex may fall outside this many cameras' silhouettes and
+              still be valid (background subtraction loses a thin limb in one view
+              now and then; the paper asks for all cameras: 0).
+            type: integer
+            minimum: 0
+            default: 0
+      silhouette:
+        description: >
+          Silhouette rim constraints in the scene flow (an addition to the paper;
+          meshtrack.silhouette_fit): rim vertices of the model move towards the
+          video silhouette's contour. weight 0 turns them off (the paper).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          weight:
+            description: Weight of a rim row against a flow row (whose weight is the viewing cosine).
+            type: number
+            minimum: 0
+            default: 0.0
+          band_px:
+            description: Width of the band inside the rendered silhouette's contour whose vertices are rim vertices.
+            type: number
+            exclusiveMinimum: 0
+            default: 1.5
+          max_px:
+            description: Contours farther than this (pixels) from the model's are ignored (they belong to something else).
+            type: number
+            exclusiveMinimum: 0
+            default: 8.0
+          max_cos:
+            description: Rim vertices are seen nearly edge-on, |cos| of normal and view direction below this.
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.5
   markers:
     description: >
       Automatic marker selection (paper 3.3): a curvature-based segmentation of the
@@ -579,6 +642,16 @@ properties:
         type: number
         minimum: 0
         default: 0.0001
+      dense_weight:
+        description: >
+          Weight of a soft positional constraint at every vertex, towards its
+          position moved by its filtered scene flow (an addition to the paper,
+          which constrains the markers only: 0). Lets the well-measured vertices
+          between markers drive the mesh too, weakly, while the Laplacian keeps
+          the shape; the system stays constant and is factorised once.
+        type: number
+        minimum: 0
+        default: 0.0
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background

@@ -71,7 +71,11 @@ class LaplacianDeformer:
     blending the local ones;
     min_norm: blended |q| below which a vertex takes its nearest marker's rotation;
     harmonic_drop_tol: drop harmonic weights below it (sparse basis, rows renormalised: about
-    5x faster fields at 13K vertices, same result to 0.01 mm; 0 = the exact dense basis).
+    5x faster fields at 13K vertices, same result to 0.01 mm; 0 = the exact dense basis);
+    dense_weight: weight of a soft positional constraint on *every* vertex (0 = the paper:
+    markers only). With it, :meth:`reconstruct` takes per-vertex targets too, so the
+    scene flow of vertices that are not markers also drives the mesh, weakly, while the
+    Laplacian keeps its shape; the system stays constant, factorised once.
     """
 
     def __init__(self, rest_vertices: np.ndarray, faces: np.ndarray, markers: np.ndarray,
@@ -79,7 +83,7 @@ class LaplacianDeformer:
                  clamp: tuple[float, float] = lap.DEFAULT_CLAMP,
                  geodesics: np.ndarray | None = None, min_neighbours: int = 3,
                  normal_weight: float = 0.0, remove_global_rotation: bool = True,
-                 min_norm: float = 0.3, harmonic_drop_tol: float = 1e-4):
+                 min_norm: float = 0.3, harmonic_drop_tol: float = 1e-4, dense_weight: float = 0.0):
         P = np.asarray(rest_vertices, dtype=np.float64)
         F = np.asarray(faces, dtype=np.int64)
         m = np.asarray(markers, dtype=np.int64).ravel()
@@ -106,6 +110,9 @@ class LaplacianDeformer:
         self._w2 = w * w
         S = (self._LT @ self.L).tocsr()
         S = S + sp.csr_matrix((self._w2, (m, m)), shape=(nv, nv))
+        self.dense_weight = float(dense_weight)
+        if self.dense_weight > 0:
+            S = S + sp.identity(nv, format="csr") * self.dense_weight ** 2
         self._lu = spd_lu(S)
 
         D = geo.marker_distances(P, F, m) if geodesics is None else np.asarray(geodesics, float)
@@ -182,11 +189,13 @@ class LaplacianDeformer:
         return field, fb
 
     # ------------------------------------------------------------------ step VIII
-    def reconstruct(self, targets: np.ndarray, field: np.ndarray | None = None) -> np.ndarray:
+    def reconstruct(self, targets: np.ndarray, field: np.ndarray | None = None,
+                    dense_targets: np.ndarray | None = None) -> np.ndarray:
         """Solve eq. 4 for the marker targets c (N, 3): vertices (NV, 3).
 
         field (NV, 4) unit quaternions rotating the rest differential coordinates (None:
         unrotated). ``(L^T L + A^T A) p = L^T (R(q) delta) + A^T b`` with A^T b = w^2 c.
+        dense_targets (NV, 3): every vertex's target, needed when dense_weight > 0.
         """
         c = np.asarray(targets, dtype=np.float64)
         n = len(self.markers)
@@ -195,12 +204,16 @@ class LaplacianDeformer:
         d = self.delta if field is None else quat.rotate(field, self.delta)
         rhs = self._LT @ d
         rhs[self.markers] += self._w2[:, None] * c
+        if self.dense_weight > 0:
+            if dense_targets is None or np.shape(dense_targets) != self.rest.shape:
+                raise MeshtrackError(f"dense_weight > 0: reconstruct needs dense_targets of shape {self.rest.shape}")
+            rhs += self.dense_weight ** 2 * np.asarray(dense_targets, dtype=np.float64)
         return self._lu.solve(rhs)
 
     def deform(self, targets: np.ndarray, normals: np.ndarray | None = None,
-               update_state: bool = True) -> DeformResult:
+               update_state: bool = True, dense_targets: np.ndarray | None = None) -> DeformResult:
         """Steps VI-VIII for marker targets (N, 3): the reconstructed mesh and rotations."""
         q, qg = self.marker_rotations(targets, normals, update_state)
         field, fb = self.rotation_field(q, qg)
-        p = self.reconstruct(targets, field)
+        p = self.reconstruct(targets, field, dense_targets)
         return DeformResult(vertices=p, q_markers=quat.multiply(q, qg), field=field, fallback=fb)

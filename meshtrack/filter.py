@@ -68,12 +68,15 @@ def dilate_silhouettes(silhouettes: Sequence[np.ndarray], tolerance_px: float) -
 
 
 def inside_silhouettes(points: np.ndarray, cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
-                       tolerance_px: float = 0.0) -> np.ndarray:
+                       tolerance_px: float = 0.0, camera_tolerance: int = 0) -> np.ndarray:
     """(N,) bool: ``points`` (N, 3) project inside the silhouette (H, W) bool of every camera.
 
     The pixel a point falls in is (floor(u), floor(v)) in DATASET.md pixel
     coordinates. Outside the image, behind the camera or NaN counts as outside.
     ``tolerance_px``: dilate the silhouettes by this many pixels first.
+    ``camera_tolerance``: a point may fall outside this many cameras' silhouettes
+    and still count as inside (background subtraction misses a thin limb now and
+    then in one view; the visual hull has the same tolerance).
     """
     points = np.asarray(points, dtype=np.float64)
     if len(silhouettes) != len(cameras):
@@ -83,16 +86,16 @@ def inside_silhouettes(points: np.ndarray, cameras: Sequence[Camera], silhouette
             raise ValueError(f"camera {cam.name}: silhouette of shape {np.shape(s)}, "
                              f"expected ({cam.height}, {cam.width})")
     masks = dilate_silhouettes(silhouettes, tolerance_px)
-    ok = np.ones(len(points), dtype=bool)
+    misses = np.zeros(len(points), dtype=np.int32)
     for cam, mask in zip(cameras, masks):
         uv, z = cam.project(points)
         with np.errstate(invalid="ignore"):
             inside = (z > 0) & (uv[:, 0] >= 0) & (uv[:, 0] < cam.width) & (uv[:, 1] >= 0) & (uv[:, 1] < cam.height)
-        idx = np.flatnonzero(inside & ok)
+        idx = np.flatnonzero(inside & (misses <= camera_tolerance))
         px = np.floor(uv[idx]).astype(np.int64)
         inside[idx] = mask[px[:, 1], px[:, 0]]
-        ok &= inside
-    return ok
+        misses += ~inside
+    return misses <= camera_tolerance
 
 
 # ---------------------------------------------------------------------------- mesh Gaussian
@@ -264,13 +267,14 @@ class FilteredFlow:
 def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray | None,
                          cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
                          smoother: MeshGaussian | None, tolerance_px: float = 0.0,
-                         fill_unmeasured: bool = True) -> FilteredFlow:
+                         fill_unmeasured: bool = True, camera_tolerance: int = 0) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
 
     displacement (V, 3): the scene flow; valid (V,) bool: where it could be measured
     (seen by >= 2 cameras, well conditioned; None: all); silhouettes: K (H, W) bool
     silhouettes at t+1; smoother: the mesh Gaussian (None: no low-pass);
-    tolerance_px: silhouette dilation in pixels.
+    tolerance_px: silhouette dilation in pixels; camera_tolerance: cameras whose
+    silhouette a displaced vertex may miss (see :func:`inside_silhouettes`).
 
     A measured displacement whose displaced vertex leaves a silhouette is invalid
     and set to zero (the paper). The low-pass runs "over the entire flow field":
@@ -282,7 +286,7 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
     X = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(displacement, dtype=np.float64)
     measured = np.ones(len(X), dtype=bool) if valid is None else np.asarray(valid, dtype=bool).copy()
-    inside = inside_silhouettes(X + f, cameras, silhouettes, tolerance_px)
+    inside = inside_silhouettes(X + f, cameras, silhouettes, tolerance_px, camera_tolerance)
     ok = measured & inside
     if smoother is not None:
         out, support = smoother.smooth(f, ok, return_support=True)
@@ -291,6 +295,6 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
     keep = ok | (fill_unmeasured & ~measured & (support > 0))
     if fill_unmeasured and smoother is not None:
         # an unmeasured vertex is filled only if its smoothed position stays consistent
-        keep &= ok | inside_silhouettes(X + out, cameras, silhouettes, tolerance_px)
+        keep &= ok | inside_silhouettes(X + out, cameras, silhouettes, tolerance_px, camera_tolerance)
     out[~keep] = 0.0
     return FilteredFlow(displacement=out, valid=ok, inside=inside, moved=keep)

@@ -121,7 +121,8 @@ def build_deformer(V, F, markers, params: dict):
     return LaplacianDeformer(V, F, markers, weights=float(params["marker_weight"]),
                              laplacian=params["laplacian"], min_neighbours=int(params["min_neighbours"]),
                              remove_global_rotation=bool(params["remove_global_rotation"]),
-                             harmonic_drop_tol=float(params["harmonic_drop_tol"]))
+                             harmonic_drop_tol=float(params["harmonic_drop_tol"]),
+                             dense_weight=float(params.get("dense_weight", 0.0)))
 
 
 def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_params: dict | None,

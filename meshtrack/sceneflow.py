@@ -129,15 +129,28 @@ def _condition(A: np.ndarray) -> np.ndarray:
     return np.sqrt(ratio)
 
 
+def _line_equations(J: np.ndarray, normal: np.ndarray, target: np.ndarray, u: np.ndarray,
+                    w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Normal equations of the scalar rows n^T J f = n^T (target - u): A (V, 3, 3), b (V, 3)."""
+    row = np.einsum("kvi,kvij->kvj", normal, J)                       # (K, V, 3)
+    r = np.einsum("kvi,kvi->kv", normal, target - u)
+    A = np.einsum("kv,kvj,kvl->vjl", w, row, row, optimize=True)
+    b = np.einsum("kv,kvj,kv->vj", w, row, r, optimize=True)
+    return A, b
+
+
 def solve_scene_flow(vertices: np.ndarray, cameras: Sequence[Camera], flows2d: np.ndarray,
                      weights: np.ndarray, min_views: int = 2, min_condition: float = 1e-2,
-                     gauss_newton: int = 0) -> SceneFlow:
+                     gauss_newton: int = 0, lines=None) -> SceneFlow:
     """Weighted least-squares scene flow from per-vertex 2D flows.
 
     vertices (V, 3) float64: current positions (where the 2D flows start);
     flows2d (K, V, 2): the flow of camera k at vertex v's projection (NaN: no flow);
     weights (K, V) >= 0: per camera and vertex (0 drops the camera, e.g. where the
     vertex is not visible). See the module docstring for the method.
+    lines: optional meshtrack.silhouette_fit.LineConstraints, scalar rows
+    n . (pi_k(x + f) - target) = 0 added to the least squares (silhouette rims);
+    a constrained camera counts as a view for ``min_views``.
     """
     X0 = np.asarray(vertices, dtype=np.float64)
     K, V = len(cameras), len(X0)
@@ -154,8 +167,16 @@ def solve_scene_flow(vertices: np.ndarray, cameras: Sequence[Camera], flows2d: n
 
     with np.errstate(divide="ignore", invalid="ignore"):  # points behind a camera: dropped below
         J = np.stack([cam.jacobian(X0) for cam in cameras])  # (K, V, 2, 3)
+    if lines is not None:
+        lw = np.where(np.isfinite(u0).all(axis=2) & (z0 > 0), np.asarray(lines.weight, dtype=np.float64), 0.0)
+        Jl = np.where(np.isfinite(J), J, 0.0)
+        n_lines = (lw > 0).sum(axis=0)
     J[~use] = 0.0
     A, b = _normal_equations(J, o, w)
+    if lines is not None:
+        Al, bl = _line_equations(Jl, lines.normal, lines.target, np.where(np.isfinite(u0), u0, 0.0), lw)
+        A, b = A + Al, b + bl
+        n_views = n_views + n_lines
     cond = _condition(A)
     valid = (n_views >= min_views) & (cond >= min_condition)
     f = np.zeros((V, 3))
@@ -175,9 +196,17 @@ def solve_scene_flow(vertices: np.ndarray, cameras: Sequence[Camera], flows2d: n
         ok = use[:, idx] & np.isfinite(u).all(axis=2) & (z > 0)
         wn = np.where(ok, w[:, idx], 0.0)
         rn = np.where(ok[..., None], target[:, idx] - u, 0.0)
+        Jln = np.where(np.isfinite(Jn), Jn, 0.0) if lines is not None else None
         Jn[~ok] = 0.0
         An, bn = _normal_equations(Jn, rn, wn)
-        good = (ok.sum(axis=0) >= min_views) & (_condition(An) >= min_condition)
+        n_ok = ok.sum(axis=0)
+        if lines is not None:
+            okl = (lw[:, idx] > 0) & np.isfinite(u).all(axis=2) & (z > 0)
+            Al, bl = _line_equations(Jln, lines.normal[:, idx], lines.target[:, idx],
+                                     np.where(okl[..., None], u, 0.0), np.where(okl, lw[:, idx], 0.0))
+            An, bn = An + Al, bn + bl
+            n_ok = n_ok + okl.sum(axis=0)
+        good = (n_ok >= min_views) & (_condition(An) >= min_condition)
         step = np.zeros((len(idx), 3))
         if good.any():
             step[good] = np.linalg.solve(An[good], bn[good][..., None])[..., 0]
@@ -203,7 +232,7 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
                weights: np.ndarray | str | None = "cosine", min_views: int = 2,
                min_condition: float = 1e-2, gauss_newton: int = 0, vis_tol: float = 1e-3,
                flow_support: float | None = 0.25, renders: Sequence[Render] | None = None,
-               depth_tol: float = 0.02, nthreads: int = 0) -> SceneFlow:
+               depth_tol: float = 0.02, nthreads: int = 0, lines=None) -> SceneFlow:
     """Scene flow of the mesh state ``vertices`` (V, 3) from flow images ``flows`` (K of (H, W, 2)).
 
     visible (K, V) bool: cameras that see each vertex; None computes it on the
@@ -248,4 +277,4 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
     o = vertex_flows(flows, uv, flow_support, depths=z, renders=renders, depth_tol=depth_tol,
                      cosines=cosines, focals=[np.mean(c.focal) for c in cameras])
     return solve_scene_flow(X, cameras, o, w, min_views=min_views, min_condition=min_condition,
-                            gauss_newton=gauss_newton)
+                            gauss_newton=gauss_newton, lines=lines)

@@ -40,12 +40,16 @@ from .filter import MeshGaussian, filter_displacements
 from .flow import compute_flow
 from .metrics import overlap_error
 from .render import MeshScene, Render
+from .mesh import vertex_normals
 from .sceneflow import scene_flow
+from .silhouette_fit import rim_constraints, signed_distance
 from .texture import ProjectiveTexture
 
 log = logging.getLogger("meshtrack.tracking")
 
 VARIANTS = ("rawfl", "step_a", "step_b")
+MASK_GREY = 128.0
+"""Background grey of both flow images with ``background: mask``."""
 
 
 # ------------------------------------------------------------------ parameters
@@ -57,7 +61,10 @@ class TrackParams:
     max_iterations: int = 6
     min_improvement: float = 0.01
     keep_best: bool = True
+    predict: float = 0.0
     cached_flow_first_iteration: bool = True
+    background: str = "plate"
+    background_margin_px: int = 3
     texture_alpha: float = 4.0
     texture_band_px: float = 2.0
     flow_mask_dilation_px: int = 24
@@ -68,6 +75,11 @@ class TrackParams:
     filter_sigma: float = 0.03
     filter_method: str = "dijkstra"
     filter_tolerance_px: float = 1.0
+    filter_camera_tolerance: int = 0
+    silhouette_weight: float = 0.0
+    silhouette_band_px: float = 1.5
+    silhouette_max_px: float = 8.0
+    silhouette_max_cos: float = 0.5
     nthreads: int = 0
 
     @classmethod
@@ -179,7 +191,8 @@ class StepB:
         # b_i = p_i + d(t, m_i) + d_ACCUM(m_i): the markers' current positions plus
         # this iteration's filtered displacement (IX resets d_ACCUM to p_REC - p - d(t)).
         targets = vertices[self.markers] + displacement[self.markers]
-        return self.deformer.deform(targets).vertices
+        dense = vertices + displacement if self.deformer.dense_weight > 0 else None
+        return self.deformer.deform(targets, dense_targets=dense).vertices
 
 
 # ------------------------------------------------------------------ the loop
@@ -259,6 +272,18 @@ class Tracker:
         scene = MeshScene(vertices, self.faces, self.p.nthreads)
         return [scene.render(c) for c in self.cameras]
 
+    def _masked(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px."""
+        import cv2
+
+        d = int(self.p.background_margin_px)
+        m = mask.astype(np.uint8)
+        if d > 0:
+            m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
+        out = np.asarray(image, dtype=np.float32).copy()
+        out[m == 0] = MASK_GREY
+        return out
+
     def _flow_mask(self, rendered_mask: np.ndarray, sil_next: np.ndarray) -> np.ndarray:
         import cv2
 
@@ -269,9 +294,15 @@ class Tracker:
         return m > 0
 
     def track_pair(self, t: int, X_t: np.ndarray, deformation: Deformation,
-                   renders_t: list[Render] | None = None) -> tuple[PairResult, list[Render]]:
+                   renders_t: list[Render] | None = None,
+                   X_prev: np.ndarray | None = None) -> tuple[PairResult, list[Render]]:
         """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
-        renders of the kept model (they are the renders at t+1 of the next pair)."""
+        renders of the kept model (they are the renders at t+1 of the next pair).
+
+        With ``params.predict`` > 0 and the model of t-1 ``X_prev``, the iterations
+        start from the constant-velocity prediction X_t + predict (X_t - X_prev)
+        when its silhouettes fit frame t+1 better than X_t's: the flow then only
+        has to measure the change of velocity, which matters for fast limbs."""
         p = self.p
         start = time.perf_counter()
         t0 = start
@@ -279,8 +310,13 @@ class Tracker:
         images_n = self.frames.images(t + 1)
         sil_n = self.frames.silhouettes(t + 1)
         plates = self.frames.backgrounds()
-        cached = self.frames.cached_flows(t) if p.cached_flow_first_iteration else None
+        masked = p.background == "mask"
+        # the flow stage's frame-to-frame flows see the plates: only for background plate
+        cached = self.frames.cached_flows(t) if p.cached_flow_first_iteration and not masked else None
+        if masked:
+            images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
+        sdf_n = [signed_distance(s) for s in sil_n] if p.silhouette_weight > 0 else None
         if renders_t is None:
             renders_t = self.render(X_t)
             t0 = self._tick("render", t0)
@@ -290,6 +326,15 @@ class Tracker:
         deformation.start(t, X_t)
         Y, renders = X_t, renders_t
         e_start = overlap_error([r.mask for r in renders], sil_n)
+        if p.predict > 0 and X_prev is not None:
+            Y_pred = X_t + p.predict * (X_t - X_prev)
+            t0 = time.perf_counter()
+            renders_pred = self.render(Y_pred)
+            self._tick("render", t0)
+            e_pred = overlap_error([r.mask for r in renders_pred], sil_n)
+            if e_pred < e_start:
+                Y, renders, e_start = Y_pred, renders_pred, e_pred
+                cached = None  # the model has left its pose of t
         best = (e_start, Y, renders, 0)
         history = [e_start]
         e_prev = e_start
@@ -303,19 +348,26 @@ class Tracker:
                 for k, cam in enumerate(self.cameras):
                     t0 = time.perf_counter()
                     T = tex.render(k, renders[k], background=plates[k])
+                    image = self._masked(T.image, T.mask) if masked else T.image
                     t0 = self._tick("texture", t0)
                     mask = self._flow_mask(T.mask, sil_n[k])
-                    flows.append(self.flow(k, t, T.image, images_n[k], mask, state))
+                    flows.append(self.flow(k, t, image, images_n[k], mask, state))
                     self._tick("flow", t0)
             t0 = time.perf_counter()
             weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
+            lines = None
+            if sdf_n is not None:
+                lines = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n,
+                                        weight=p.silhouette_weight, band_px=p.silhouette_band_px,
+                                        max_px=p.silhouette_max_px, max_cos=p.silhouette_max_cos)
             sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
                             min_condition=p.min_condition, gauss_newton=p.gauss_newton,
-                            renders=renders, nthreads=p.nthreads)
+                            renders=renders, nthreads=p.nthreads, lines=lines)
             t0 = self._tick("sceneflow", t0)
             if deformation.filtered:
                 fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
-                                          tolerance_px=p.filter_tolerance_px)
+                                          tolerance_px=p.filter_tolerance_px,
+                                          camera_tolerance=p.filter_camera_tolerance)
                 disp, valid = fr.displacement, fr.moved
             else:
                 disp, valid = sf.displacement, sf.valid
@@ -351,10 +403,10 @@ class Tracker:
         secs = np.zeros(F)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
-        X = X0
+        X, X_prev = X0, None
         for t in range(F - 1):
-            res, renders = self.track_pair(t, X, deformation, renders)
-            X = res.vertices
+            res, renders = self.track_pair(t, X, deformation, renders, X_prev)
+            X_prev, X = X, res.vertices
             if not np.isfinite(X).all():
                 raise MeshtrackError(f"tracking diverged at frame {t + 1}: non-finite vertex positions")
             out[t + 1] = X

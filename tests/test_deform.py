@@ -149,3 +149,22 @@ def test_sparse_harmonic_basis_keeps_rigid_motion_exact(mesh):
         R = Q.to_matrix(Q.from_axis_angle([0.0, 0.6, 0.8], ang))
         r = d.deform(V[m] @ R.T - 0.5)
     assert np.abs(r.vertices - (V @ R.T - 0.5)).max() < RIGID_TOL
+
+
+def test_dense_weight_keeps_rigid_motion_and_follows_dense_targets(mesh):
+    V, F, m = mesh
+    d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.3)
+    R = Q.to_matrix(Q.from_axis_angle([0.1, 0.9, -0.2], np.radians(25)))
+    t = np.array([0.5, 0.1, -0.2])
+    moved = V @ R.T + t
+    r = d.deform(moved[m], dense_targets=moved)
+    assert np.abs(r.vertices - moved).max() < RIGID_TOL
+    # a dense target field that bends one end pulls the mesh there (markers alone would not)
+    d.reset()
+    bent = V.copy()
+    bent[V[:, 2] > 0.6] += [0.05, 0.0, 0.0]
+    free = d.deform(V[m], dense_targets=bent).vertices
+    tip = V[:, 2] > 0.7
+    assert 0.002 < (free[tip, 0] - V[tip, 0]).mean() < 0.05
+    with pytest.raises(MeshtrackError, match="dense_targets"):
+        d.deform(V[m])

@@ -218,3 +218,26 @@ def test_bad_inputs(silhouette_case):
         MeshGaussian(V, F, 0.01, method="kdtree")
     with pytest.raises(ValueError, match="cam01"):
         inside_silhouettes(V, cams, [sil[0], sil[1][:, :-1], sil[2], sil[3]])
+
+
+def test_camera_tolerance_and_filling_unmeasured(silhouette_case):
+    cams, V, F, d, sil = silhouette_case
+    # a camera whose silhouette lost the subject (a bad mask): with tolerance 1 the
+    # other three decide, with 0 nothing is valid
+    bad = [np.zeros_like(sil[0])] + sil[1:]
+    inner = 0.9 * V + d  # 4 cm inside the ball at t+1
+    assert not inside_silhouettes(inner, cams, bad).any()
+    assert inside_silhouettes(inner, cams, bad, camera_tolerance=1).all()
+    assert not inside_silhouettes(inner, cams, [np.zeros_like(s) for s in sil[:2]] + sil[2:],
+                                  camera_tolerance=1).any()
+    # vertices without a measurement take their neighbourhood's motion; measured
+    # vertices that leave the silhouettes are zeroed
+    g = MeshGaussian(V, F, 0.05)
+    measured = np.ones(len(V), bool)
+    measured[:30] = False
+    res = filter_displacements(V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0)
+    assert np.allclose(res.displacement[:30], d, atol=1e-9) and res.moved[:30].all()
+    assert not res.valid[:30].any()
+    off = filter_displacements(V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0,
+                               fill_unmeasured=False)
+    assert (off.displacement[:30] == 0).all()

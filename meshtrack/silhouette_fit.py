@@ -1,0 +1,114 @@
+"""Silhouette rim constraints for the scene flow (an addition to the paper).
+
+The paper uses the silhouettes only to validate displacements and to stop the
+iterations. Its tracker therefore has no force that pulls a model that has
+drifted off the silhouettes back onto them: fast limbs (a foot in its swing
+phase moves 15 cm per frame), whose flow is missed once, stay lost. Later
+work of the same group (de Aguiar et al., SIGGRAPH 2008) fits the model's
+silhouette rim to the video silhouettes; this module supplies that as extra
+rows of the per-vertex scene-flow least squares (meshtrack.sceneflow):
+
+For camera k, a *rim vertex* is a vertex that projects into the band of width
+``band_px`` inside the outer boundary of the model's rendered silhouette and is
+seen nearly edge-on (|cos| of its normal to the viewing direction below
+``max_cos``). Its normal, carried into the image by the projection Jacobian,
+gives the outward direction n (unit, pixels). The difference s between the
+signed distances (pixels, positive outside) of the video silhouette and of
+the model's rendered silhouette at its projection u says how far the video
+contour lies beyond the model's own, along n; the constraint is that the
+vertex moves along n by that much:
+
+    n . (pi_k(x + f) - u) = -s          (one scalar equation per rim vertex and camera)
+
+only where |s| <= ``max_px`` (farther contours belong to something else).
+Taking the difference (not the video distance alone) matters: a rim vertex
+lies a fraction of a pixel inside its own contour (it is seldom exactly on
+the contour generator), and the video distance alone would push every rim
+outward by that much, iteration after iteration.
+With ``weight`` w the row enters the normal equations as w (J^T n)(n^T J).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from .cameras import Camera
+from .render import Render
+from .texture import sample_bilinear
+
+
+@dataclass
+class LineConstraints:
+    """Per camera and vertex: weight (K, V) (0 = no constraint), unit image
+    direction normal (K, V, 2) and the target point (K, V, 2) that the vertex's
+    projection should reach along that direction (pixels, DATASET.md convention)."""
+
+    weight: np.ndarray
+    normal: np.ndarray
+    target: np.ndarray
+
+    @property
+    def count(self) -> np.ndarray:
+        """(V,) number of cameras constraining each vertex."""
+        return (self.weight > 0).sum(axis=0)
+
+
+def signed_distance(mask: np.ndarray) -> np.ndarray:
+    """(H, W) float32 signed distance to the mask's contour in pixels: positive
+    outside, negative inside, +-0.5 at the pixels on either side of the contour."""
+    m = np.asarray(mask, dtype=np.uint8)
+    outside = cv2.distanceTransform((1 - m).astype(np.uint8), cv2.DIST_L2, 5)
+    inside = cv2.distanceTransform(m, cv2.DIST_L2, 5)
+    return (np.where(m > 0, -inside, outside) + np.where(m > 0, 0.5, -0.5)).astype(np.float32)
+
+
+def rim_constraints(vertices: np.ndarray, normals: np.ndarray, cameras: Sequence[Camera],
+                    renders: Sequence[Render], video_sdf: Sequence[np.ndarray], weight: float = 0.5,
+                    band_px: float = 1.5, max_px: float = 8.0, max_cos: float = 0.5) -> LineConstraints:
+    """Rim constraints of the mesh state ``vertices`` (V, 3) with unit ``normals`` (V, 3).
+
+    renders: K Render of this state (the rendered silhouettes); video_sdf: K (H, W)
+    signed distances of the video silhouettes at t+1 (:func:`signed_distance`).
+    See the module docstring for the construction.
+    """
+    X = np.asarray(vertices, dtype=np.float64)
+    K, V = len(cameras), len(X)
+    w = np.zeros((K, V))
+    nrm = np.zeros((K, V, 2))
+    tgt = np.zeros((K, V, 2))
+    r = int(np.ceil(band_px))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    for k, cam in enumerate(cameras):
+        mask = renders[k].mask
+        band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
+        uv, z = cam.project(X)
+        view = cam.center - X
+        cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
+        ok = (z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos)
+        idx = np.flatnonzero(ok)
+        px = np.floor(uv[idx]).astype(np.int64)
+        idx = idx[band[px[:, 1], px[:, 0]]]
+        if not len(idx):
+            continue
+        # depth check: the rendered surface at the pixel is this vertex's (not an occluder)
+        px = np.floor(uv[idx]).astype(np.int64)
+        d_map = renders[k].depth[px[:, 1], px[:, 0]]
+        idx = idx[np.abs(d_map - z[idx]) < 0.02 + 0.01 * z[idx]]
+        if not len(idx):
+            continue
+        J = cam.jacobian(X[idx])                                   # (n, 2, 3)
+        n2 = np.einsum("nij,nj->ni", J, normals[idx])
+        length = np.linalg.norm(n2, axis=1)
+        good = length > 1e-9
+        idx, n2 = idx[good], n2[good] / length[good, None]
+        s = (sample_bilinear(video_sdf[k], uv[idx]).reshape(-1)
+             - sample_bilinear(signed_distance(mask), uv[idx]).reshape(-1))
+        good = np.isfinite(s) & (np.abs(s) <= max_px)
+        idx, n2, s = idx[good], n2[good], s[good]
+        w[k, idx] = weight
+        nrm[k, idx] = n2
+        tgt[k, idx] = uv[idx] - s[:, None] * n2
+    return LineConstraints(weight=w, normal=nrm, target=tgt)
