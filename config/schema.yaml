@@ -39,6 +39,9 @@ properties:
         align:
           description: Per-sequence overrides of the align section.
           type: object
+        refine:
+          description: Per-sequence overrides of the refine section.
+          type: object
         flow:
           description: Per-sequence overrides of the flow section.
           type: object
@@ -1156,3 +1159,85 @@ properties:
           random_transform: {description: Rotate (uniformly at random) and offset the scan., type: boolean, default: true}
           offset: {description: Largest translation per axis (m)., type: number, minimum: 0, default: 1.0}
           scale: {description: Scale of the scan relative to the world (1 = metres)., type: number, exclusiveMinimum: 0, default: 1.0}
+          pose_jitter_deg:
+            description: >
+              The scan's pose differs from frame 0's: every joint turned by a random
+              rotation of up to this many degrees (0 = the scan is frame 0's shape exactly).
+              Gives the alignment refinement (refine stage) something to correct.
+            type: number
+            minimum: 0
+            default: 0.0
+  refine:
+    description: >
+      The last touch of the initial alignment (paper 3.1; meshtrack.refine): the
+      flow-driven Laplacian scheme deforms the aligned scan at frame 0 until its
+      renderings (each camera textured from the others) agree with the frame-0
+      images and silhouettes, correcting subtle pose differences between the scan
+      and frame 0. The tracking stages start from its result when enabled.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      enabled:
+        description: Run it (off = tracking starts from the aligned scan).
+        type: boolean
+        default: true
+      method:
+        description: The flow method (parameters from the flow section).
+        type: string
+        default: dis
+      iterations:
+        description: Most iterations (it stops earlier when E_ov(0) stops improving).
+        type: integer
+        minimum: 1
+        default: 10
+      min_improvement:
+        description: Stop when an iteration lowers E_ov(0) by less than this fraction.
+        type: number
+        minimum: 0
+        default: 0.0
+      candidates:
+        description: Markers of the Laplacian scheme (patches of the curvature-based segmentation).
+        type: integer
+        minimum: 4
+        default: 150
+      seed:
+        description: Seed of the segmentation.
+        type: integer
+        default: 0
+      marker_weight:
+        description: Weight of the markers' positional constraints (as step_b.marker_weight).
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      dense_weight:
+        description: Weight of the soft constraint at every vertex (as step_b.dense_weight).
+        type: number
+        minimum: 0
+        default: 0.1
+      filter_sigma:
+        description: Gaussian low-pass of the displacements over the mesh, metres.
+        type: number
+        exclusiveMinimum: 0
+        default: 0.03
+      silhouette_weight:
+        description: Weight of the silhouette rim rows (as track.silhouette.weight; 0 = flow only).
+        type: number
+        minimum: 0
+        default: 0.5
+      tolerance_px:
+        description: Silhouette dilation of the validity test, pixels.
+        type: number
+        minimum: 0
+        default: 2.0
+      camera_tolerance:
+        description: Cameras whose silhouette a displaced vertex may miss.
+        type: integer
+        minimum: 0
+        default: 1
+      step:
+        description: Fraction of the measured correction applied per iteration.
+        type: number
+        exclusiveMinimum: 0
+        maximum: 1
+        default: 1.0

@@ -167,3 +167,41 @@ def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_param
     result = tracker.run(V, deformation, n, progress=report)
     log.info("time per part (s): %s", ", ".join(f"{k} {v:.1f}" for k, v in result.timing.items()))
     return result
+
+
+def run_refine(dataset_dir, aligned_ply, silhouettes_dir, params: dict, flow_params: dict | None = None) -> dict:
+    """The refine stage: the flow-driven Laplacian correction of the aligned scan at frame 0.
+
+    Returns the refined vertices (V, 3), the faces and a JSON-ready report (E_ov
+    before and after, iterations, and with ground truth the frame-0 vertex error
+    before and after, mm).
+    """
+    from .flow import compute_flow
+    from .refine import refine_alignment
+    from .segmentation import segment
+
+    ds = Dataset(dataset_dir, check_frames=False)
+    V, F = load_aligned(aligned_ply, len(ds.scan[0]))
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    sil = silhouette_reader(silhouettes_dir)
+    images = [ds.frame(c, 0) for c in ds.camera_names]
+    sils = [sil(c, 0) for c in ds.camera_names]
+    plates = [p if p is not None else (0.0, 0.0, 0.0) for p in (ds.background(c) for c in ds.camera_names)]
+    seg = segment(V, F, n_patches=int(params["candidates"]), seed=int(params.get("seed", 0)))
+    method = params["method"]
+    res = refine_alignment(V, F, cams, images, sils, plates,
+                           lambda a, b, mask: compute_flow(method, a, b, flow_params, mask=mask),
+                           seg.candidates, params)
+    report = {"overlap_error_before": res.overlap_before, "overlap_error_after": res.overlap_after,
+              "iterations": res.iterations, "history": res.history, "markers": int(len(seg.candidates)),
+              "method": method}
+    if ds.has_ground_truth:
+        gt = np.asarray(ds.gt_vertices[0], dtype=np.float64)
+        for key, X in (("before", V), ("after", res.vertices)):
+            e = np.linalg.norm(X - gt, axis=1) * 1000
+            report[f"error_{key}_mean_mm"] = float(e.mean())
+            report[f"error_{key}_max_mm"] = float(e.max())
+    log.info("refine: E_ov %.4f -> %.4f in %d iterations%s", res.overlap_before, res.overlap_after, res.iterations,
+             (f"; frame-0 error {report['error_before_mean_mm']:.1f} -> {report['error_after_mean_mm']:.1f} mm"
+              if ds.has_ground_truth else ""))
+    return {"vertices": res.vertices, "faces": F, "report": report}

@@ -339,12 +339,15 @@ class ProjectiveTexture:
             w[s:e], uv[s:e, :, 0], uv[s:e, :, 1] = self._fragment_block(tri[s:e], bary[s:e])
         return pix, w, uv, w.sum(axis=1) > 0
 
-    def _fragment_block(self, tri: np.ndarray, bary: np.ndarray):
-        """Weights (n, K) and texture coordinates u, v (n, K) of n fragments."""
+    def _fragment_block(self, tri: np.ndarray, bary: np.ndarray, exclude: int | None = None):
+        """Weights (n, K) and texture coordinates u, v (n, K) of n fragments
+        (camera ``exclude`` contributes nothing)."""
         N, K = len(tri), len(self.cameras)
         # Interpolate u, v, z, cos of the triangle's corners: (4, N, K), each (N, K) contiguous.
         f = np.einsum("nc,ncj->nj", bary, self._vdata[self.faces[tri]])
         u, v, z, cos = np.ascontiguousarray(f.reshape(N, 4, K).transpose(1, 0, 2))
+        if exclude is not None:
+            cos[:, exclude] = -1.0
         # Candidate (fragment, camera) pairs, as linear indices into (N, K): facing, in front, inside.
         lin = np.flatnonzero(cos > 0)
         kk = lin % K
@@ -390,12 +393,15 @@ class ProjectiveTexture:
         return w, u, v
 
     def render(self, k: int, render: Render, background=None, fill=(128.0, 128.0, 128.0),
-               return_weights: bool = False) -> TexturedRender:
+               return_weights: bool = False, leave_out: bool = False) -> TexturedRender:
         """T_k: the deformed mesh of ``render`` (its rendering into camera ``k``), textured.
 
         background: (H, W, 3) image (the camera's clean plate), a colour (3,), or
         None (black). fill: colour of fragments no camera saw at t. Per fragment,
         T_k = sum_j w_j I_j^t(uv_j) with the normalised blending weights w_j.
+        leave_out: texture from the other cameras only (camera k's own image
+        excluded): what the others predict camera k sees through the model, so
+        that the flow to I^k measures where the model's geometry is off.
         """
         cam = self.cameras[k]
         H, W = cam.height, cam.width
@@ -422,7 +428,7 @@ class ProjectiveTexture:
         w_all = np.empty((N, K), dtype=np.float32) if return_weights else None
         for s in range(0, N, _FRAGMENT_BLOCK):
             e = min(s + _FRAGMENT_BLOCK, N)
-            w, u, v = self._fragment_block(tri[s:e], bary[s:e])
+            w, u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
             block = color[s:e]
             for j in range(K):
                 sel = np.flatnonzero(w[:, j] > 0)

@@ -71,7 +71,7 @@ DEFAULTS: dict = {
     "background": {"wall_radius": 6.5, "wall_height": 3.2},
     "noise": {"sigma": 2.0},
     "world": {"random_transform": True, "offset": 2.0},
-    "scan": {"random_transform": True, "offset": 1.0, "scale": 1.0},
+    "scan": {"random_transform": True, "offset": 1.0, "scale": 1.0, "pose_jitter_deg": 0.0},
 }
 
 _CHOICES = {("motion",): ("walk", "kick", "turn"), ("clothing",): ("none", "skirt"),
@@ -153,9 +153,33 @@ class Sequence:
             Rs, ts = np.eye(3), np.zeros(3)
         scale = float(sc["scale"])
         self.scan_from_world = (scale, Rs, ts)
-        self.scan_vertices = scale * (self.gt[0].astype(np.float64) @ Rs.T) + ts
+        scan_world = self.gt[0].astype(np.float64)
+        if float(sc["pose_jitter_deg"]) > 0:
+            scan_world = self.studio.to_world(self._jittered_rest(float(sc["pose_jitter_deg"]), rng)
+                                              @ self.place_R.T + self.place_t)
+        self.scan_vertices = scale * (scan_world @ Rs.T) + ts
         self.texture = BodyTexture(self.template.shape, seed, richness=float(p["texture"]["richness"]),
                                    detail=self.texture_detail())
+
+    def _jittered_rest(self, degrees: float, rng: np.random.Generator) -> np.ndarray:
+        """The template skinned with every joint turned by a random small rotation of
+        about ``degrees`` (body frame): the pose the subject held in the scanner is
+        only roughly the pose of frame 0 (paper 3.1, "subtle pose differences")."""
+        from .body import linear_blend
+
+        tpl = self.template
+        nj = len(tpl.skeleton.parents)
+        axis = rng.normal(size=(nj, 3))
+        axis /= np.linalg.norm(axis, axis=1, keepdims=True)
+        ang = np.radians(degrees) * rng.uniform(0.5, 1.0, nj)
+        K = np.zeros((nj, 3, 3))
+        K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
+        K = K - K.transpose(0, 2, 1)
+        local = (np.eye(3) + np.sin(ang)[:, None, None] * K
+                 + (1 - np.cos(ang))[:, None, None] * (K @ K))          # Rodrigues
+        local[0] = np.eye(3)                                           # the root stays: pose, not placement
+        G = tpl.skeleton.forward(local[None], np.zeros((1, 3)))
+        return linear_blend(tpl.vertices, tpl.weights, tpl.skeleton.skinning_matrices(G))[0]
 
     def texture_detail(self) -> float:
         """The finest texture wavelength (m): ``texture.detail``, or 2.5 pixel footprints at the
