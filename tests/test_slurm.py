@@ -64,7 +64,7 @@ def two_sequences(tmp_path_factory) -> Path:
         "ball_a": {"path": str(data / "ball_a")},
         # a per-sequence stage override travels to the cluster job like any parameter
         "ball_b": {"path": str(data / "ball_b"), "check": {"decode_all": False}},
-    }})
+    }, "flow": {"methods": ["dis"]}, "report": {"methods": ["dis"]}})
 
 
 @pytest.fixture(scope="module")
@@ -148,13 +148,25 @@ def result_files(wd: Path) -> dict[str, Path]:
     return out
 
 
+# Run times differ from run to run (and from node to node): left out of the comparison.
+TIMING = ("time", "seconds", "track_seconds", "flow_seconds", "seconds_per_frame_pair")
+
+
+def _is_timing(key: str) -> bool:
+    return key in TIMING or key.startswith("time_") or "seconds" in key or key.endswith("_rss_mb")
+
+
 def _normalise(obj, wd: str):
     if isinstance(obj, dict):
-        return {k: _normalise(v, wd) for k, v in obj.items()}
+        return {k: _normalise(v, wd) for k, v in obj.items() if not _is_timing(k)}
     if isinstance(obj, list):
         return [_normalise(v, wd) for v in obj]
     if isinstance(obj, str):
         return obj.replace(wd, "<workdir>")
+    if isinstance(obj, float):
+        # multi-threaded reductions (ICP, BLAS) sum in another order with another thread
+        # count: the last bits of a float may differ, nothing more
+        return float(f"{obj:.9g}")
     return obj
 
 
@@ -164,7 +176,16 @@ def same_content(a: Path, wa: Path, b: Path, wb: Path) -> bool:
     if a.suffix == ".npz":
         with np.load(a) as x, np.load(b) as y:
             return sorted(x.files) == sorted(y.files) and all(
-                np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind in "fc") for k in x.files)
+                np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind in "fc") for k in x.files
+                if not _is_timing(k))
+    if a.suffix == ".csv":  # per-frame tables: all but the run-time columns
+        import csv
+
+        ra, rb = (list(csv.DictReader(p.open())) for p in (a, b))
+        return len(ra) == len(rb) and all({k: v for k, v in x.items() if not _is_timing(k)} ==
+                                          {k: v for k, v in y.items() if not _is_timing(k)} for x, y in zip(ra, rb))
+    if a.name == "index.html":  # the report page shows the run times: its other files are compared
+        return True
     ba, bb = a.read_bytes(), b.read_bytes()
     if ba == bb:
         return True
@@ -176,9 +197,14 @@ def same_content(a: Path, wa: Path, b: Path, wb: Path) -> bool:
         return False
 
 
-def assert_same_results(local: Path, remote: Path):
+def assert_same_results(local: Path, remote: Path, subset: bool = False):
+    """The remote run's results equal the local run's (all of them, or with ``subset``
+    the ones the remote run made)."""
     la, lb = result_files(local), result_files(remote)
-    assert la, "the local run produced nothing to compare"
+    assert la and lb, "a run produced nothing to compare"
+    if subset:
+        assert set(lb) <= set(la), sorted(set(lb) - set(la))
+        la = {k: la[k] for k in lb}
     assert sorted(la) == sorted(lb), (sorted(set(la) ^ set(lb)))
     differ = [k for k in la if not same_content(la[k], local, lb[k], remote)]
     assert not differ, f"outputs differ between the local and the SLURM run: {differ}"
@@ -206,7 +232,11 @@ def test_grouped_jobs_on_slurm_equal_local_run(slurm, two_sequences, local_run, 
     profile = yaml.safe_load((REPO / "profiles/slurm/config.yaml").read_text())
     groups = [g for g in profile.get("groups", []) if not g.startswith("check=")] + ["check=check"]
     components = [g for g in profile.get("group-components", []) if not g.startswith("check=")] + ["check=2"]
-    proc = run_on_slurm(slurm, tmp_path, two_sequences, "--groups", *groups, "--group-components", *components)
+    # the stages up to the silhouettes suffice to show the grouping
+    targets = [f"results/{seq}/{what}" for seq in yaml.safe_load(two_sequences.read_text())["sequences"]
+               for what in ("check.json", "silhouettes/cam00.json", "silhouettes/cam01.json")]
+    proc = run_on_slurm(slurm, tmp_path, two_sequences, *targets, "--groups", *groups,
+                        "--group-components", *components)
     subs = check_went_through_slurm(slurm, proc)
     print("SLURM job ids:", " ".join(f"{s} (group {j})" for j, s, _ in subs))
     grouped = [p for _, _, p in subs if p.parent.name.startswith("group_check") or
@@ -214,7 +244,7 @@ def test_grouped_jobs_on_slurm_equal_local_run(slurm, two_sequences, local_run, 
     assert grouped, [str(p) for _, _, p in subs]
     n_check = sum(1 for r in finished_rules(proc.stdout) if r == "check")
     assert len(grouped) == (n_check + 1) // 2, (n_check, grouped)
-    assert_same_results(local_run, tmp_path)
+    assert_same_results(local_run, tmp_path, subset=True)
 
 
 def test_skip_reasons_say_what_is_missing(monkeypatch):
