@@ -93,13 +93,19 @@ class MarkerSelection:
 
 def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn, n_cameras: int,
                    tr_tsc: float, tr_mov: float, min_markers: int = 1,
-                   param_prefix: str = "markers.") -> MarkerSelection:
+                   param_prefix: str = "markers.", components: np.ndarray | None = None) -> MarkerSelection:
     """Marker selection: candidates with tsc < tr_tsc and mov < tr_mov (paper 3.3).
 
     motion (F, V, 3), candidates (L,) int, ``inside(k, t, points (P, 3)) -> (P,) bool``.
     Raises MeshtrackError when fewer than ``min_markers`` survive; the message says how
     many each criterion rejected and which thresholds would keep ``min_markers``
     (``param_prefix`` names the config section in that advice).
+
+    components (V,) int: connected-component label of every vertex. Step B needs a
+    marker on every piece of the mesh (a piece without one has nothing to drive
+    it); where all candidates of a piece fail, the one that fails least (the
+    lowest sum of tsc / tr_tsc and mov / tr_mov) is kept, with the verdict
+    'marker: best of its component'.
     """
     cand = np.asarray(candidates, dtype=np.int64)
     t = tsc(motion, cand, inside, n_cameras)
@@ -111,6 +117,15 @@ def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn,
                "rejected: tsc+mov" if (bt and bm) else
                "rejected: tsc" if bt else "rejected: mov"
                for a, bt, bm in zip(ok, bad_t, bad_m)]
+    if components is not None and len(cand):
+        comp = np.asarray(components)[cand]
+        covered = np.unique(comp[ok])
+        score = t / max(tr_tsc, 1e-12) + m / max(tr_mov, 1e-12)
+        for c in np.setdiff1d(np.unique(comp), covered):
+            idx = np.flatnonzero(comp == c)
+            best = idx[np.argmin(score[idx])]
+            ok[best] = True
+            verdict[best] = "marker: best of its component"
     sel = MarkerSelection(candidates=cand, tsc=t, mov=m, verdict=verdict, accepted=ok,
                           markers=cand[ok], thresholds={"tr_tsc": tr_tsc, "tr_mov": tr_mov})
     n = int(ok.sum())

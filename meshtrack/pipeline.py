@@ -72,6 +72,7 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
 
     Returns a JSON-ready dict (markers.json) and the (V,) int segmentation labels.
     """
+    from .laplacian import connected_components
     from .markers import select_markers
     from .segmentation import segment
 
@@ -88,7 +89,8 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
              len(seg.candidates), seg.sizes.min(), seg.sizes.max(), 100 * seg.imbalance, seg.iterations)
     inside = silhouette_inside(ds, silhouette_reader(silhouettes_dir))
     sel = select_markers(motion, seg.candidates, inside, len(ds.camera_names), tr_tsc=float(params["tr_tsc"]),
-                         tr_mov=float(params["tr_mov"]), min_markers=int(params["min_markers"]))
+                         tr_mov=float(params["tr_mov"]), min_markers=int(params["min_markers"]),
+                         components=connected_components(F, len(V))[1])
     log.info("markers: %d of %d candidates (tsc median %.3f, mov median %.3f m)", len(sel.markers),
              len(sel.candidates), float(np.median(sel.tsc)), float(np.median(sel.mov)))
     doc = {
@@ -99,6 +101,7 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
         "rejected": {"tsc": int(np.sum([v == "rejected: tsc" for v in sel.verdict])),
                      "mov": int(np.sum([v == "rejected: mov" for v in sel.verdict])),
                      "both": int(np.sum([v == "rejected: tsc+mov" for v in sel.verdict]))},
+        "kept_for_component": int(np.sum([v == "marker: best of its component" for v in sel.verdict])),
         "segmentation": {"patches": int(len(seg.candidates)), "imbalance": float(seg.imbalance),
                          "sizes_min": int(seg.sizes.min()), "sizes_max": int(seg.sizes.max()),
                          "iterations": int(seg.iterations)},
@@ -122,7 +125,7 @@ def build_deformer(V, F, markers, params: dict):
                              laplacian=params["laplacian"], min_neighbours=int(params["min_neighbours"]),
                              remove_global_rotation=bool(params["remove_global_rotation"]),
                              harmonic_drop_tol=float(params["harmonic_drop_tol"]),
-                             dense_weight=float(params.get("dense_weight", 0.0)))
+                             dense_weight=float(params.get("dense_weight", 0.1)))
 
 
 def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_params: dict | None,

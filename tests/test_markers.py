@@ -118,3 +118,22 @@ def test_advised_thresholds_keep_the_minimum():
     sel = select_markers(M, cands, inside, 3, tr_tsc=t_need * 1.001, tr_mov=m_need * 1.001,
                          min_markers=15)
     assert len(sel.markers) >= 15
+
+
+def test_every_component_keeps_its_least_bad_candidate():
+    """Vertices 3 and 7 (both rejected by mov; 3 departs less) form a piece of their own:
+    Step B needs a marker there, so the better of the two is kept, the other stays out."""
+    M = motion_with_outliers()
+    cands = np.array([0, 1, 2, 3, 7])
+    comp = np.zeros(NV, int)
+    comp[[3, 7]] = 1
+
+    def inside(k, t, pts):
+        return np.ones(len(pts), bool)
+    sel = select_markers(M, cands, inside, 3, tr_tsc=0.2, tr_mov=0.02, components=comp)
+    v = dict(zip(sel.candidates.tolist(), sel.verdict))
+    assert sel.mov[3] < sel.mov[4]
+    assert v[3] == "marker: best of its component" and v[7] == "rejected: mov"
+    assert np.array_equal(sel.markers, [0, 1, 2, 3])
+    # without component labels the paper's verdicts stand
+    assert np.array_equal(select_markers(M, cands, inside, 3, tr_tsc=0.2, tr_mov=0.02).markers, [0, 1, 2])
