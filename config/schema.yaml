@@ -144,10 +144,12 @@ properties:
         description: >
           Flow methods whose report (and the evaluation it shows) the default target
           (rule all, make run) builds. A report of any other method is the target
-          results/<seq>/<method>/report.
+          results/<seq>/<method>/report. dis is the fast default (about 6 s per
+          frame at the paper's scale on 2 cores, and the most accurate tracker here);
+          brox is the paper's BR (about 5x slower).
         type: array
         items: {type: string, pattern: "^[A-Za-z0-9_]+$"}
-        default: [brox]
+        default: [dis]
       variant:
         description: The tracking variant the report shows (step_b is the paper's full method ST-AB).
         enum: [rawfl, step_a, step_b]
@@ -243,7 +245,7 @@ properties:
         type: array
         items: {enum: [brox, deepflow, ba, lk, dis, farneback, tvl1, rlof]}
         uniqueItems: true
-        default: [brox]
+        default: [dis]
       brox:
         description: >
           Brox et al. 2004 (the paper's BR): coarse-to-fine warping pyramid
@@ -435,7 +437,7 @@ properties:
         type: number
         minimum: 0
         maximum: 1
-        default: 0.0
+        default: 1.0
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering
@@ -522,7 +524,7 @@ properties:
             description: Silhouettes are dilated by this many pixels for the validity test.
             type: number
             minimum: 0
-            default: 1.0
+            default: 2.0
           camera_tolerance:
             description: >
               A displaced vertex may fall outside this many cameras' silhouettes and
@@ -530,7 +532,15 @@ properties:
               now and then; the paper asks for all cameras: 0).
             type: integer
             minimum: 0
-            default: 0
+            default: 1
+          max_step_m:
+            description: >
+              A measured displacement longer than this (metres per iteration) is
+              invalid: a flow outlier that would tear a limb off (0 = no bound, the
+              paper). A foot in a fast walk moves about 0.15 m per frame at 25 fps.
+            type: number
+            minimum: 0
+            default: 0.25
       silhouette:
         description: >
           Silhouette rim constraints in the scene flow (an addition to the paper;
@@ -544,7 +554,7 @@ properties:
             description: Weight of a rim row against a flow row (whose weight is the viewing cosine).
             type: number
             minimum: 0
-            default: 0.0
+            default: 0.5
           band_px:
             description: Width of the band inside the rendered silhouette's contour whose vertices are rim vertices.
             type: number
@@ -605,6 +615,9 @@ properties:
         description: >
           TR_MOV, metres: a candidate is rejected when its displacement departs from
           the mean displacement of all vertices by this much or more on average.
+          A limb's motion departs from the body's mean by itself (median mov about
+          0.09 m on the synthetic walk), so this only rejects candidates that ran
+          away from the body (a flow failure).
         type: number
         minimum: 0
         default: 0.5
@@ -654,7 +667,7 @@ properties:
           the shape; the system stays constant and is factorised once.
         type: number
         minimum: 0
-        default: 0.0
+        default: 0.1
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background

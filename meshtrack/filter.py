@@ -267,14 +267,17 @@ class FilteredFlow:
 def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray | None,
                          cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
                          smoother: MeshGaussian | None, tolerance_px: float = 0.0,
-                         fill_unmeasured: bool = True, camera_tolerance: int = 0) -> FilteredFlow:
+                         fill_unmeasured: bool = True, camera_tolerance: int = 0,
+                         max_step_m: float = 0.0) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
 
     displacement (V, 3): the scene flow; valid (V,) bool: where it could be measured
     (seen by >= 2 cameras, well conditioned; None: all); silhouettes: K (H, W) bool
     silhouettes at t+1; smoother: the mesh Gaussian (None: no low-pass);
     tolerance_px: silhouette dilation in pixels; camera_tolerance: cameras whose
-    silhouette a displaced vertex may miss (see :func:`inside_silhouettes`).
+    silhouette a displaced vertex may miss (see :func:`inside_silhouettes`);
+    max_step_m: a measured displacement longer than this (metres) is invalid too
+    (a flow outlier that would tear a limb off; 0 = no bound).
 
     A measured displacement whose displaced vertex leaves a silhouette is invalid
     and set to zero (the paper). The low-pass runs "over the entire flow field":
@@ -288,6 +291,8 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
     measured = np.ones(len(X), dtype=bool) if valid is None else np.asarray(valid, dtype=bool).copy()
     inside = inside_silhouettes(X + f, cameras, silhouettes, tolerance_px, camera_tolerance)
     ok = measured & inside
+    if max_step_m > 0:
+        ok &= np.einsum("ij,ij->i", f, f) <= max_step_m ** 2
     if smoother is not None:
         out, support = smoother.smooth(f, ok, return_support=True)
     else:

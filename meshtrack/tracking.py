@@ -61,7 +61,7 @@ class TrackParams:
     max_iterations: int = 6
     min_improvement: float = 0.01
     keep_best: bool = True
-    predict: float = 0.0
+    predict: float = 1.0
     cached_flow_first_iteration: bool = True
     background: str = "plate"
     background_margin_px: int = 3
@@ -74,13 +74,23 @@ class TrackParams:
     min_views: int = 2
     filter_sigma: float = 0.03
     filter_method: str = "dijkstra"
-    filter_tolerance_px: float = 1.0
-    filter_camera_tolerance: int = 0
-    silhouette_weight: float = 0.0
+    filter_tolerance_px: float = 2.0
+    filter_camera_tolerance: int = 1
+    filter_max_step_m: float = 0.25
+    silhouette_weight: float = 0.5
     silhouette_band_px: float = 1.5
     silhouette_max_px: float = 8.0
     silhouette_max_cos: float = 0.5
     nthreads: int = 0
+
+    @classmethod
+    def paper(cls, **overrides) -> "TrackParams":
+        """The paper's loop, without meshtrack's additions (config/faithful.yaml):
+        no prediction, the silhouette test in all cameras with 1 px of slack, no bound
+        on a displacement, no silhouette rim rows."""
+        base = dict(predict=0.0, filter_tolerance_px=1.0, filter_camera_tolerance=0,
+                    filter_max_step_m=0.0, silhouette_weight=0.0)
+        return cls(**{**base, **overrides})
 
     @classmethod
     def from_config(cls, section: dict) -> "TrackParams":
@@ -367,7 +377,8 @@ class Tracker:
             if deformation.filtered:
                 fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
                                           tolerance_px=p.filter_tolerance_px,
-                                          camera_tolerance=p.filter_camera_tolerance)
+                                          camera_tolerance=p.filter_camera_tolerance,
+                                          max_step_m=p.filter_max_step_m)
                 disp, valid = fr.displacement, fr.moved
             else:
                 disp, valid = sf.displacement, sf.valid

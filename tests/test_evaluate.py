@@ -208,7 +208,8 @@ def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball
     np.savez(tmp_path / "bad.npz", vertices=gt[:, :10], faces=np.array([[0, 1, 2]], np.int32))
     cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {
         "path": str(ball_dataset),
-        "evaluate": {"silhouettes": "ground_truth", "motions": {"brox/step_b": "bad.npz"}}}}})
+        "evaluate": {"silhouettes": "ground_truth", "motions": {"brox/step_b": "bad.npz"}}}},
+                       "report": {"methods": ["brox"]}})
     dry = run_snakemake(tmp_path, cfg, "-n")
     out = dry.stdout + dry.stderr
     assert "results/ball/brox/step_b/metrics.json" in out and "results/ball/brox/report" in out

@@ -44,8 +44,14 @@ def run(tmp_path_factory, repo):
     data = work / "ball"
     make_ball_dataset(data, n_cams=2, frames=3, step=STEP, gt_flow=True)
     write_cfg(work, data, {"methods": sorted(METHODS)})
-    snakemake(repo, work)
+    snakemake(repo, work, *flow_targets())
     return work, data
+
+
+def flow_targets():
+    """The flow stage's part of rule all (two cameras are too few for the hull, and so
+    for the stages after it)."""
+    return [f"results/ball/flow/{m}/epe.json" for m in sorted(METHODS)]
 
 
 def test_one_flow_file_per_camera_and_frame_pair(run):
@@ -93,7 +99,7 @@ def test_helper_ground_truth_flow_is_right(run):
 
 def dry_run_jobs(repo, work):
     """(rule, wildcards) of every job a dry run would execute."""
-    out = snakemake(repo, work, "-n").stdout
+    out = snakemake(repo, work, "-n", *flow_targets()).stdout
     jobs = []
     # jobs of a group (flow jobs form the group "flow") are printed indented
     for block in re.split(r"\n(?=\s*(?:rule|localrule) \S+:)", out)[1:]:
@@ -114,7 +120,7 @@ def test_changing_one_method_reruns_only_its_flows(run, repo, tmp_path):
         write_cfg(work, data, {"methods": sorted(METHODS)})
     flow_jobs = sorted((w["method"], w["cam"]) for r, w in jobs if r == "flow_ball")
     assert flow_jobs == [("dis", "cam00"), ("dis", "cam01")], out
-    assert sorted(r for r, _ in jobs) == ["all", "flow_ball", "flow_ball", "flow_epe"], out
+    assert sorted(r for r, _ in jobs) == ["flow_ball", "flow_ball", "flow_epe"], out
     assert [w["method"] for r, w in jobs if r == "flow_epe"] == ["dis"]
 
 

@@ -38,7 +38,9 @@ def test_step_a_with_oracle_flow_follows_the_ground_truth(ball6):
     frame; its bottom cap is seen by no camera and moves only by the filter's fill."""
     ds, cams, V, F, gt = ball6
     frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
-    p = TrackParams(filter_sigma=0.05, cached_flow_first_iteration=False)
+    # the paper's loop: the silhouette rim rows (an addition) pull the rim towards a
+    # contour quantised to pixels (about 5 mm here), which exact flow does not need
+    p = TrackParams.paper(filter_sigma=0.05, cached_flow_first_iteration=False)
     res = Tracker(cams, F, frames, OracleFlow(gt, F, cams), p, rest_vertices=V).run(gt[0], StepA(), ds.num_frames)
     err = errors_mm(res.vertices, gt)
     assert err[-1] < 5.0, err  # 4 frames x 30 mm of motion
@@ -50,7 +52,7 @@ def test_rawfl_leaves_unmeasured_vertices_behind(ball6):
     """RAWFL moves only what has a scene flow: the unseen bottom cap stays put."""
     ds, cams, V, F, gt = ball6
     frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
-    p = TrackParams(cached_flow_first_iteration=False, max_iterations=1)
+    p = TrackParams.paper(cached_flow_first_iteration=False, max_iterations=1)
     res = Tracker(cams, F, frames, OracleFlow(gt, F, cams), p, rest_vertices=V).run(gt[0], RawFlow(), 2)
     bottom = np.argmin(V[:, 2])
     assert np.allclose(res.vertices[1, bottom], gt[0, bottom])
@@ -68,3 +70,29 @@ def test_step_a_with_estimated_flow_beats_rawfl(ball6):
         out[name] = errors_mm(res.vertices, gt)
     # 1 px is about 17 mm here: the estimated flow drifts, but filtering keeps it well below RAWFL
     assert out["step_a"][-1] < 0.6 * out["rawfl"][-1], out
+
+
+def test_library_defaults_are_the_schema_defaults():
+    """TrackParams() is what the track stage runs with an empty config section: every
+    field the schema's track section knows has the schema's default."""
+    from pathlib import Path
+
+    import yaml
+
+    schema = yaml.safe_load((Path(__file__).parents[1] / "config/schema.yaml").read_text())
+    section = schema["properties"]["track"]["properties"]
+
+    def defaults(props, prefix=""):
+        for k, v in props.items():
+            if v.get("type") == "object" and "properties" in v:
+                yield from defaults(v["properties"], f"{prefix}{k}_")
+            else:
+                yield f"{prefix}{k}", v["default"]
+    got = TrackParams()
+    known = 0
+    for name, default in defaults(section):
+        if hasattr(got, name):
+            known += 1
+            assert getattr(got, name) == default, name
+    assert known >= 20
+    assert TrackParams.paper().silhouette_weight == 0 and TrackParams.paper().predict == 0

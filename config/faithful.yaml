@@ -1,0 +1,20 @@
+# The paper's method as published, without meshtrack's additions: layer it over
+# any config, e.g.
+#   snakemake --cores 2 --configfile config/config.yaml config/faithful.yaml
+# (later files override earlier ones). Every key is documented in config/schema.yaml.
+track:
+  predict: 0.0                # start each pair from X_t
+  filter:
+    tolerance_px: 1.0
+    camera_tolerance: 0       # valid only inside the silhouettes of all cameras
+    max_step_m: 0.0           # no bound on a displacement
+  silhouette: {weight: 0.0}   # flow rows only in the scene flow
+step_b:
+  dense_weight: 0.0           # markers are the only positional constraints
+refine:                       # the paper's Laplacian touch-up of the aligned scan, flow only
+  dense_weight: 0.0
+  silhouette_weight: 0.0
+  tolerance_px: 1.0
+  camera_tolerance: 0
+flow: {methods: [brox]}
+report: {methods: [brox]}
