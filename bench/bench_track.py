@@ -1,0 +1,104 @@
+"""Accuracy and speed of the tracking stages (RAWFL, Step A, Step B) at any scale.
+
+Runs the pipeline (snakemake, this repository's Snakefile) in a work directory for
+the given config, sequences, flow methods and variants, then prints per run:
+frames, mean / last-frame / peak vertex error (mm, against ground truth), volume
+change (%), MQLT (its frame-0 baseline beside it), E_ov (%), iterations per frame
+pair, seconds per frame pair, and the time breakdown per frame pair (render,
+texture, flow, scene flow, filter, deform: the tracker's own clocks in
+motion.npz), plus the peak memory of the track job (its benchmark file).
+
+    .venv/bin/python bench/bench_track.py --configfile config/paper.yaml \
+        --workdir /tmp/paper --sequences walk skirt --methods dis --variants step_a step_b
+
+At the paper's scale (config/paper.yaml: 8 cameras of 1004x1004, ~26K triangles,
+100 frames) generating both sequences takes about 10 minutes and Step A plus
+Step B with DIS about 20 minutes per sequence on 2 cores; brox is about five
+times slower. ``--no-run`` only prints what an earlier run left in the work
+directory. The machine may be shared: treat times as indicative.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
+
+
+def run_pipeline(args, targets: list[str]) -> None:
+    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(args.workdir),
+           "--cores", str(args.cores), "--configfile", *[str(Path(c).resolve()) for c in args.configfile],
+           "--rerun-triggers", "mtime", "params", "input", *targets]
+    print("running:", " ".join(cmd), flush=True)
+    subprocess.run(cmd, check=True)
+
+
+def peak_rss_mb(tsv: Path) -> float | None:
+    if not tsv.exists():
+        return None
+    rows = list(csv.DictReader(tsv.open(), delimiter="\t"))
+    vals = [float(r["max_rss"]) for r in rows if r.get("max_rss") not in (None, "", "-")]
+    return max(vals) if vals else None
+
+
+def summarise(workdir: Path, seq: str, method: str, variant: str) -> dict | None:
+    res = workdir / "results" / seq / method / variant
+    if not (res / "motion.npz").exists() or not (res / "metrics.json").exists():
+        return None
+    m = json.loads((res / "metrics.json").read_text())
+    with np.load(res / "motion.npz") as z:
+        pairs = max(len(z["seconds"]) - 1, 1)
+        breakdown = {p: float(z[f"time_{p}"]) / pairs for p in PARTS if f"time_{p}" in z.files}
+        seconds = float(np.sum(z["seconds"][1:])) / pairs
+        iters = float(np.mean(z["iterations"][1:])) if len(z["iterations"]) > 1 else 0.0
+    track_tsv = workdir / "benchmarks" / seq / method / variant / "track.tsv"
+    return {"run": f"{seq}/{method}/{variant}", "frames": m["frames"], "error": m["error"],
+            "volchg_pct": m["volume"]["volchg_pct"], "mqlt": m["mqlt"]["mean"], "mqlt0": m["mqlt"]["frame0"],
+            "eov_pct": m["eov"]["mean_pct"], "iterations": iters, "seconds": seconds,
+            "breakdown": breakdown, "track_rss_mb": peak_rss_mb(track_tsv)}
+
+
+def fmt(x, spec=".1f") -> str:
+    return "-" if x is None else format(x, spec)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--configfile", nargs="+", default=[str(REPO / "config/paper.yaml")])
+    ap.add_argument("--workdir", type=Path, default=Path("/tmp/bench_track"))
+    ap.add_argument("--sequences", nargs="+", default=["walk", "skirt"])
+    ap.add_argument("--methods", nargs="+", default=["dis"])
+    ap.add_argument("--variants", nargs="+", default=["rawfl", "step_a", "step_b"],
+                    choices=["rawfl", "step_a", "step_b"])
+    ap.add_argument("--cores", type=int, default=2)
+    ap.add_argument("--no-run", action="store_true", help="only summarise an earlier run")
+    ap.add_argument("--json", type=Path, help="also write the figures here")
+    args = ap.parse_args()
+    args.workdir.mkdir(parents=True, exist_ok=True)
+    runs = [(s, m, v) for s in args.sequences for m in args.methods for v in args.variants]
+    if not args.no_run:
+        run_pipeline(args, [f"results/{s}/{m}/{v}/metrics.json" for s, m, v in runs])
+    rows = [r for r in (summarise(args.workdir, *run) for run in runs) if r is not None]
+    head = (f"{'run':24s} {'frames':>6s} {'err mm':>7s} {'last':>7s} {'peak':>7s} {'VOLCHG%':>8s} "
+            f"{'MQLT':>6s} {'(f0)':>6s} {'Eov%':>5s} {'it':>4s} {'s/pair':>7s} {'RSS MB':>7s}  breakdown s/pair")
+    print(head)
+    for r in rows:
+        e = r["error"]
+        parts = " ".join(f"{k} {v:.2f}" for k, v in r["breakdown"].items())
+        print(f"{r['run']:24s} {r['frames']:6d} {fmt(e['mean_mm']):>7s} {fmt(e['last_frame_mean_mm']):>7s} "
+              f"{fmt(e['peak_mean_mm']):>7s} {fmt(r['volchg_pct'], '.2f'):>8s} {fmt(r['mqlt'], '.3f'):>6s} "
+              f"{fmt(r['mqlt0'], '.3f'):>6s} {fmt(r['eov_pct'], '.2f'):>5s} {r['iterations']:4.1f} "
+              f"{r['seconds']:7.2f} {fmt(r['track_rss_mb'], '.0f'):>7s}  {parts}")
+    if args.json:
+        args.json.write_text(json.dumps(rows, indent=1))
+
+
+if __name__ == "__main__":
+    main()
