@@ -438,6 +438,16 @@ properties:
         minimum: 0
         maximum: 1
         default: 1.0
+      predict_variants:
+        description: >
+          The variants that predict. Step B's Laplacian keeps the velocity field
+          smooth, so extrapolating it helps (default walk: 7.4 mm instead of 15.8 mm);
+          in Step A and RAWFL every vertex moves on its own and extrapolating a
+          vertex's drift doubles it (Step A 43 mm instead of 29 mm).
+        type: array
+        items: {enum: [rawfl, step_a, step_b]}
+        uniqueItems: true
+        default: [step_b]
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering

@@ -62,6 +62,7 @@ class TrackParams:
     min_improvement: float = 0.01
     keep_best: bool = True
     predict: float = 1.0
+    predict_variants: tuple = ("step_b",)
     cached_flow_first_iteration: bool = True
     background: str = "plate"
     background_margin_px: int = 3
@@ -88,7 +89,7 @@ class TrackParams:
         """The paper's loop, without meshtrack's additions (config/faithful.yaml):
         no prediction, the silhouette test in all cameras with 1 px of slack, no bound
         on a displacement, no silhouette rim rows."""
-        base = dict(predict=0.0, filter_tolerance_px=1.0, filter_camera_tolerance=0,
+        base = dict(predict=0.0, predict_variants=(), filter_tolerance_px=1.0, filter_camera_tolerance=0,
                     filter_max_step_m=0.0, silhouette_weight=0.0)
         return cls(**{**base, **overrides})
 
@@ -102,6 +103,8 @@ class TrackParams:
             else:
                 flat[key] = value
         known = {f for f in cls.__dataclass_fields__}
+        if "predict_variants" in flat:
+            flat["predict_variants"] = tuple(flat["predict_variants"])
         return cls(**{k: v for k, v in flat.items() if k in known})
 
 
@@ -157,6 +160,7 @@ class Deformation(Protocol):
     """How a displacement field moves the model (Step A: directly; Step B: Laplacian)."""
 
     filtered: bool
+    name: str  # the variant: rawfl, step_a, step_b
 
     def start(self, t: int, vertices: np.ndarray) -> None: ...
     def apply(self, vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray) -> np.ndarray: ...
@@ -166,6 +170,7 @@ class RawFlow:
     """RAWFL: move every vertex along its unfiltered scene flow (0 where unsolvable)."""
 
     filtered = False
+    name = "rawfl"
 
     def start(self, t, vertices):
         pass
@@ -178,6 +183,7 @@ class StepA(RawFlow):
     """Step A: move every vertex along its filtered scene flow (paper step 6)."""
 
     filtered = True
+    name = "step_a"
 
 
 class StepB:
@@ -189,6 +195,7 @@ class StepB:
     """
 
     filtered = True
+    name = "step_b"
 
     def __init__(self, deformer):
         self.deformer = deformer
@@ -336,7 +343,7 @@ class Tracker:
         deformation.start(t, X_t)
         Y, renders = X_t, renders_t
         e_start = overlap_error([r.mask for r in renders], sil_n)
-        if p.predict > 0 and X_prev is not None:
+        if p.predict > 0 and X_prev is not None and getattr(deformation, "name", None) in p.predict_variants:
             Y_pred = X_t + p.predict * (X_t - X_prev)
             t0 = time.perf_counter()
             renders_pred = self.render(Y_pred)

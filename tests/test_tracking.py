@@ -93,6 +93,7 @@ def test_library_defaults_are_the_schema_defaults():
     for name, default in defaults(section):
         if hasattr(got, name):
             known += 1
-            assert getattr(got, name) == default, name
+            want = tuple(default) if isinstance(default, list) else default
+            assert getattr(got, name) == want, name
     assert known >= 20
     assert TrackParams.paper().silhouette_weight == 0 and TrackParams.paper().predict == 0
