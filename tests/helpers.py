@@ -9,6 +9,7 @@ import trimesh
 from meshtrack.cameras import Camera
 from meshtrack.dataset import DatasetWriter
 from meshtrack.render import MeshScene
+from meshtrack.synthetic.studio import random_rotation  # noqa: F401 (tests import it from here)
 
 
 def ring_cameras(n=4, width=160, height=120, radius=3.0, focal=180.0, model="PINHOLE",
@@ -146,13 +147,16 @@ def asymmetric_subject(sections: int = 12):
     return np.vstack(V).astype(np.float64), np.vstack(F).astype(np.int32)
 
 
-def random_rotation(rng) -> np.ndarray:
-    q = rng.normal(size=4)
-    q /= np.linalg.norm(q)
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+def four_cameras(model="PINHOLE", distortion=(), width=200, height=160, heights=(1.5, -1.0), focal=190.0):
+    """A ring of 4 cameras at 3 m, alternately at heights[0] and heights[1] (so top and
+    bottom of a subject at the origin are seen)."""
+    cams = []
+    for k in range(4):
+        a = 2 * np.pi * k / 4 + 0.3
+        eye = [3 * np.cos(a), 3 * np.sin(a), heights[k % 2]]
+        cams.append(Camera.look_at(f"cam{k:02d}", eye, [0, 0, 0], [0, 0, 1], width, height, focal,
+                                   model=model, distortion=distortion))
+    return cams
 
 
 def subject_world(rng=None, center=(0.4, -0.3, 1.2), up=(0.2, 0.3, 0.93)):

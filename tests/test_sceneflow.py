@@ -3,6 +3,7 @@ import numpy as np
 import pytest
 
 from helpers import ball, ring_cameras
+from helpers import four_cameras as helpers_four_cameras
 from meshtrack.cameras import Camera
 from meshtrack.mesh import vertex_normals
 from meshtrack.render import MeshScene
@@ -17,13 +18,7 @@ def rotation(axis, deg):
 
 
 def four_cameras(model="PINHOLE", distortion=(), width=160, height=120):
-    cams = []
-    for k in range(4):
-        a = 2 * np.pi * k / 4 + 0.3
-        eye = [3 * np.cos(a), 3 * np.sin(a), 1.2 if k % 2 == 0 else -0.8]
-        cams.append(Camera.look_at(f"cam{k:02d}", eye, [0, 0, 0], [0, 0, 1], width, height, 150.0,
-                                   model=model, distortion=distortion))
-    return cams
+    return helpers_four_cameras(model, distortion, width, height, heights=(1.2, -0.8), focal=150.0)
 
 
 def analytic_vertex_flows(cams, X0, X1):

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from helpers import background_plate, ring_cameras
+from helpers import background_plate, four_cameras, ring_cameras
 from meshtrack.cameras import Camera
 from meshtrack.mesh import vertex_normals
 from meshtrack.render import MeshScene
@@ -42,17 +42,6 @@ def rigid(V, deg, shift):
     a = np.deg2rad(deg)
     R = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]])
     return V @ R.T + np.asarray(shift)
-
-
-def four_cameras(model="PINHOLE", distortion=(), width=200, height=160):
-    """A ring of 4 cameras alternately above and below the subject (so top and bottom are seen)."""
-    cams = []
-    for k in range(4):
-        a = 2 * np.pi * k / 4 + 0.3
-        eye = [3 * np.cos(a), 3 * np.sin(a), 1.5 if k % 2 == 0 else -1.0]
-        cams.append(Camera.look_at(f"cam{k:02d}", eye, [0, 0, 0], [0, 0, 1], width, height, 190.0,
-                                   model=model, distortion=distortion))
-    return cams
 
 
 @pytest.fixture(scope="module", params=["PINHOLE", "OPENCV"])
