@@ -9,6 +9,8 @@ track:
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras
     max_step_m: 0.0           # no bound on a displacement
   silhouette: {weight: 0.0}   # flow rows only in the scene flow
+markers:
+  max_step_a_overlap: null   # tsc and mov on every frame of Step A
 step_b:
   dense_weight: 0.0           # markers are the only positional constraints
 refine:                       # the paper's Laplacian touch-up of the aligned scan, flow only

@@ -631,6 +631,16 @@ properties:
         type: number
         minimum: 0
         default: 0.5
+      max_step_a_overlap:
+        description: >
+          tsc and mov are judged on the frames before Step A's silhouette overlap
+          error E_ov first exceeds this (null: on all frames, the paper). Step A
+          drifts; once its model has left the silhouettes (E_ov 0.5: half the
+          silhouette area wrong) it stops moving and every candidate looks bad, so
+          those frames say nothing about which vertices it tracked well.
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 0.5
       min_markers:
         description: Fewest markers Step B may run with (fewer is an error saying why).
         type: integer

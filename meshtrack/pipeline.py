@@ -80,8 +80,15 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
     V, F = load_aligned(aligned_ply)
     with np.load(step_a_motion) as z:
         motion = z["vertices"]
+        eov = np.asarray(z["overlap_error"], dtype=np.float64) if "overlap_error" in z.files else None
     if motion.shape[1] != len(V):
         raise DatasetError(step_a_motion, f"has {motion.shape[1]} vertices, the aligned scan {len(V)}")
+    frames_used = judged_frames(eov, params.get("max_step_a_overlap"), len(motion))
+    if frames_used < len(motion):
+        log.info("markers: Step A's E_ov exceeds %.2f from frame %d on (it has lost the subject there): "
+                 "tsc and mov judged on frames 0..%d of %d", float(params["max_step_a_overlap"]),
+                 frames_used, frames_used - 1, len(motion))
+    motion = motion[:frames_used]
     seg = segment(V, F, n_patches=int(params["candidates"]), lam=float(params["lam"]),
                   iterations=int(params["iterations"]), balance_tol=float(params["balance_tol"]),
                   seed=int(params["seed"]))
@@ -98,6 +105,7 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
         "n_markers": int(len(sel.markers)),
         "n_candidates": int(len(sel.candidates)),
         "thresholds": sel.thresholds,
+        "frames_judged": int(frames_used),
         "rejected": {"tsc": int(np.sum([v == "rejected: tsc" for v in sel.verdict])),
                      "mov": int(np.sum([v == "rejected: mov" for v in sel.verdict])),
                      "both": int(np.sum([v == "rejected: tsc+mov" for v in sel.verdict]))},
@@ -108,6 +116,16 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
         "candidates": sel.as_records(),
     }
     return {"json": doc, "labels": seg.labels.astype(np.int32)}
+
+
+def judged_frames(overlap_error, max_overlap, n_frames: int) -> int:
+    """How many leading frames of Step A the marker selection judges: all of them, or
+    (with ``max_overlap``) those before Step A's E_ov first exceeds it, at least 2. Past
+    that frame Step A has lost the subject and every candidate looks bad."""
+    if max_overlap is None or overlap_error is None:
+        return n_frames
+    bad = np.flatnonzero(np.asarray(overlap_error)[:n_frames] > float(max_overlap))
+    return n_frames if len(bad) == 0 else max(int(bad[0]), min(2, n_frames))
 
 
 def read_markers(path: str | Path) -> np.ndarray:

@@ -137,3 +137,14 @@ def test_every_component_keeps_its_least_bad_candidate():
     assert np.array_equal(sel.markers, [0, 1, 2, 3])
     # without component labels the paper's verdicts stand
     assert np.array_equal(select_markers(M, cands, inside, 3, tr_tsc=0.2, tr_mov=0.02).markers, [0, 1, 2])
+
+
+def test_frames_after_step_a_lost_the_subject_are_not_judged():
+    from meshtrack.pipeline import judged_frames
+
+    eov = np.array([0.01, 0.05, 0.2, 0.6, 0.3, 0.9])
+    assert judged_frames(eov, 0.5, 6) == 3          # frames 0..2; frame 3 is the first past 0.5
+    assert judged_frames(eov, None, 6) == 6         # the paper: all frames
+    assert judged_frames(eov, 1.0, 6) == 6
+    assert judged_frames(np.array([0.0, 0.7, 0.8]), 0.5, 3) == 2  # never fewer than two frames
+    assert judged_frames(None, 0.5, 4) == 4         # a motion without E_ov (made elsewhere)
