@@ -31,6 +31,8 @@ for _seq in SEQS:
             "logs/" + _seq + "/silhouettes/{cam}.log",
         benchmark:
             "benchmarks/" + _seq + "/silhouettes/{cam}.tsv"
+        group:
+            "silhouettes"
         threads: res("silhouettes", "threads", 1)
         resources:
             mem_mb=res("silhouettes", "mem_mb", 1500),

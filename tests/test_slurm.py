@@ -244,6 +244,9 @@ def test_grouped_jobs_on_slurm_equal_local_run(slurm, two_sequences, local_run, 
     assert grouped, [str(p) for _, _, p in subs]
     n_check = sum(1 for r in finished_rules(proc.stdout) if r == "check")
     assert len(grouped) == (n_check + 1) // 2, (n_check, grouped)
+    # the per-camera silhouette jobs went out bundled too (the rules' own group, the profile's components)
+    assert any(part.startswith("group_silhouettes") for _, _, p in subs for part in p.parts), \
+        [str(p) for _, _, p in subs]
     assert_same_results(local_run, tmp_path, subset=True)
 
 
