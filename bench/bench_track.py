@@ -15,7 +15,12 @@ At the paper's scale (config/paper.yaml: 8 cameras of 1004x1004, ~26K triangles,
 100 frames) generating both sequences takes about 10 minutes and Step A plus
 Step B with DIS about 20 minutes per sequence on 2 cores; brox is about five
 times slower. ``--no-run`` only prints what an earlier run left in the work
-directory. The machine may be shared: treat times as indicative.
+directory. ``--frames N`` tracks only the first N frames (a quick figure at the
+paper's scale): snakemake makes the inputs (silhouettes, flows, refined scan),
+then the library's run_track / run_markers track Step A, select the markers and
+track Step B in this process, with the configs' parameters (deep-merged with each
+sequence's overrides, schema defaults filled in). The machine may be shared:
+treat times as indicative.
 """
 from __future__ import annotations
 
@@ -33,11 +38,80 @@ PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
 
 
 def run_pipeline(args, targets: list[str]) -> None:
-    cmd = [sys.executable, "-m", "snakemake", "-s", str(REPO / "Snakefile"), "-d", str(args.workdir),
-           "--cores", str(args.cores), "--configfile", *[str(Path(c).resolve()) for c in args.configfile],
-           "--rerun-triggers", "mtime", "params", "input", *targets]
+    # targets first: --configfile takes every argument after it
+    cmd = [sys.executable, "-m", "snakemake", *targets, "-s", str(REPO / "Snakefile"), "-d", str(args.workdir),
+           "--cores", str(args.cores), "--configfile", *[str(Path(c).resolve()) for c in args.configfile]]
     print("running:", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
+
+
+def merged_config(configfiles: list[str]) -> dict:
+    import yaml
+    from snakemake.utils import validate
+
+    from meshtrack.workflow_config import deep_merge
+
+    cfg: dict = {}
+    for c in configfiles:
+        cfg = deep_merge(cfg, yaml.safe_load(Path(c).read_text()) or {})
+    validate(cfg, str(REPO / "config/schema.yaml"))  # fills in the defaults
+    return cfg
+
+
+def track_first_frames(args, seq: str, method: str, variants: list[str], n: int) -> list[dict]:
+    """Step A (and RAWFL), markers and Step B of the first n frames, in this process."""
+    import resource
+
+    from meshtrack.dataset import Dataset
+    from meshtrack.metrics import motion_metrics
+    from meshtrack.pipeline import run_markers, run_track
+    from meshtrack.workflow_config import WorkflowConfig
+
+    wf = WorkflowConfig(merged_config(args.configfile), REPO / "config/schema.yaml")
+    cfg = {st: wf.stage_params(seq, st) for st in ("flow", "track", "markers", "step_b", "refine")}
+    W = args.workdir.resolve()
+    data = W / wf.dataset_dir(seq) if wf.is_synthetic(seq) else Path(wf.dataset_dir(seq))
+    res = W / "results" / seq
+    scan = res / "align" / ("scan_refined.ply" if cfg["refine"]["enabled"] else "scan_aligned.ply")
+    ds = Dataset(data, check_frames=False)
+    n = min(n, ds.num_frames)
+    gt = np.asarray(ds.gt_vertices)[:n] if ds.has_ground_truth else None
+    faces = ds.scan[1]
+    out_dir = W / "bench_track" / seq / method
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rows = []
+
+    def row(variant, r):
+        m = motion_metrics(r.vertices, faces, gt)
+        pairs = max(n - 1, 1)
+        e = np.linalg.norm(r.vertices - gt, axis=2).mean(axis=1) * 1000 if gt is not None else None
+        return {"run": f"{seq}/{method}/{variant} [{n} frames]", "frames": n,
+                "error": {"mean_mm": None if e is None else float(e.mean()),
+                          "last_frame_mean_mm": None if e is None else float(e[-1]),
+                          "peak_mean_mm": None if e is None else float(e.max())},
+                "volchg_pct": float(m["volchg"]), "mqlt": float(m["mqlt_mean"]), "mqlt0": float(m["mqlt_baseline"]),
+                "eov_pct": float(np.mean(r.overlap_error) * 100), "iterations": float(np.mean(r.iterations[1:])),
+                "seconds": float(np.sum(r.seconds[1:]) / pairs),
+                "breakdown": {k: float(v) / pairs for k, v in r.timing.items() if k in PARTS},
+                "track_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+
+    common = dict(flows_dir=res / "flow" / method, frames=n)
+    if "rawfl" in variants:
+        rows.append(row("rawfl", run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "rawfl",
+                                           cfg["track"], **common)))
+    ra = run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "step_a", cfg["track"], **common)
+    if "step_a" in variants:
+        rows.append(row("step_a", ra))
+    if "step_b" in variants:
+        np.savez(out_dir / "step_a.npz", vertices=ra.vertices, overlap_error=ra.overlap_error)
+        mk = run_markers(data, scan, out_dir / "step_a.npz", res / "silhouettes", cfg["markers"])
+        (out_dir / "markers.json").write_text(json.dumps(mk["json"]))
+        print(f"{seq}/{method}: {mk['json']['n_markers']} markers (tsc and mov on {mk['json']['frames_judged']} "
+              f"frames)", flush=True)
+        rows.append(row("step_b", run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "step_b",
+                                            cfg["track"], markers_json=out_dir / "markers.json",
+                                            step_b=cfg["step_b"], **common)))
+    return rows
 
 
 def peak_rss_mb(tsv: Path) -> float | None:
@@ -79,13 +153,27 @@ def main() -> None:
                     choices=["rawfl", "step_a", "step_b"])
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--no-run", action="store_true", help="only summarise an earlier run")
+    ap.add_argument("--frames", type=int, help="track only the first N frames (in this process)")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     args = ap.parse_args()
     args.workdir.mkdir(parents=True, exist_ok=True)
     runs = [(s, m, v) for s in args.sequences for m in args.methods for v in args.variants]
-    if not args.no_run:
-        run_pipeline(args, [f"results/{s}/{m}/{v}/metrics.json" for s, m, v in runs])
-    rows = [r for r in (summarise(args.workdir, *run) for run in runs) if r is not None]
+    if args.frames:
+        import logging
+
+        logging.basicConfig(level=logging.INFO, format="%(asctime)s %(message)s")
+        wf_cfg = merged_config(args.configfile)
+        scan = "scan_refined" if wf_cfg["refine"]["enabled"] else "scan_aligned"
+        # the inputs: the scan at frame 0 (silhouettes on the way) and every flow (epe.json needs
+        # them all; the bench is for synthetic sequences, whose ground truth it scores against)
+        run_pipeline(args, [f"results/{s}/align/{scan}.ply" for s in args.sequences] +
+                     [f"results/{s}/flow/{m}/epe.json" for s in args.sequences for m in args.methods])
+        rows = [r for s in args.sequences for m in args.methods
+                for r in track_first_frames(args, s, m, args.variants, args.frames)]
+    else:
+        if not args.no_run:
+            run_pipeline(args, [f"results/{s}/{m}/{v}/metrics.json" for s, m, v in runs])
+        rows = [r for r in (summarise(args.workdir, *run) for run in runs) if r is not None]
     head = (f"{'run':24s} {'frames':>6s} {'err mm':>7s} {'last':>7s} {'peak':>7s} {'VOLCHG%':>8s} "
             f"{'MQLT':>6s} {'(f0)':>6s} {'Eov%':>5s} {'it':>4s} {'s/pair':>7s} {'RSS MB':>7s}  breakdown s/pair")
     print(head)
