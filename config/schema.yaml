@@ -144,7 +144,7 @@ properties:
         description: >
           Flow methods whose report (and the evaluation it shows) the default target
           (rule all, make run) builds. A report of any other method is the target
-          results/<seq>/<method>/report. dis is the fast default (about 6 s per
+          results/<seq>/<method>/report. dis is the fast default (about 8 s per
           frame at the paper's scale on 2 cores, and the most accurate tracker here);
           brox is the paper's BR (about 5x slower).
         type: array
