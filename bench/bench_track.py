@@ -84,7 +84,7 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
     def row(variant, r):
         m = motion_metrics(r.vertices, faces, gt)
         pairs = max(n - 1, 1)
-        e = np.linalg.norm(r.vertices - gt, axis=2).mean(axis=1) * 1000 if gt is not None else None
+        e = m["mean_error"] * 1000 if gt is not None else None
         return {"run": f"{seq}/{method}/{variant} [{n} frames]", "frames": n,
                 "error": {"mean_mm": None if e is None else float(e.mean()),
                           "last_frame_mean_mm": None if e is None else float(e[-1]),

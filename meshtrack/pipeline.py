@@ -143,7 +143,7 @@ def build_deformer(V, F, markers, params: dict):
                              laplacian=params["laplacian"], min_neighbours=int(params["min_neighbours"]),
                              remove_global_rotation=bool(params["remove_global_rotation"]),
                              harmonic_drop_tol=float(params["harmonic_drop_tol"]),
-                             dense_weight=float(params.get("dense_weight", 0.1)))
+                             dense_weight=float(params["dense_weight"]))
 
 
 def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_params: dict | None,

@@ -343,7 +343,7 @@ class Tracker:
         deformation.start(t, X_t)
         Y, renders = X_t, renders_t
         e_start = overlap_error([r.mask for r in renders], sil_n)
-        if p.predict > 0 and X_prev is not None and getattr(deformation, "name", None) in p.predict_variants:
+        if p.predict > 0 and X_prev is not None and deformation.name in p.predict_variants:
             Y_pred = X_t + p.predict * (X_t - X_prev)
             t0 = time.perf_counter()
             renders_pred = self.render(Y_pred)

@@ -148,12 +148,9 @@ def result_files(wd: Path) -> dict[str, Path]:
     return out
 
 
-# Run times differ from run to run (and from node to node): left out of the comparison.
-TIMING = ("time", "seconds", "track_seconds", "flow_seconds", "seconds_per_frame_pair")
-
-
+# Run times and memory differ from run to run (and from node to node): left out of the comparison.
 def _is_timing(key: str) -> bool:
-    return key in TIMING or key.startswith("time_") or "seconds" in key or key.endswith("_rss_mb")
+    return key == "time" or key.startswith("time_") or "seconds" in key or key.endswith("_rss_mb")
 
 
 def _normalise(obj, wd: str):

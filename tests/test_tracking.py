@@ -97,3 +97,24 @@ def test_library_defaults_are_the_schema_defaults():
             assert getattr(got, name) == want, name
     assert known >= 20
     assert TrackParams.paper().silhouette_weight == 0 and TrackParams.paper().predict == 0
+
+
+def test_faithful_config_is_the_papers_loop():
+    """config/faithful.yaml over the default config gives TrackParams.paper() (the two
+    spell the paper's settings out in two places: they must agree)."""
+    from pathlib import Path
+
+    import yaml
+    from snakemake.utils import validate
+
+    from meshtrack.workflow_config import deep_merge
+
+    repo = Path(__file__).parents[1]
+    cfg = deep_merge(yaml.safe_load((repo / "config/config.yaml").read_text()),
+                     yaml.safe_load((repo / "config/faithful.yaml").read_text()))
+    validate(cfg, str(repo / "config/schema.yaml"))
+    got, want = TrackParams.from_config(cfg["track"]), TrackParams.paper()
+    for name in ("predict", "filter_tolerance_px", "filter_camera_tolerance", "filter_max_step_m",
+                 "silhouette_weight"):
+        assert getattr(got, name) == getattr(want, name), name
+    assert cfg["step_b"]["dense_weight"] == 0 and cfg["markers"]["max_step_a_overlap"] is None
