@@ -23,8 +23,13 @@ construction. With the seeds fixed, oversized regions get larger offsets, a few 
 distance to its seed; a step that would let a neighbour capture a seed is halved). Creases
 can fence two seeds into one small face; when the imbalance stops improving for three
 iterations, the smallest region's seed is moved to the far end of the largest region.
-The lowest-imbalance state met is returned. Typical results: 5-10 % imbalance on spheres
-and boxes with ~50-350 vertices per patch; ~15 % with 300 patches of ~45 vertices.
+The lowest-imbalance state met is returned (only states without an empty region count).
+Typical results: 5-10 % imbalance on spheres and boxes with ~50-350 vertices per patch;
+~15 % with 300 patches of ~45 vertices.
+
+A mesh of several connected pieces is segmented piece by piece, the patches split by
+surface area (:func:`patches_per_piece`; at least one per piece), so no seed can sit on
+a piece too small for it and no piece is left without one.
 """
 from __future__ import annotations
 
@@ -223,6 +228,16 @@ def segment(vertices: np.ndarray, faces: np.ndarray, n_patches: int, lam: float 
     target imbalance (stops when reached and the seeds no longer move), ``eta`` the
     balancing gain, ``seed`` picks the first farthest-point seed (deterministic).
     The state of lowest imbalance met is returned.
+
+    A mesh of several connected pieces (a body and a separate skirt or hair piece, a
+    stray vertex) is segmented piece by piece: :func:`patches_per_piece` splits the
+    patches by surface area (at least one per piece, never more than its vertices; a
+    piece too small for a patch of the mean size gets one patch of its own) and every
+    piece with more than one patch runs its own Lloyd iterations (its seeds from
+    ``np.random.default_rng([seed, piece])``). Labels are numbered piece by piece;
+    ``imbalance`` is then the largest imbalance of any piece against its own mean patch
+    size (a one-patch piece has none). Every patch is non-empty and every candidate a
+    vertex of its own patch, by construction. A connected mesh takes the unchanged path.
     """
     V = np.asarray(vertices, dtype=np.float64)
     F = np.asarray(faces, dtype=np.int64)
@@ -239,8 +254,94 @@ def segment(vertices: np.ndarray, faces: np.ndarray, n_patches: int, lam: float 
     kappa = feature_strength(V, F, smooth=smooth)
     G = cost_graph(V, F, kappa, lam)
     area = lap.mixed_voronoi_area(V, F)
-    rng = np.random.default_rng(seed)
     pen = 1.0 + lam * kappa
+    opts = dict(iterations=iterations, balance_tol=balance_tol, eta=eta, balance_steps=balance_steps)
+    if ncomp == 1:
+        labels, cand, g, sizes, imbalance, it = _lloyd(V, G, area, kappa, pen, L,
+                                                       np.random.default_rng(seed), **opts)
+    else:
+        counts = patches_per_piece(comp, area, L)
+        labels = np.empty(nv, dtype=np.int64)
+        cand = np.empty(L, dtype=np.int64)
+        g = np.empty((L, 3))
+        sizes = np.empty(L, dtype=np.int64)
+        imbalance, it, base = 0.0, 0, 0
+        order = np.argsort(comp, kind="stable")
+        starts = np.r_[0, np.cumsum(np.bincount(comp, minlength=ncomp))]
+        for c in range(ncomp):                 # once per piece (a handful)
+            idx = order[starts[c]:starts[c + 1]]
+            n_c = int(counts[c])
+            if n_c == 1:                       # the whole piece is one patch
+                lab_c = np.zeros(len(idx), dtype=np.int64)
+                cand_c, g_c = _centroid_vertices(V[idx], area[idx], lab_c, 1)
+                sizes_c, imb_c, it_c = np.array([len(idx)]), 0.0, 0
+            else:
+                lab_c, cand_c, g_c, sizes_c, imb_c, it_c = _lloyd(
+                    V[idx], G[idx][:, idx], area[idx], kappa[idx], pen[idx], n_c,
+                    np.random.default_rng([int(seed), c]), **opts)
+            labels[idx] = lab_c + base
+            cand[base:base + n_c] = idx[cand_c]
+            g[base:base + n_c] = g_c
+            sizes[base:base + n_c] = sizes_c
+            imbalance, it = max(imbalance, imb_c), max(it, it_c)
+            base += n_c
+    if (labels < 0).any() or (cand < 0).any() or not np.array_equal(labels[cand], np.arange(L)):
+        raise MeshtrackError("segmentation: internal error, a patch is empty or a vertex unassigned")
+    return Segmentation(labels=labels, candidates=cand, centroids=g, sizes=sizes,
+                        imbalance=imbalance, iterations=it, kappa=kappa)
+
+
+def patches_per_piece(components: np.ndarray, area: np.ndarray, n_patches: int) -> np.ndarray:
+    """Patches of every connected piece: (C,) int64 summing to ``n_patches``.
+
+    components (V,) int piece labels 0..C-1, area (V,) per-vertex area. Each piece gets
+    its share of ``n_patches`` by surface area, rounded by largest remainders, at least
+    one and at most its vertex count (the share a capped piece cannot take goes to the
+    others, by area; vertex counts stand in for the area when the mesh has none).
+    Needs C <= n_patches <= V.
+    """
+    comp = np.asarray(components, dtype=np.int64)
+    ncomp = int(comp.max()) + 1
+    L = int(n_patches)
+    nvc = np.bincount(comp, minlength=ncomp)
+    if ncomp > L or L > nvc.sum():
+        raise MeshtrackError(f"cannot split {L} patches over {ncomp} pieces of {int(nvc.sum())} vertices")
+    A = np.bincount(comp, weights=np.maximum(np.asarray(area, dtype=np.float64), 0.0), minlength=ncomp)
+    if not (A.sum() > 0) or not np.isfinite(A.sum()):
+        A = nvc.astype(np.float64)
+    # area shares; a piece whose share exceeds its vertex count is capped there and the
+    # rest shared again by area among the others (at most C rounds)
+    capped = np.zeros(ncomp, dtype=bool)
+    while True:
+        quota = np.where(capped, nvc, 0.0).astype(np.float64)
+        rest, A_free = L - nvc[capped].sum(), A[~capped].sum()
+        quota[~capped] = rest * A[~capped] / A_free if A_free > 0 else rest / max((~capped).sum(), 1)
+        over = ~capped & (quota > nvc)
+        if not over.any():
+            break
+        capped |= over
+    n = np.clip(np.floor(quota).astype(np.int64), 1, nvc)
+    while n.sum() < L:                         # at most C rounds plus the capped pieces
+        room = n < nvc
+        c = int(np.flatnonzero(room)[np.argmax((quota - n)[room])])
+        n[c] += 1
+    while n.sum() > L:                         # the minimum of one lifted a piece over its share
+        over = n > 1
+        c = int(np.flatnonzero(over)[np.argmax((n - quota)[over])])
+        n[c] -= 1
+    return n
+
+
+def _lloyd(V, G, area, kappa, pen, L, rng, iterations, balance_tol, eta, balance_steps):
+    """The Lloyd iterations of :func:`segment` on one connected piece.
+
+    V (n, 3), G (n, n) the piece's cost graph, area, kappa, pen (n,), L patches (<= n),
+    rng for the first seed. Returns labels (n,), candidates (L,), centroids (L, 3),
+    sizes (L,), imbalance, iterations. Only states without an empty region are kept as
+    the best, so every returned patch is non-empty and every candidate lies in it (the
+    farthest-point state of the first iteration is always such a state: with equal
+    offsets every seed is nearest to itself).
+    """
     flat = np.flatnonzero(kappa <= np.median(kappa))
     seeds = farthest_point_seeds(G, L, first=int(flat[rng.integers(len(flat))]), penalty=pen)
     assign = _Assigner(G)
@@ -282,7 +383,7 @@ def segment(vertices: np.ndarray, faces: np.ndarray, n_patches: int, lam: float 
                 cand, g = _centroid_vertices(V, area, labels, L)
                 best = (imbalance, labels.copy(), cand.copy(), g.copy(), sizes.copy(), it)
         cand, g = _centroid_vertices(V, area, labels, L)
-        if best is None or imbalance < best[0] - 1e-12:
+        if sizes.min() > 0 and (best is None or imbalance < best[0] - 1e-12):
             best = (imbalance, labels.copy(), cand.copy(), g.copy(), sizes.copy(), it)
         new_seeds = cand.copy()
         stall = stall + 1 if imbalance >= best_before - 1e-12 else 0
@@ -291,9 +392,8 @@ def segment(vertices: np.ndarray, faces: np.ndarray, n_patches: int, lam: float 
         if not respawn and stall >= 3 and imbalance >= balance_tol:
             # stuck (e.g. two seeds sharing a face fenced by creases): move the smallest
             # region's seed into the largest region
-            # (never the only region of a connected component)
-            per_comp = np.bincount(comp[seeds], minlength=ncomp)
-            movable = np.flatnonzero(per_comp[comp[seeds]] > 1)
+            # (never the only region of the piece)
+            movable = np.arange(L) if L > 1 else np.zeros(0, dtype=np.int64)
             if len(movable):
                 respawn = [int(movable[np.argmin(sizes[movable])])]
             stall = 0
@@ -310,8 +410,7 @@ def segment(vertices: np.ndarray, faces: np.ndarray, n_patches: int, lam: float 
         if imbalance < balance_tol and not moved:
             break
     imbalance, labels, cand, g, sizes, _ = best
-    return Segmentation(labels=labels, candidates=cand, centroids=g, sizes=sizes,
-                        imbalance=imbalance, iterations=it, kappa=kappa)
+    return labels, cand, g, sizes, imbalance, it
 
 
 def patch_boundary_vertices(faces: np.ndarray, labels: np.ndarray) -> np.ndarray:
