@@ -941,8 +941,12 @@ properties:
         type: integer
         default: 0
       motion:
-        description: What the subject does (walk along a circle, soccer kicks, a turn on the spot).
-        enum: [walk, kick, turn]
+        description: >
+          What the subject does: walk (along a circle, or straight across the capture area),
+          kick (soccer kicks), turn (on the spot), run (3 m/s, straight across, with a flight
+          phase), jump (on the spot, repeated), wave (arms waving overhead), reach (arms
+          reaching overhead and to the sides), crouch (squats). Each has its section below.
+        enum: [walk, kick, turn, run, jump, wave, reach, crouch]
         default: walk
       clothing:
         description: none (tight clothes) or skirt (a wide skirt that lags and swings, not bound to the legs).
@@ -989,6 +993,39 @@ properties:
             type: number
             exclusiveMinimum: 0
             default: 0.03
+          build:
+            description: Girth factor (0.8 slim, 1.0 the reference body, 1.35 heavy) of the torso and limbs' horizontal radii; joints, hands, feet and head kept.
+            type: number
+            minimum: 0.7
+            maximum: 1.5
+            default: 1.0
+          limbs:
+            description: Length factor of the upper arms, forearms, thighs and shins (e.g. 0.9-1.1) relative to the torso; the height is kept (the whole body is rescaled to it).
+            type: number
+            minimum: 0.8
+            maximum: 1.2
+            default: 1.0
+          head:
+            description: Head size factor (about the head's base); the height is kept.
+            type: number
+            minimum: 0.8
+            maximum: 1.3
+            default: 1.0
+          mesh:
+            description: Triangulation of the template. isotropic (remeshed, near-equilateral, MQLT ~0.04); quad (quad-dominant artist-like, every quad split along a diagonal, hands and head twice as fine); irregular (varied edge lengths and shapes, see irregularity).
+            enum: [isotropic, quad, irregular]
+            default: isotropic
+          irregularity:
+            description: For mesh irregular, how varied the triangles are (0 = isotropic; 1 = strongly graded, jittered); for mesh quad, the fraction (x 0.5) of quads split along their longer diagonal. Raises the template's MQLT.
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.5
+          pieces:
+            description: Extra connected pieces meshed apart from the body, each a closed manifold skinned by nearest-body-vertex transfer; hair is a hair cap over the back and top of the head (interpenetrating the head, as artist meshes do). Triangles are shared by area.
+            type: array
+            items: {enum: [hair]}
+            default: []
       skirt:
         description: Shape of the skirt (clothing skirt).
         type: object
@@ -1014,10 +1051,21 @@ properties:
             minimum: 0
             default: 0.04
       blend:
-        description: Seconds over which every motion blends in from the scan pose (a C2 ramp).
+        description: >
+          Seconds over which every motion blends in from the scan pose (a C2 ramp). 0: the
+          motion starts abruptly, frame 0 is its pose at t = 0, already at full speed (the
+          scan is frame 0 whatever its pose).
         type: number
         minimum: 0
         default: 0.5
+      blend_scope:
+        description: >
+          What blend ramps in. all: the whole motion (pose and root path, from rest with zero
+          velocity). arms: only the arm joints (shoulders, elbows, wrists): the body moves at
+          full speed from frame 0 (root path, gait, legs, trunk unramped) while the arms lower
+          from the scan's A pose within blend seconds (a take that starts in motion).
+        enum: [all, arms]
+        default: all
       walk:
         description: The walk (motion walk).
         type: object
@@ -1030,10 +1078,35 @@ properties:
             type: number
             minimum: 0
             default: 0.6
-          step_length: {description: Step length (m)., type: number, exclusiveMinimum: 0, default: 0.55}
+          step_length:
+            description: >
+              Step length (m); null grows it with speed like a real gait: 0.55 m * (speed / 0.7) ** 0.42
+              * height / 1.68 (0.78 m at 1.6 m/s), the hip swing with it.
+            type: [number, "null"]
+            exclusiveMinimum: 0
+            default: 0.55
           arm_swing: {description: Arm swing amplitude (degrees)., type: number, default: 22.0}
           arm_angle:
             description: Arm angle from the vertical while walking (degrees); null = 12, or 22 in a skirt.
+            type: [number, "null"]
+            default: null
+          gait:
+            description: >
+              sine: sinusoidal joint angles (the stance foot slides a few cm). planted: the ankles
+              follow footfalls by leg IK, the stance sole on the floor without sliding (heel strike,
+              toe-off), as the run does.
+            enum: [sine, planted]
+            default: sine
+          centered:
+            description: >
+              With radius 0: place the straight walk so the pelvis passes the capture centre at
+              mid-sequence (the path is speed x duration long). false: it starts at the centre.
+            type: boolean
+            default: false
+          heading:
+            description: >
+              Direction of the walk (degrees from the studio x axis, counter-clockwise seen from
+              above); null = the seeded random heading.
             type: [number, "null"]
             default: null
       kick:
@@ -1059,6 +1132,96 @@ properties:
           step_rate: {description: Steps per second while turning., type: number, minimum: 0, default: 1.6}
           arm_angle:
             description: Arm angle from the vertical (degrees); null = 20, or 27 in a skirt.
+            type: [number, "null"]
+            default: null
+      run:
+        description: >
+          A run along a straight line across the capture area (motion run): the pelvis passes the
+          capture centre at mid-sequence; feet planted by leg IK in stance, a flight phase with
+          both feet off the floor, forward lean, strong arm swing with bent elbows.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          speed: {description: Running speed (m/s)., type: number, exclusiveMinimum: 0, default: 3.0}
+          step_length:
+            description: Step length (m); null = 1.07 m * (speed / 3) ** 0.6 * height / 1.68.
+            type: [number, "null"]
+            exclusiveMinimum: 0
+            default: null
+          duty: {description: Share of the stride each foot is on the floor (below 0.5 there is a flight phase)., type: number, exclusiveMinimum: 0, maximum: 0.9, default: 0.32}
+          lift: {description: Height (m) the swing foot rises (the heel kicks up behind)., type: number, minimum: 0, default: 0.3}
+          lean: {description: Forward lean of the trunk (degrees)., type: number, default: 10.0}
+          arm_swing: {description: Arm swing amplitude at the shoulder (degrees)., type: number, default: 45.0}
+          elbow: {description: Mean elbow flexion (degrees)., type: number, default: 90.0}
+          arm_angle:
+            description: Arm angle from the vertical (degrees); null = 14, or 24 in a skirt.
+            type: [number, "null"]
+            default: null
+          heading:
+            description: Direction of the run (degrees from the studio x axis); null = the seeded random heading.
+            type: [number, "null"]
+            default: null
+      jump:
+        description: >
+          Jumps on the spot (motion jump): crouch, push-off, a ballistic flight with the whole
+          body off the floor, landing that absorbs, recovery; arms swing back, then up.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          period: {description: "Seconds per jump (at least the jump's phases, about 1.3 s).", type: number, exclusiveMinimum: 0, default: 1.4}
+          height: {description: Height (m) the pelvis rises in a ballistic flight (lasting sqrt(8 h / g) seconds)., type: number, exclusiveMinimum: 0, default: 0.25}
+          crouch: {description: Depth (m) of the crouch before take-off (80 % of it on landing)., type: number, minimum: 0, default: 0.18}
+          tuck: {description: How much higher (m) than the pelvis the feet rise at the apex (knees tucked)., type: number, minimum: 0, default: 0.1}
+          arm_swing: {description: "Scale of the arm swing (1 = back 50 degrees, up to 150).", type: number, minimum: 0, default: 1.0}
+          arm_angle:
+            description: Arm angle from the vertical (degrees); null = 15, or 25 in a skirt.
+            type: [number, "null"]
+            default: null
+      wave:
+        description: Arms waving overhead, sideways, the elbow bending (motion wave).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          rate: {description: Waves per second (Hz)., type: number, minimum: 0, default: 2.0}
+          arms: {description: Which arms wave (the other hangs)., enum: [both, left, right], default: both}
+          raise: {description: Mean angle of the waving arm from the vertical (degrees; 180 = straight up)., type: number, default: 135.0}
+          amplitude: {description: Sideways amplitude of the wave at the shoulder (degrees)., type: number, default: 25.0}
+          elbow: {description: Largest elbow flexion while waving (degrees)., type: number, default: 50.0}
+          arm_angle:
+            description: Angle from the vertical of an arm that does not wave (degrees); null = 12, or 22 in a skirt.
+            type: [number, "null"]
+            default: null
+      reach:
+        description: >
+          Reaching (motion reach): both arms overhead, both out to the sides, one up and the other
+          out (the trunk bending), forward; a cycle every 1 / rate seconds.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          rate: {description: Reaching cycles per second., type: number, minimum: 0, default: 0.45}
+          amplitude: {description: Scale of the arm and trunk angles (1 = full reach)., type: number, minimum: 0, default: 1.0}
+          arm_angle:
+            description: Arm angle from the vertical between reaches (degrees); null = 12, or 22 in a skirt.
+            type: [number, "null"]
+            default: null
+      crouch:
+        description: >
+          Squats down and up (motion crouch): the feet stay put (leg IK), hips back, trunk
+          forward, arms forward for balance; knees to about 100 degrees at the defaults.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          rate: {description: Squats per second., type: number, minimum: 0, default: 0.6}
+          depth: {description: How far (m) the pelvis drops at the bottom., type: number, minimum: 0, default: 0.32}
+          hips_back: {description: How far (m) the pelvis moves back at the bottom., type: number, default: 0.14}
+          lean: {description: Forward lean of the trunk at the bottom (degrees)., type: number, default: 35.0}
+          arm_angle:
+            description: Arm angle from the vertical (degrees); null = 15, or 25 in a skirt.
             type: [number, "null"]
             default: null
       cloth:
@@ -1119,6 +1282,44 @@ properties:
             minItems: 4
             maxItems: 4
             default: [-0.06, 0.015, 0.0004, -0.0003]
+          heights:
+            description: >
+              Heights of the cameras above the floor (m) that camera k cycles through
+              (heights[k mod n]), e.g. [0.8, 1.6, 2.4]; null = every camera at height.
+            type: [array, "null"]
+            items: {type: number}
+            minItems: 1
+            default: null
+          spacing:
+            description: >
+              Irregular spacing round the ring: each camera's angle is moved by up to
+              +-spacing/2 of the even spacing 360/count degrees (seeded; 0 = even, below 1
+              the order of the cameras is kept and no two coincide).
+            type: number
+            minimum: 0
+            exclusiveMaximum: 1
+            default: 0.0
+          distance_spread:
+            description: >
+              Per-camera distance variation: camera k's distance is distance * (1 + u),
+              u uniform in +-distance_spread (seeded; 0 = all on the circle). With focal
+              null each camera's focal frames frame_extent from its own distance and height.
+            type: number
+            minimum: 0
+            exclusiveMaximum: 1
+            default: 0.0
+          cutoff:
+            description: >
+              One camera that sees only part of the subject: {camera: index, zoom: factor}
+              multiplies that camera's focal by zoom (e.g. 2: a walking subject leaves
+              part of its view); null = none.
+            type: [object, "null"]
+            required: [camera, zoom]
+            properties:
+              camera: {description: Index k of the camera (cam<k>)., type: integer, minimum: 0}
+              zoom: {description: Factor on its focal length., type: number, exclusiveMinimum: 0}
+            additionalProperties: false
+            default: null
       texture:
         description: The subject's solid texture (evaluated per ray hit, in rest-pose coordinates).
         type: object
@@ -1157,6 +1358,24 @@ properties:
           shadow_softness: {description: Angular radius of the light (degrees) that softens the shadow., type: number, minimum: 0, default: 6.0}
           shadow_samples: {description: Light samples per floor point for the shadow., type: integer, minimum: 1, default: 8}
           shadow_cell: {description: Cell size of the floor shadow map (m)., type: number, exclusiveMinimum: 0, default: 0.01}
+          change:
+            description: >
+              A global lighting change over the sequence (a cloud, auto-exposure drift):
+              it ramps smoothly (half a cosine) from frame 0 to the last frame. The clean
+              plates (background/) keep frame 0's lighting, as a plate shot before the take.
+            type: object
+            default: {}
+            additionalProperties: false
+            properties:
+              exposure:
+                description: The whole image (subject and studio) is scaled from 1 to 1 + exposure (0 = no change).
+                type: number
+                exclusiveMinimum: -1
+                default: 0.0
+              azimuth:
+                description: The light's azimuth turns by this many degrees (shading and shadow follow; 0 = none).
+                type: number
+                default: 0.0
       background:
         description: The studio around the capture area (textured floor and wall; the plates show it empty).
         type: object

@@ -5,16 +5,14 @@ import filecmp
 import json
 from pathlib import Path
 
-import cv2
 import numpy as np
 import pytest
 import yaml
 
 from meshtrack.cameras import mean_up
-from meshtrack.check import summarize
 from meshtrack.dataset import Dataset
 from meshtrack.errors import MeshtrackError
-from meshtrack.mesh import edges, vertex_normals
+from meshtrack.mesh import edges
 from meshtrack.render import MeshScene
 from meshtrack.synthetic import DEFAULTS, Sequence, resolve, synthesize
 from meshtrack.synthetic import generate as gen
@@ -26,6 +24,8 @@ from meshtrack.synthetic.cloth import SkirtModel, cloth_params
 from meshtrack.synthetic.studio import Studio
 from meshtrack.synthetic.texture import BOTTOM, SKIRT, TOP, BodyTexture
 from meshtrack.workflow_config import deep_merge
+from synthetic_checks import (assert_dataset_passes_check, assert_gt_flow_explains_the_images,
+                              assert_gt_vertices_inside_gt_silhouettes)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -85,8 +85,11 @@ def test_schema_documents_and_defaults_every_library_setting():
     assert _schema_defaults(section) == DEFAULTS
 
     def documented(node, path):
+        # the keys of an optional mapping (default null, e.g. cameras.cutoff) are required, not defaulted
+        required = set(node.get("required", []))
         for k, v in node.get("properties", {}).items():
-            assert "description" in v and "default" in v, f"{path}.{k} lacks a description or default"
+            assert "description" in v and ("default" in v or k in required), \
+                f"{path}.{k} lacks a description or default"
             documented(v, f"{path}.{k}")
     documented(section, "synthetic")
 
@@ -270,16 +273,7 @@ def test_texture_richness_goes_from_uniform_patches_to_detail_finer_than_triangl
 # ------------------------------------------------------------------ datasets
 def test_dataset_passes_check(dataset):
     ds, seq = dataset
-    s = summarize(ds, decode_all=True)
-    assert s["has_ground_truth"] and s["has_background"] and not s["has_silhouettes"]
-    assert s["frames"] == seq.p["frames"] and len(s["cameras"]) == seq.p["cameras"]["count"]
-    assert all(c["sees_scene_center"] for c in s["cameras"])
-    assert s["scan"]["faces"] == len(seq.faces)
-    W, H = seq.p["cameras"]["resolution"]
-    assert s["image_sizes"] == [f"{W}x{H}"]
-    assert all(c["model"] == ("OPENCV" if seq.p["cameras"]["distortion"] == "opencv" else "PINHOLE")
-               for c in s["cameras"])
-    assert ds.gt_vertices.dtype == np.float32
+    assert_dataset_passes_check(ds, seq)
 
 
 def test_frame0_is_the_scan_pose_placed_in_the_world(tiny):
@@ -326,88 +320,14 @@ def test_gt_silhouettes_equal_the_rendered_coverage(dataset):
 
 def test_gt_vertices_project_inside_the_gt_silhouettes(dataset):
     ds, _ = dataset
-    F = ds.scan[1]
-    for t in range(ds.num_frames):
-        X = np.asarray(ds.gt_vertices[t], dtype=np.float64)
-        scene = MeshScene(X, F)
-        n = vertex_normals(X, F)
-        for name, cam in ds.cameras.items():
-            sil = ds.gt_silhouette(name, t)
-            away = cv2.distanceTransform((~sil).astype(np.uint8), cv2.DIST_L2, 5)  # pixels off the silhouette
-            uv, depth = cam.project(X)
-            inside = cam.in_image(uv, margin=1.0) & (depth > 0)
-            ij = np.floor(uv[inside]).astype(int)
-            assert inside.sum() > 0.9 * len(X) and sil.mean() < 0.5
-            d = away[ij[:, 1], ij[:, 0]]
-            # on the silhouette or its boundary pixel; rays through pixel centres may miss
-            # a sliver thinner than a pixel (a fingertip at 160 px), never by more than 2 px
-            assert (d > 1.0).mean() < 0.005 and d.max() <= 2.0, f"{name} frame {t}: {d.max()} px off"
-            # and the visible ones are where the silhouette says (not merely inside its bounding box)
-            vis = scene.visible(cam, X, n) & inside
-            ij = np.floor(uv[vis]).astype(int)
-            box = np.zeros_like(sil)
-            box[ij[:, 1].min():ij[:, 1].max() + 1, ij[:, 0].min():ij[:, 0].max() + 1] = True
-            assert sil[box].mean() < 0.8
-
-
-def _warp_residuals(ds: Dataset, offsets):
-    """Mean |I_t - I_{t+1}(x + flow + offset)| on pixels seen in both frames, per offset; and zero flow."""
-    F = ds.scan[1]
-    k = np.ones((3, 3), np.uint8)
-    sums = np.zeros(len(offsets) + 1)
-    diffs = []
-    count = 0
-    for t in range(ds.num_frames - 1):
-        X1 = np.asarray(ds.gt_vertices[t + 1], dtype=np.float64)
-        s0, s1 = MeshScene(np.asarray(ds.gt_vertices[t], dtype=np.float64), F), MeshScene(X1, F)
-        for name, cam in ds.cameras.items():
-            I0 = ds.frame(name, t).astype(np.float32)
-            I1 = ds.frame(name, t + 1).astype(np.float32)
-            flow = ds.gt_flow(name, t)
-            assert np.array_equal(np.isfinite(flow[..., 0]), ds.gt_silhouette(name, t))
-            r0, r1 = s0.render(cam), s1.render(cam)
-            # interior pixels, away from silhouette and depth edges, whose point stays visible at t+1
-            d1 = np.where(np.isfinite(r1.depth), r1.depth, 1e3).astype(np.float32)
-            edge1 = cv2.dilate((cv2.morphologyEx(d1, cv2.MORPH_GRADIENT, k) > 0.05).astype(np.uint8), k) > 0
-            d0 = np.where(np.isfinite(r0.depth), r0.depth, 1e3).astype(np.float32)
-            ok = cv2.erode(r0.mask.astype(np.uint8), k, iterations=2) > 0
-            ok &= ~(cv2.dilate((cv2.morphologyEx(d0, cv2.MORPH_GRADIENT, k) > 0.05).astype(np.uint8), k) > 0)
-            H, W = ok.shape
-            jj, ii = np.mgrid[0:H, 0:W].astype(np.float32)
-            mx, my = np.nan_to_num(ii + flow[..., 0], nan=-9), np.nan_to_num(jj + flow[..., 1], nan=-9)
-            m = r0.mask
-            Xt1 = np.einsum("nk,nkd->nd", r0.bary[m].astype(np.float64), X1[F[r0.tri[m]]])
-            z = np.full((H, W), np.nan, np.float32)
-            z[m] = cam.project(Xt1)[1]
-            zt = cv2.remap(d1, mx, my, cv2.INTER_NEAREST, borderValue=1e3)
-            ok &= np.abs(zt - z) < 0.01
-            ok &= cv2.remap((~edge1 & r1.mask).astype(np.uint8), mx, my, cv2.INTER_NEAREST) > 0
-            for q, (du, dv) in enumerate(list(offsets) + [(None, None)]):
-                if du is None:
-                    warped = I1
-                else:
-                    warped = cv2.remap(I1, mx + du, my + dv, cv2.INTER_LINEAR)
-                d = np.abs(warped - I0).mean(axis=2)[ok]
-                sums[q] += d.sum()
-                if q == 0:
-                    diffs.append(d)
-            count += ok.sum()
-    return sums / count, np.concatenate(diffs), count
+    assert_gt_vertices_inside_gt_silhouettes(ds)
 
 
 def test_gt_flow_agrees_with_the_images(dataset):
     """Warping frame t+1 back by the GT flow reproduces frame t within the noise, and better
     than the flow shifted by half a pixel either way (the pixel-centre convention is right)."""
     ds, seq = dataset
-    offsets = [(0, 0), (0.5, 0), (-0.5, 0), (0, 0.5), (0, -0.5)]
-    means, d, count = _warp_residuals(ds, offsets)
-    assert count > 1000
-    sigma = seq.p["noise"]["sigma"]
-    assert np.median(d) < 2.0 * sigma
-    assert means[0] < 0.4 * means[-1]          # far better than no flow at all
-    assert means[0] < means[1:-1].min()        # and than half a pixel off
-    assert not (Path(ds.root) / "ground_truth" / "flow" / ds.camera_names[0] /
-                f"{ds.num_frames - 1:06d}.exr").exists()
+    assert_gt_flow_explains_the_images(ds, seq.p["noise"]["sigma"])
 
 
 def test_plates_are_textured_and_the_shadow_is_soft_and_not_in_the_silhouette(tiny, variant):

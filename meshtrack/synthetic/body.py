@@ -135,50 +135,69 @@ class BodyShape:
     arm_angle: float
     clothing: str
     skirt_params: dict
+    build: float = 1.0   # girth: horizontal radii of the torso and limb primitives (joints kept)
+    limbs: float = 1.0   # length of the upper arm, forearm, thigh and shin (the height kept)
+    head: float = 1.0    # size of the head (the height kept)
+    scale: float = field(init=False)        # metres per reference metre
     joints: np.ndarray = field(init=False)
     primitives: list[Primitive] = field(init=False)
     landmarks: dict = field(init=False)
     skirt_geometry: dict | None = field(init=False)
 
     def __post_init__(self):
-        s = self.height / REFERENCE_HEIGHT
+        # proportions: the legs (hip to ankle) and arms (shoulder to wrist) are ``limbs`` times
+        # as long, lifting everything above the hips by dz; the head grows by ``head`` about
+        # its base; then the whole body is scaled uniformly to ``height``
+        k, hf, b = float(self.limbs), float(self.head), float(self.build)
+        dz = LEG_REST_LENGTH * (k - 1.0)
+        s = self.height / (REFERENCE_HEIGHT + dz + (HEAD_TOP_Z - HEAD_PIVOT[2]) * (hf - 1.0))
+        self.scale = s
+        up = np.array([0.0, 0.0, dz])
+        pivot = np.asarray(HEAD_PIVOT) + up
+
+        def headed(q):  # a reference point of the head, moved with the body and scaled with the head
+            return pivot + (np.asarray(q, dtype=np.float64) + up - pivot) * hf
+
         a = np.deg2rad(self.arm_angle)
         P = {}
-        P["pelvis"] = (0.0, 0.0, 0.95)
-        P["spine1"] = (0.0, -0.005, 1.06)
-        P["spine2"] = (0.0, -0.01, 1.22)
-        P["neck"] = (0.0, -0.02, 1.43)
-        P["head"] = (0.0, -0.01, 1.52)
-        arm_len = (0.275, 0.245, 0.17)  # upper arm, forearm, hand
+        P["pelvis"] = (0.0, 0.0, 0.95 + dz)
+        P["spine1"] = (0.0, -0.005, 1.06 + dz)
+        P["spine2"] = (0.0, -0.01, 1.22 + dz)
+        P["neck"] = (0.0, -0.02, 1.43 + dz)
+        P["head"] = (0.0, -0.01, 1.52 + dz)
+        arm_len = (0.275 * k, 0.245 * k, 0.17)  # upper arm, forearm, hand
         land = {}
         for side, sx in (("l", -1.0), ("r", 1.0)):
             d = np.array([sx * np.sin(a), 0.0, -np.cos(a)])
-            sh = np.array([sx * 0.175, -0.02, 1.395])
+            sh = np.array([sx * 0.175, -0.02, 1.395 + dz])
             el = sh + arm_len[0] * d
             wr = el + arm_len[1] * d
             P[f"{side}_shoulder"], P[f"{side}_elbow"], P[f"{side}_wrist"] = sh, el, wr
             land[f"{side}_arm_dir"] = d
             land[f"{side}_hand_tip"] = wr + arm_len[2] * d
-            P[f"{side}_hip"] = (sx * 0.095, 0.0, 0.90)
-            P[f"{side}_knee"] = (sx * 0.11, 0.01, 0.49)
+            P[f"{side}_hip"] = (sx * 0.095, 0.0, 0.075 + (0.90 - 0.075) * k)
+            P[f"{side}_knee"] = (sx * 0.11, 0.01, 0.075 + (0.49 - 0.075) * k)
             P[f"{side}_ankle"] = (sx * 0.125, -0.015, 0.075)
             land[f"{side}_heel"] = np.array([sx * 0.125, -0.075, 0.04])
             land[f"{side}_toe"] = np.array([sx * 0.135, 0.155, 0.03])
         joints = np.array([P[n] for n in JOINT_NAMES], dtype=np.float64)
-        land["head_center"] = np.array([0.0, 0.005, 1.575])
-        land["eyes"] = np.array([[sx * 0.032, 0.086, 1.58] for sx in (-1.0, 1.0)])
-        land["mouth"] = np.array([0.0, 0.09, 1.51])
-        land["waist_z"] = 1.02
-        land["neck_base_z"] = 1.44
+        land["head_center"] = headed(HEAD_CENTER)
+        land["eyes"] = np.array([headed((sx * 0.032, 0.086, 1.58)) for sx in (-1.0, 1.0)])
+        land["mouth"] = headed((0.0, 0.09, 1.51))
+        land["bun"] = headed(BUN)
+        land["head_scale"] = hf
+        land["waist_z"] = 1.02 + dz
+        land["neck_base_z"] = 1.44 + dz
         land["sleeve"] = 0.13   # short sleeves: length along the upper arm
         land["shoe_z"] = 0.10
         prims = self._primitives(joints, land)
+        prims = [_proportioned(p, dz, pivot, hf, b) for p in prims]
         geom = None
         if self.clothing == "skirt":
             sk = self.skirt_params
             hem_z = float(sk.get("hem_height", 0.58))
             hem_r = float(sk.get("hem_radius", 0.30))
-            geom = {"z_top": 1.08, "z_bottom": hem_z, "top_radii": (0.13, 0.095),
+            geom = {"z_top": 1.08 + dz, "z_bottom": hem_z, "top_radii": (0.13 * b, 0.095 * b),
                     "bottom_radii": (hem_r, hem_r * 0.92), "rounding": 0.02,
                     "folds": int(sk.get("folds", 9)), "fold_amplitude": float(sk.get("fold_amplitude", 0.04)),
                     "center_top": (0.0, -0.01, 0.0)}
@@ -186,7 +205,8 @@ class BodyShape:
         # scale everything to the requested height
         self.joints = joints * s
         self.primitives = [_scaled(p, s) for p in prims]
-        self.landmarks = {k: (np.asarray(v) * s if not isinstance(v, float) else v * s) for k, v in land.items()}
+        self.landmarks = {key: (np.asarray(v) * s if not isinstance(v, float) else v * s)
+                          for key, v in land.items() if key != "head_scale"}
         if geom is not None:
             geom = _scale_frustum(geom, s)
         self.skirt_geometry = geom
@@ -214,10 +234,10 @@ class BodyShape:
             cone((sx * 0.05, -0.02, 1.40), (sx * 0.175, -0.02, 1.385), 0.055, 0.05, "spine2", "torso")
         cone((0.0, -0.02, 1.38), (0.0, -0.01, 1.50), 0.05, 0.046, "neck", "torso")
         # head
-        ell(land["head_center"], (0.075, 0.095, 0.10), "head", "head")
+        ell(HEAD_CENTER, (0.075, 0.095, 0.10), "head", "head")
         ell((0.0, 0.035, 1.53), (0.06, 0.07, 0.07), "head", "head")
         ell((0.0, 0.096, 1.55), (0.012, 0.02, 0.024), "head", "head", detail=0.012)
-        ell((0.0, -0.095, 1.615), (0.045, 0.045, 0.045), "head", "head")
+        ell(BUN, (0.045, 0.045, 0.045), "head", "head")
         # arms
         for side in ("l", "r"):
             sh, el, wr = P[J[f"{side}_shoulder"]], P[J[f"{side}_elbow"]], P[J[f"{side}_wrist"]]
@@ -254,6 +274,50 @@ class BodyShape:
         return pr
 
 
+# reference geometry (metres at REFERENCE_HEIGHT, limbs = head = 1)
+LEG_REST_LENGTH = 0.90 - 0.075        # hip to ankle height: what ``limbs`` stretches
+HEAD_CENTER = (0.0, 0.005, 1.575)
+HEAD_PIVOT = (0.0, -0.01, 1.47)       # the head's base (chin level on the neck): ``head`` scales about it
+HEAD_TOP_Z = 1.675                    # the crown
+BUN = (0.0, -0.095, 1.615)
+
+
+def _proportioned(p: Primitive, dz: float, pivot: np.ndarray, hf: float, b: float) -> Primitive:
+    """A reference primitive with the proportions applied: torso and head lifted by ``dz``
+    (arms and legs are built on the final joints already), the head scaled by ``hf`` about
+    ``pivot`` and the girth (horizontal radii) of torso and limbs by ``b``; hands, feet and
+    details keep their size."""
+    if dz == 0.0 and hf == 1.0 and b == 1.0:
+        return p
+    args, detail = p.args, p.detail
+    up = np.array([0.0, 0.0, dz])
+    if p.group in ("torso", "head"):
+        if p.kind == "cone":
+            a, bb, r1, r2 = args
+            args = (a + up, bb + up, r1, r2)
+        else:
+            c, r, axes = args
+            args = (c + up, r, axes)
+    if p.group == "head":
+        c, r, axes = args
+        args = (pivot + (c - pivot) * hf, np.asarray(r) * hf, axes)
+        detail = detail * hf
+    elif not p.detail and p.label not in (J["l_wrist"], J["r_wrist"], J["l_ankle"], J["r_ankle"]):
+        if p.kind == "cone":
+            a, bb, r1, r2 = args
+            args = (a, bb, r1 * b, r2 * b)
+        else:
+            c, r, axes = args
+            if p.group == "torso":  # spread the buttocks, breasts about the spine too
+                c = c * np.array([b, 1.0, 1.0]) + np.array([0.0, c[1] * (b - 1.0), 0.0])
+            if axes is None:
+                r = np.asarray(r) * np.array([b, b, 1.0])
+            else:  # girth: across the primitive's first (long) axis
+                r = np.asarray(r) * np.array([1.0, b, b])
+            args = (c, r, axes)
+    return Primitive(p.kind, args, p.label, p.group, detail)
+
+
 def _scaled(p: Primitive, s: float) -> Primitive:
     if p.kind == "cone":
         a, b, r1, r2 = p.args
@@ -283,7 +347,7 @@ ATTACH_BLEND = {"head": 0.03, "arm_l": 0.025, "arm_r": 0.025, "leg_l": 0.05, "le
 
 def body_sdf(shape: BodyShape, p: np.ndarray, min_detail: float = 0.0) -> np.ndarray:
     """Signed distance (N,) of the blended body at points ``p (N, 3)``."""
-    s = shape.height / REFERENCE_HEIGHT
+    s = shape.scale
     groups: dict[str, np.ndarray] = {}
     for prim in shape.primitives:
         if prim.detail and prim.detail < min_detail:
@@ -313,7 +377,7 @@ def _grid_sdf(shape: BodyShape, lo: np.ndarray, hi: np.ndarray, h: float, min_de
     """
     n = np.ceil((hi - lo) / h).astype(int) + 1
     axes = [lo[k] + h * np.arange(n[k]) for k in range(3)]
-    s = shape.height / REFERENCE_HEIGHT
+    s = shape.scale
     grow = max(max(GROUP_BLEND.values()), max(ATTACH_BLEND.values())) * s + 2 * h
     big = np.float32(10.0)
     groups: dict[str, np.ndarray] = {}
@@ -341,13 +405,14 @@ def _grid_sdf(shape: BodyShape, lo: np.ndarray, hi: np.ndarray, h: float, min_de
 def _bounds(shape: BodyShape, margin: float) -> tuple[np.ndarray, np.ndarray]:
     pts = [shape.joints]
     for k, v in shape.landmarks.items():
-        if isinstance(v, np.ndarray) and v.shape[-1] == 3 and "dir" not in k:
+        # the bun lies within the head's margin; leaving it out keeps the reference body's grid
+        if isinstance(v, np.ndarray) and v.shape[-1] == 3 and "dir" not in k and k != "bun":
             pts.append(v.reshape(-1, 3))
     if shape.skirt_geometry is not None:
         r = max(shape.skirt_geometry["bottom_radii"])
         pts.append(np.array([[-r, -r, shape.skirt_geometry["z_bottom"]], [r, r, shape.skirt_geometry["z_top"]]]))
     allp = np.vstack(pts)
-    s = shape.height / REFERENCE_HEIGHT
+    s = shape.scale
     lo = allp.min(axis=0) - margin - 0.12 * s
     hi = allp.max(axis=0) + margin + 0.12 * s
     lo[2] = -margin
@@ -413,27 +478,59 @@ def mesh_body(shape: BodyShape, faces: int, passes: int = 3, tolerance: float = 
     Returns vertices (V, 3) float64 and faces (T, 3) int32: one closed,
     connected, outward-oriented manifold surface.
     """
+    Vmc, Fmc = _marching_body(shape, faces)
+    V, F = _isotropic(Vmc, Fmc, faces, passes, tolerance, iterations)
+    _check_closed(V, F, "synthetic body mesh")
+    return V, F
+
+
+def _voxel(shape: BodyShape, faces: int) -> tuple[float, float]:
+    """(marching-cubes voxel, expected isotropic edge length) for ``faces`` triangles over the body."""
+    s = shape.scale
+    # expected edge length of an isotropic mesh with `faces` triangles over the body's area (~1.75 m^2)
+    area_guess = 1.75 * s * s * (1.25 if shape.clothing == "skirt" else 1.0) * shape.build
+    edge = np.sqrt(4.0 * area_guess / (np.sqrt(3.0) * faces))
+    return float(np.clip(edge * 0.45, 0.004 * s, 0.009 * s)), float(edge)
+
+
+def _marching(vol: np.ndarray, lo: np.ndarray, h: float, what: str) -> tuple[np.ndarray, np.ndarray]:
     from skimage.measure import marching_cubes
 
-    s = shape.height / REFERENCE_HEIGHT
-    # expected edge length of an isotropic mesh with `faces` triangles over the body's area (~1.75 m^2)
-    area_guess = 1.75 * s * s * (1.25 if shape.clothing == "skirt" else 1.0)
-    edge = np.sqrt(4.0 * area_guess / (np.sqrt(3.0) * faces))
-    h = float(np.clip(edge * 0.45, 0.004 * s, 0.009 * s))  # marching-cubes voxel
-    min_detail = 0.45 * edge  # primitives thinner than this would only make crumbs
-    lo, hi = _bounds(shape, 2 * h)
-    vol = _grid_sdf(shape, lo, hi, h, min_detail)
     faces_of_box = [vol[0], vol[-1], vol[:, 0], vol[:, -1], vol[:, :, 0], vol[:, :, -1]]
     if min(float(f.min()) for f in faces_of_box) <= 0:
-        raise RuntimeError("synthetic body: the implicit surface leaves its meshing box")
+        raise RuntimeError(f"synthetic {what}: the implicit surface leaves its meshing box")
     Vmc, Fmc, _, _ = marching_cubes(vol, level=0.0, spacing=(h, h, h), allow_degenerate=False)
     Vmc = Vmc.astype(np.float64) + lo
     Fmc = Fmc.astype(np.int32)
     if signed_volume(Vmc, Fmc) < 0:
         Fmc = Fmc[:, ::-1].copy()
-    Vmc, Fmc = _decimate(Vmc, Fmc, 4 * faces)
-    area = float(np.linalg.norm(np.cross(Vmc[Fmc[:, 1]] - Vmc[Fmc[:, 0]], Vmc[Fmc[:, 2]] - Vmc[Fmc[:, 0]]),
-                                axis=1).sum() / 2)
+    return Vmc, Fmc
+
+
+def _marching_body(shape: BodyShape, faces: int) -> tuple[np.ndarray, np.ndarray]:
+    """The body's marching-cubes surface, quadric-decimated to 4 ``faces``."""
+    h, edge = _voxel(shape, faces)
+    min_detail = 0.45 * edge  # primitives thinner than this would only make crumbs
+    lo, hi = _bounds(shape, 2 * h)
+    vol = _grid_sdf(shape, lo, hi, h, min_detail)
+    Vmc, Fmc = _marching(vol, lo, h, "body")
+    return _decimate(Vmc, Fmc, 4 * faces)
+
+
+def surface_area(V: np.ndarray, F: np.ndarray) -> float:
+    return float(np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1).sum() / 2)
+
+
+def _check_closed(V: np.ndarray, F: np.ndarray, what: str) -> None:
+    topo = mesh_topology(F, len(V))
+    if topo["boundary_edges"] or topo["nonmanifold_edges"] or topo["misoriented_edges"] or topo["components"] != 1:
+        raise RuntimeError(f"{what} is not one closed oriented manifold: {topo}")
+
+
+def _isotropic(Vmc: np.ndarray, Fmc: np.ndarray, faces: int, passes: int = 3, tolerance: float = 0.04,
+               iterations: int = 10) -> tuple[np.ndarray, np.ndarray]:
+    """Isotropic remesh of a dense closed surface to about ``faces`` triangles, outward oriented."""
+    area = surface_area(Vmc, Fmc)
     target = np.sqrt(4.0 * area / (np.sqrt(3.0) * faces))
     best = None
     for _ in range(passes):
@@ -448,10 +545,83 @@ def mesh_body(shape: BodyShape, faces: int, passes: int = 3, tolerance: float = 
     V, F, _ = best
     if signed_volume(V, F) < 0:
         F = F[:, ::-1].copy()
-    topo = mesh_topology(F, len(V))
-    if topo["boundary_edges"] or topo["nonmanifold_edges"] or topo["misoriented_edges"] or topo["components"] != 1:
-        raise RuntimeError(f"synthetic body mesh is not one closed oriented manifold: {topo}")
     return V, np.ascontiguousarray(F, dtype=np.int32)
+
+
+MESH_KINDS = ("isotropic", "quad", "irregular")
+PIECES = ("hair",)
+HAIR_NORMAL = np.array([0.0, -0.62, 0.78]) / np.linalg.norm([0.0, -0.62, 0.78])  # texture.py's hair boundary
+
+
+def hair_sdf(shape: BodyShape, p: np.ndarray) -> np.ndarray:
+    """The hair cap: the head's skull grown by 1.3 cm, cut by texture.py's hair boundary
+    plane (back and top of the head), with the bun; mostly inside the head, as artist
+    hair shells are."""
+    s, L = shape.scale, shape.landmarks
+    hf = float(np.linalg.norm(L["bun"] - L["head_center"]) / (np.linalg.norm(np.subtract(BUN, HEAD_CENTER)) * s))
+    hc = L["head_center"]
+    skull = sdf.ellipsoid(p, hc, np.array([0.075, 0.095, 0.10]) * hf * s + 0.013 * s, None)
+    bun = sdf.ellipsoid(p, L["bun"], np.full(3, 0.045 * hf * s + 0.012 * s), None)
+    shell = sdf.smooth_min(skull, bun, 0.02 * s)
+    cut = -((p - hc) @ HAIR_NORMAL + 0.01 * hf * s)
+    k = 0.015 * s
+    return -sdf.smooth_min(-shell, -cut, k)  # smooth intersection
+
+
+def _marching_hair(shape: BodyShape, faces: int) -> tuple[np.ndarray, np.ndarray]:
+    h, _ = _voxel(shape, faces)
+    h = min(h, 0.005 * shape.scale)
+    s, hc = shape.scale, shape.landmarks["head_center"]
+    r = 0.2 * s * max(1.0, float(np.linalg.norm(shape.landmarks["bun"] - hc)) / (0.1 * s))
+    lo, hi = hc - r, hc + r
+    n = np.ceil((hi - lo) / h).astype(int) + 1
+    g = np.meshgrid(*(lo[k] + h * np.arange(n[k]) for k in range(3)), indexing="ij")
+    vol = hair_sdf(shape, np.stack([a.ravel() for a in g], axis=1)).reshape(g[0].shape).astype(np.float32)
+    Vmc, Fmc = _marching(vol, lo, h, "hair")
+    return _decimate(Vmc, Fmc, 4 * faces)
+
+
+def mesh_template(shape: BodyShape, faces: int, kind: str = "isotropic", irregularity: float = 0.5,
+                  pieces: tuple = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The body and its ``pieces`` (each one closed oriented manifold), triangulated as ``kind``,
+    about ``faces`` triangles in all shared by area. Returns vertices (V, 3), faces (T, 3)
+    and the piece of each vertex (V,) int8 (0 the body, then ``pieces`` in order)."""
+    if kind not in MESH_KINDS:
+        raise ValueError(f"mesh must be one of {MESH_KINDS}, got {kind!r}")
+    for pc in pieces:
+        if pc not in PIECES:
+            raise ValueError(f"pieces must be among {PIECES}, got {pc!r}")
+    if not pieces and kind == "isotropic":
+        V, F = mesh_body(shape, faces)
+        return V, F, np.zeros(len(V), dtype=np.int8)
+    dense = [_marching_body(shape, faces)] + [_marching_hair(shape, faces) for pc in pieces if pc == "hair"]
+    areas = np.array([surface_area(*d) for d in dense])
+    share = np.maximum(np.round(faces * areas / areas.sum()).astype(int), 300)  # a piece needs a few rings
+    share[0] = faces - share[1:].sum()
+    Vs, Fs, piece, off = [], [], [], 0
+    for i, ((Vd, Fd), n) in enumerate(zip(dense, share)):
+        if kind == "isotropic":
+            V, F = _isotropic(Vd, Fd, int(n))
+        elif kind == "quad":
+            dv = None
+            if i == 0:  # hands and head meshed finer, as artists do
+                lab = np.array([p.label for p in shape.primitives])[np.argmin(primitive_distances(shape, Vd), 1)]
+                dv = np.isin(lab, [J["head"], J["l_wrist"], J["r_wrist"]])
+            from .meshing import quad_split
+            V, F = quad_split(Vd, Fd, int(n), dense_vertex=dv, density=2.0, qualitythr=0.3,
+                              longer=0.5 * float(irregularity), rng_key=i)
+        else:
+            from .meshing import irregular
+            V, F = irregular(Vd, Fd, lambda m, Vd=Vd, Fd=Fd: _isotropic(Vd, Fd, m), int(n), irregularity,
+                             rng_key=i)
+        if signed_volume(V, F) < 0:
+            F = F[:, ::-1].copy()
+        _check_closed(V, F, f"synthetic {(['body'] + list(pieces))[i]} mesh ({kind})")
+        Vs.append(V)
+        Fs.append(F + off)
+        piece.append(np.full(len(V), i, dtype=np.int8))
+        off += len(V)
+    return np.vstack(Vs), np.ascontiguousarray(np.vstack(Fs), dtype=np.int32), np.concatenate(piece)
 
 
 # --------------------------------------------------------------------------- skinning
@@ -485,7 +655,7 @@ def segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray):
 
 def leg_clearance(shape: BodyShape, V: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Rest distance (V,) of points to the nearest leg capsule's surface, and that leg (0 left, 1 right)."""
-    s = shape.height / REFERENCE_HEIGHT
+    s = shape.scale * shape.build
     best = np.full(len(V), np.inf)
     side = np.zeros(len(V), dtype=np.int8)
     for k, sd in enumerate(("l", "r")):
@@ -512,7 +682,7 @@ def skinning_weights(shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: floa
     W0 = np.zeros((len(V), nl))
     W0[np.arange(len(V)), labels] = 1.0
     L, D, h = _graph_laplacian(V, F)
-    width = max(blend * shape.height / REFERENCE_HEIGHT, 1.5 * h)  # at least a couple of rings on coarse meshes
+    width = max(blend * shape.scale, 1.5 * h)  # at least a couple of rings on coarse meshes
     t = (width / h) ** 2
     solve = spla.factorized((D + t * L).tocsc())
     DW = D @ W0
@@ -523,7 +693,7 @@ def skinning_weights(shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: floa
         # the skirt's underside joins the legs: hand it over to the thigh smoothly across the
         # annulus between leg and rim, so hip flexion stretches it instead of folding it
         clear, side = leg_clearance(shape, V)
-        fade = smoothstep(clear / (0.08 * shape.height / REFERENCE_HEIGHT))
+        fade = smoothstep(clear / (0.08 * shape.scale))
         moved = W[:, SKIRT_LABEL] * (1.0 - fade)
         W[:, SKIRT_LABEL] -= moved
         hips = np.where(side == 0, J["l_hip"], J["r_hip"])
@@ -550,6 +720,8 @@ class Template:
     skirt: np.ndarray
     labels: np.ndarray
     shape: BodyShape
+    piece: np.ndarray | None = None   # (V,) int8: 0 the body, i the i-th of ``pieces``
+    pieces: tuple = ()
 
     @property
     def has_skirt(self) -> bool:
@@ -557,12 +729,33 @@ class Template:
 
 
 def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "none", arm_angle: float = 38.0,
-                   skirt: dict | None = None, blend: float = 0.03) -> Template:
-    """The subject at rest (see module docstring); deterministic for given arguments."""
+                   skirt: dict | None = None, blend: float = 0.03, build: float = 1.0, limbs: float = 1.0,
+                   head: float = 1.0, mesh: str = "isotropic", irregularity: float = 0.5,
+                   pieces: tuple | list = ()) -> Template:
+    """The subject at rest (see module docstring); deterministic for given arguments.
+
+    ``build`` (girth), ``limbs`` (arm and leg length) and ``head`` (head size) are factors
+    of the reference body, the height kept; ``mesh`` is the triangulation (isotropic, quad,
+    irregular, see meshing.py), ``pieces`` extra closed pieces (``hair``: a hair cap
+    over the head) meshed apart from the body and skinned by nearest-body-vertex transfer.
+    """
     if clothing not in ("none", "skirt"):
         raise ValueError(f"clothing must be 'none' or 'skirt', got {clothing!r}")
-    shape = BodyShape(height=height, arm_angle=arm_angle, clothing=clothing, skirt_params=dict(skirt or {}))
-    V, F = mesh_body(shape, faces)
+    pieces = tuple(pieces)
+    shape = BodyShape(height=height, arm_angle=arm_angle, clothing=clothing, skirt_params=dict(skirt or {}),
+                      build=build, limbs=limbs, head=head)
+    Vall, Fall, piece = mesh_template(shape, faces, kind=mesh, irregularity=irregularity, pieces=pieces)
+    nb = int((piece == 0).sum())  # the body comes first
+    V, F = Vall[:nb], Fall[np.all(Fall < nb, axis=1)]
     W, sk, labels = skinning_weights(shape, V, F, blend=blend)
+    if nb < len(Vall):
+        from scipy.spatial import cKDTree
+
+        near = cKDTree(V).query(Vall[nb:])[1]
+        W = np.vstack([W, W[near]])
+        sk = np.concatenate([sk, sk[near]])
+        labels = np.concatenate([labels, labels[near]])
+        V, F = Vall, Fall
     skel = Skeleton(names=list(JOINT_NAMES), parents=np.array([p for _, p in JOINTS]), rest=shape.joints.copy())
-    return Template(vertices=V, faces=F, skeleton=skel, weights=W, skirt=sk, labels=labels, shape=shape)
+    return Template(vertices=V, faces=F, skeleton=skel, weights=W, skirt=sk, labels=labels, shape=shape,
+                    piece=piece, pieces=pieces)

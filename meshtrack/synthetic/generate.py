@@ -42,7 +42,7 @@ from ..runtime import Progress
 from . import cloth as cloth_mod
 from . import motion as motion_mod
 from .animation import animate
-from .body import build_template
+from .body import MESH_KINDS, PIECES, build_template
 from .studio import Studio, forward_flow, random_rotation
 from .texture import REGION_NAMES, BodyTexture
 
@@ -55,26 +55,37 @@ DEFAULTS: dict = {
     "frames": 24,
     "fps": 25.0,
     "subject": None,
-    "template": {"faces": 8000, "height": 1.68, "arm_angle": 38.0, "weight_blend": 0.03},
+    "template": {"faces": 8000, "height": 1.68, "arm_angle": 38.0, "weight_blend": 0.03, "build": 1.0,
+                 "limbs": 1.0, "head": 1.0, "mesh": "isotropic", "irregularity": 0.5, "pieces": []},
     "skirt": {"hem_height": 0.58, "hem_radius": 0.30, "folds": 9, "fold_amplitude": 0.04},
     "blend": motion_mod.DEFAULTS["blend"],
     "walk": dict(motion_mod.DEFAULTS["walk"]),
     "kick": dict(motion_mod.DEFAULTS["kick"]),
     "turn": dict(motion_mod.DEFAULTS["turn"]),
+    "blend_scope": motion_mod.DEFAULTS["blend_scope"],
+    "run": dict(motion_mod.DEFAULTS["run"]),
+    "jump": dict(motion_mod.DEFAULTS["jump"]),
+    "wave": dict(motion_mod.DEFAULTS["wave"]),
+    "reach": dict(motion_mod.DEFAULTS["reach"]),
+    "crouch": dict(motion_mod.DEFAULTS["crouch"]),
     "cloth": dict(cloth_mod.DEFAULTS),
     "cameras": {"count": 8, "resolution": [320, 320], "focal": None, "frame_extent": 1.3, "distance": 4.0,
                 "height": 1.6, "target_height": 0.9, "jitter": 0.03, "distortion": "none",
-                "opencv_coeffs": [-0.06, 0.015, 0.0004, -0.0003]},
+                "opencv_coeffs": [-0.06, 0.015, 0.0004, -0.0003], "heights": None, "spacing": 0.0,
+                "distance_spread": 0.0, "cutoff": None},
     "texture": {"richness": 0.75, "detail": None},
     "lighting": {"ambient": 0.4, "elevation": 55.0, "azimuth": None, "exposure": 0.95,
-                 "shadow_strength": 0.35, "shadow_softness": 6.0, "shadow_samples": 8, "shadow_cell": 0.01},
+                 "shadow_strength": 0.35, "shadow_softness": 6.0, "shadow_samples": 8, "shadow_cell": 0.01,
+                 "change": {"exposure": 0.0, "azimuth": 0.0}},
     "background": {"wall_radius": 6.5, "wall_height": 3.2},
     "noise": {"sigma": 2.0},
     "world": {"random_transform": True, "offset": 2.0},
     "scan": {"random_transform": True, "offset": 1.0, "scale": 1.0, "pose_jitter_deg": 0.0},
 }
 
-_CHOICES = {("motion",): ("walk", "kick", "turn"), ("clothing",): ("none", "skirt"),
+_CHOICES = {("motion",): motion_mod.MOTIONS, ("blend_scope",): motion_mod.BLEND_SCOPES,
+            ("walk", "gait"): ("sine", "planted"), ("wave", "arms"): ("both", "left", "right"),
+            ("clothing",): ("none", "skirt"), ("template", "mesh"): MESH_KINDS,
             ("cameras", "distortion"): ("none", "opencv")}
 
 
@@ -101,6 +112,9 @@ def resolve(params: dict | None) -> dict:
             v = v[k]
         if v not in allowed:
             raise MeshtrackError(f"config: synthetic.{'.'.join(keys)} must be one of {allowed}, got {v!r}")
+    bad = [x for x in (p["template"]["pieces"] or []) if x not in PIECES]
+    if bad:
+        raise MeshtrackError(f"config: synthetic.template.pieces must be a list of {PIECES}, got {bad!r}")
     if int(p["frames"]) < 2:
         raise MeshtrackError("config: synthetic.frames must be at least 2 (flow needs a next frame)")
     if int(p["cameras"]["count"]) < 2:
@@ -113,10 +127,13 @@ def _rigid(R: np.ndarray, t: np.ndarray, s: float = 1.0) -> dict:
 
 
 @functools.lru_cache(maxsize=4)
-def _template(faces: int, height: float, clothing: str, arm_angle: float, skirt: tuple, blend: float):
+def _template(faces: int, height: float, clothing: str, arm_angle: float, skirt: tuple, blend: float,
+              build: float = 1.0, limbs: float = 1.0, head: float = 1.0, mesh: str = "isotropic",
+              irregularity: float = 0.5, pieces: tuple = ()):
     # building takes seconds; a process making several sequences of one subject builds it once
     return build_template(faces=faces, height=height, clothing=clothing, arm_angle=arm_angle,
-                          skirt=dict(skirt), blend=blend)
+                          skirt=dict(skirt), blend=blend, build=build, limbs=limbs, head=head, mesh=mesh,
+                          irregularity=irregularity, pieces=pieces)
 
 
 class Sequence:
@@ -128,8 +145,10 @@ class Sequence:
         seed = int(p["seed"])
         tp = p["template"]
         self.template = _template(int(tp["faces"]), float(tp["height"]), p["clothing"], float(tp["arm_angle"]),
-                                  tuple(sorted(p["skirt"].items())), float(tp["weight_blend"]))
-        mparams = {"blend": p["blend"], "walk": p["walk"], "kick": p["kick"], "turn": p["turn"]}
+                                  tuple(sorted(p["skirt"].items())), float(tp["weight_blend"]),
+                                  float(tp["build"]), float(tp["limbs"]), float(tp["head"]), str(tp["mesh"]),
+                                  float(tp["irregularity"]), tuple(tp["pieces"] or ()))
+        mparams = {k: p[k] for k in ("blend", "blend_scope") + motion_mod.MOTIONS}
         self.animation = animate(self.template, p["motion"], int(p["frames"]), float(p["fps"]), mparams,
                                  p["cloth"])
         rng = np.random.default_rng([seed, 23])
@@ -138,8 +157,19 @@ class Sequence:
         c, s = np.cos(yaw), np.sin(yaw)
         self.place_R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
         self.place_t = np.zeros(3)
-        if p["motion"] == "walk" and p["walk"]["radius"] > 0:
+        mo = p["motion"]
+        if mo in ("walk", "run") and p[mo]["heading"] is not None:
+            # a configured heading (degrees from the studio x axis) replaces the seeded one (still drawn)
+            h = np.deg2rad(float(p[mo]["heading"])) - np.pi / 2
+            c, s = np.cos(h), np.sin(h)
+            self.place_R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        if mo == "walk" and p["walk"]["radius"] > 0:
             self.place_t = -self.place_R @ np.array([-float(p["walk"]["radius"]), 0.0, 0.0])
+        elif mo == "run" or (mo == "walk" and p["walk"]["centered"]):
+            # a straight path across the capture area: the pelvis passes its centre at mid-sequence
+            t_mid = 0.5 * (int(p["frames"]) - 1) / float(p["fps"])
+            _, root = motion_mod.pose(mo, np.array([t_mid]), self.template.shape, mparams)
+            self.place_t = -self.place_R @ np.array([0.0, root[0, 1], 0.0])
         self.studio = Studio(p, seed)
         V_studio = self.animation.vertices @ self.place_R.T + self.place_t
         self.vertices_studio = V_studio

@@ -5,7 +5,15 @@ Studio frame: z up, the floor is z = 0, the capture area is centred on the
 origin. The dataset's world frame is the studio moved by a seeded random rigid
 transform (``X_world = R @ X_studio + t``), so no axis of the world is up by
 accident; everything is rendered in the world frame with the cameras as written
-to the calibration.
+to the calibration. The ring can be made irregular (``cameras.heights`` cycled
+through, ``spacing`` angular jitter, ``distance_spread``; new random streams, so
+the default ring is unchanged) and one camera zoomed in (``cameras.cutoff``) so
+the subject leaves part of its view.
+
+``lighting.change`` drifts the whole image's exposure (subject and studio)
+from 1 to ``1 + exposure`` and turns the light's azimuth (shading, wall light
+and shadow) over the sequence; the clean plates keep frame 0's lighting, as a
+plate shot before the take.
 
 Per frame and camera, :meth:`Studio.render` ray-casts the subject (only inside
 its projected bounding box), evaluates the solid texture at the rest-pose point
@@ -26,6 +34,7 @@ import numpy as np
 from scipy.special import ndtri
 
 from ..cameras import Camera
+from ..errors import MeshtrackError
 from ..mesh import vertex_normals
 from ..render import MeshScene, Render
 from .texture import BodyTexture, StudioTexture
@@ -53,27 +62,72 @@ def camera_to_world(cam: Camera, R: np.ndarray, t: np.ndarray) -> Camera:
                   R=Rc, t=tc)
 
 
-def ring_cameras(p: dict, rng: np.random.Generator) -> dict[str, Camera]:
-    """K cameras on a circle around the studio origin, looking at the capture area (studio frame)."""
+def _rig_settings(p: dict) -> tuple[list[float], float, float, dict | None]:
+    """The checked rig variations of ``cameras``: heights, spacing, distance_spread, cutoff."""
+    K = int(p["count"])
+    heights = p.get("heights")
+    if heights is None:
+        heights = [float(p["height"])]
+    if not isinstance(heights, (list, tuple)) or not heights:
+        raise MeshtrackError("config: synthetic.cameras.heights must be null or a non-empty list of heights (m)")
+    heights = [float(h) for h in heights]
+    spacing, spread = float(p.get("spacing", 0.0)), float(p.get("distance_spread", 0.0))
+    if not 0.0 <= spacing < 1.0:
+        raise MeshtrackError(f"config: synthetic.cameras.spacing must be in [0, 1), got {spacing}")
+    if not 0.0 <= spread < 1.0:
+        raise MeshtrackError(f"config: synthetic.cameras.distance_spread must be in [0, 1), got {spread}")
+    cut = p.get("cutoff")
+    if cut is not None:
+        if not isinstance(cut, dict) or set(cut) - {"camera", "zoom"}:
+            raise MeshtrackError("config: synthetic.cameras.cutoff must be null or {camera: <index>, zoom: <factor>}")
+        cut = {"camera": int(cut.get("camera", 0)), "zoom": float(cut.get("zoom", 2.0))}
+        if not 0 <= cut["camera"] < K or cut["zoom"] <= 0:
+            raise MeshtrackError(f"config: synthetic.cameras.cutoff: camera must be in 0..{K - 1} and zoom > 0, "
+                                 f"got {cut}")
+    return heights, spacing, spread, cut
+
+
+def ring_cameras(p: dict, rng: np.random.Generator, rig_rng: np.random.Generator | None = None
+                 ) -> dict[str, Camera]:
+    """K cameras on a circle around the studio origin, looking at the capture area (studio frame).
+
+    ``rng`` draws today's ring (offset, jitter); ``rig_rng`` (a separate stream,
+    so the default ring is unchanged) draws the irregular spacing and the
+    per-camera distances. Camera k sits at ``heights[k % len(heights)]``; with
+    ``focal`` null each camera frames ``frame_extent`` at the centre from its own
+    nominal place; the ``cutoff`` camera's focal is multiplied by its zoom.
+    """
     W, H = (int(v) for v in p["resolution"])
-    dist, height, target_h = float(p["distance"]), float(p["height"]), float(p["target_height"])
+    dist, target_h = float(p["distance"]), float(p["target_height"])
+    heights, spacing, spread, cut = _rig_settings(p)
+    K = int(p["count"])
+    rig_rng = rig_rng or np.random.default_rng(0)
+    d_angle = rig_rng.uniform(-0.5, 0.5, K) * (spacing * 2 * np.pi / K)   # within half a gap: order kept
+    d_dist = rig_rng.uniform(-1, 1, K) * spread
     focal = p.get("focal")
-    if focal is None:
-        # frame a field of view 2 * frame_extent wide (the smaller image side) at the ring's centre
-        focal = 0.5 * min(W, H) * np.hypot(dist, height - target_h) / float(p["frame_extent"])
     model, coeffs = "PINHOLE", ()
     if p["distortion"] == "opencv":
         model, coeffs = "OPENCV", tuple(float(c) for c in p["opencv_coeffs"])
     jit = float(p["jitter"])
     offset = rng.uniform(0, 2 * np.pi)
     cams = {}
-    for k in range(int(p["count"])):
-        a = offset + 2 * np.pi * k / int(p["count"]) + rng.uniform(-1, 1) * jit / dist
-        r = dist + rng.uniform(-1, 1) * jit
+    for k in range(K):
+        height = heights[k % len(heights)]
+        dist_k = dist * (1.0 + d_dist[k])
+        a = offset + 2 * np.pi * k / K + rng.uniform(-1, 1) * jit / dist
+        a += d_angle[k]
+        r = dist_k + rng.uniform(-1, 1) * jit
         eye = np.array([r * np.cos(a), r * np.sin(a), height + rng.uniform(-1, 1) * jit])
         target = np.array([0.0, 0.0, target_h]) + rng.uniform(-1, 1, 3) * jit
+        if focal is None:
+            # frame a field of view 2 * frame_extent wide (the smaller image side) at the ring's centre
+            f = 0.5 * min(W, H) * np.hypot(dist_k, height - target_h) / float(p["frame_extent"])
+        else:
+            f = float(focal)
+        if cut is not None and cut["camera"] == k:
+            f *= cut["zoom"]
         name = f"cam{k:02d}"
-        cams[name] = Camera.look_at(name, eye, target, [0.0, 0.0, 1.0], W, H, float(focal), model=model,
+        cams[name] = Camera.look_at(name, eye, target, [0.0, 0.0, 1.0], W, H, float(f), model=model,
                                     distortion=coeffs)
     return cams
 
@@ -103,7 +157,7 @@ class Studio:
     def __init__(self, p: dict, seed: int):
         self.p = p
         rng = np.random.default_rng([int(seed), 11])
-        cams = ring_cameras(p["cameras"], rng)
+        cams = ring_cameras(p["cameras"], rng, np.random.default_rng([int(seed), 11, 1]))
         w = p["world"]
         if w["random_transform"]:
             self.R = random_rotation(rng)
@@ -111,12 +165,27 @@ class Studio:
         else:
             self.R, self.t = np.eye(3), np.zeros(3)
             rng.normal(size=4), rng.uniform(size=3)  # keep the stream aligned
+        bg = p["background"]
+        for name, c in cams.items():
+            inside = np.hypot(*c.center[:2]) < float(bg["wall_radius"])
+            if not (inside and 0.0 < c.center[2] < float(bg["wall_height"])):
+                raise MeshtrackError(f"config: synthetic.cameras put {name} at {np.round(c.center, 2).tolist()} (m), "
+                                     "outside the studio (above the floor, under background.wall_height, inside "
+                                     "background.wall_radius): check cameras.heights / distance / distance_spread")
         self.cameras_studio = cams
         self.cameras = {n: camera_to_world(c, self.R, self.t) for n, c in cams.items()}
         lp = p["lighting"]
         el = np.deg2rad(lp["elevation"])
         az = rng.uniform(0, 2 * np.pi) if lp["azimuth"] is None else np.deg2rad(lp["azimuth"])
         self.light = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])  # towards the light
+        self._elevation, self._azimuth = el, az
+        ch = lp.get("change") or {}
+        self.change_exposure = float(ch.get("exposure", 0.0))
+        self.change_azimuth = np.deg2rad(float(ch.get("azimuth", 0.0)))
+        if self.change_exposure <= -1.0:
+            raise MeshtrackError("config: synthetic.lighting.change.exposure must be > -1 "
+                                 f"(the last frame's exposure is 1 + exposure), got {self.change_exposure}")
+        self.frames = int(p["frames"])
         self.light_world = self.R @ self.light
         self.ambient = float(lp["ambient"])
         self.gain = 255.0 * float(lp["exposure"])
@@ -128,7 +197,25 @@ class Studio:
     def to_world(self, X: np.ndarray) -> np.ndarray:
         return X @ self.R.T + self.t
 
-    def _plate(self, cam: Camera) -> Plate:
+    def lighting_at(self, t: int) -> tuple[np.ndarray, float]:
+        """Frame ``t``'s light direction (studio frame, towards the light) and exposure factor.
+
+        ``lighting.change`` ramps smoothly (half a cosine, no jerk at either end) from
+        frame 0's light and exposure 1 to the azimuth turned by ``change.azimuth``
+        degrees and exposure ``1 + change.exposure`` at the last frame.
+        """
+        if self.change_exposure == 0.0 and self.change_azimuth == 0.0:
+            return self.light, 1.0
+        s = 0.5 - 0.5 * np.cos(np.pi * min(max(int(t), 0), self.frames - 1) / max(self.frames - 1, 1))
+        light = self.light
+        if self.change_azimuth != 0.0:
+            az, el = self._azimuth + self.change_azimuth * s, self._elevation
+            light = np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+        return light, float(1.0 + self.change_exposure * s)
+
+    def _plate(self, cam: Camera, light: np.ndarray | None = None) -> Plate:
+        """The empty studio seen by ``cam`` under ``light`` (studio frame; default frame 0's)."""
+        light = self.light if light is None else light
         bg = self.p["background"]
         Rw, Hc = float(bg["wall_radius"]), float(bg["wall_height"])
         d = cam.pixel_directions.reshape(-1, 3).astype(np.float64) @ self.R  # studio directions
@@ -147,10 +234,10 @@ class Studio:
         col = np.empty((len(d), 3))
         amb = self.ambient
         fl = which == 0
-        col[fl] = self.studio_texture.floor(X[fl]) * (amb + (1 - amb) * max(self.light[2], 0.0))
+        col[fl] = self.studio_texture.floor(X[fl]) * (amb + (1 - amb) * max(light[2], 0.0))
         wl = which == 1
         n_wall = -np.stack([X[wl, 0], X[wl, 1], np.zeros(wl.sum())], axis=1) / Rw
-        lit = amb + (1 - amb) * 0.6 * np.clip(n_wall @ self.light, 0, 1)
+        lit = amb + (1 - amb) * 0.6 * np.clip(n_wall @ light, 0, 1)
         col[wl] = self.studio_texture.wall(X[wl], Rw) * lit[:, None]
         ce = which == 2
         col[ce] = 0.82
@@ -180,12 +267,13 @@ class Studio:
         return img.astype(np.uint8)
 
     # ------------------------------------------------------------------ shadow
-    def shadow_map(self, scene: MeshScene, vertices_studio: np.ndarray):
-        """Soft shadow of the subject on the floor: (occlusion (h, w) float32, x0, y0, cell) or None."""
+    def shadow_map(self, scene: MeshScene, vertices_studio: np.ndarray, light: np.ndarray | None = None):
+        """Soft shadow of the subject on the floor under ``light`` (studio frame; default frame 0's):
+        (occlusion (h, w) float32, x0, y0, cell) or None."""
         sp = self.p["lighting"]
-        if sp["shadow_strength"] <= 0 or self.light[2] <= 0.05:
+        l = self.light if light is None else light
+        if sp["shadow_strength"] <= 0 or l[2] <= 0.05:
             return None
-        l = self.light
         X = vertices_studio
         P = X[:, :2] - (X[:, 2:3] / l[2]) * l[None, :2]
         lo = np.minimum(P.min(axis=0), X[:, :2].min(axis=0))
@@ -214,11 +302,11 @@ class Studio:
         occ = cv2.GaussianBlur(occ, (0, 0), 1.0)
         return occ, float(lo[0]), float(lo[1]), cell
 
-    def _shadowed_plate(self, name: str, shadow) -> np.ndarray:
-        """A float32 copy of the camera's plate with the shadow applied (only where the
-        shadow grid projects)."""
+    def _shadowed_plate(self, name: str, shadow, image: np.ndarray | None = None) -> np.ndarray:
+        """A float32 copy of the camera's plate (or of ``image``, the plate under another
+        light) with the shadow applied (only where the shadow grid projects)."""
         plate = self.plates[name]
-        img = plate.image.copy()
+        img = plate.image.copy() if image is None else image
         if shadow is None:
             return img
         occ, x0, y0, cell = shadow
@@ -251,11 +339,18 @@ class Studio:
         """
         scene = scene or MeshScene(vertices, faces)
         normals = vertex_normals(vertices, faces)
-        shadow = self.shadow_map(scene, vertices_studio)
+        light, exposure = self.lighting_at(t)
+        turned = light is not self.light  # the light's azimuth changes over the sequence
+        light_world = self.R @ light if turned else self.light_world
+        gain = self.gain * exposure
+        shadow = self.shadow_map(scene, vertices_studio, light)
         out = {}
         for k, (name, cam) in enumerate(self.cameras.items()):
             r = scene.render(cam)
-            img = self._shadowed_plate(name, shadow)
+            # the studio under this frame's light (the clean plates keep frame 0's)
+            img = self._shadowed_plate(name, shadow, self._plate(cam, light).image if turned else None)
+            if exposure != 1.0:
+                img *= np.float32(exposure)
             m = r.mask
             if m.any():
                 tri = r.tri[m]
@@ -264,9 +359,9 @@ class Studio:
                 p_rest = np.einsum("nk,nkd->nd", b, rest[corners])
                 n = np.einsum("nk,nkd->nd", b, normals[corners])
                 n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
-                lam = np.clip(n @ self.light_world, 0.0, 1.0)
+                lam = np.clip(n @ light_world, 0.0, 1.0)
                 shade = self.ambient + (1.0 - self.ambient) * lam
-                img[m] = texture.albedo(p_rest) * (shade * self.gain)[:, None].astype(np.float32)
+                img[m] = texture.albedo(p_rest) * (shade * gain)[:, None].astype(np.float32)
             rng = np.random.default_rng([self.seed, 303, int(t), k])
             out[name] = (self._noisy(img, rng), r)
         return out
