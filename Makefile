@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 CORES  ?= 2
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: setup run test dry lock clean-results table1
+.PHONY: setup run test dry lock clean-results table1 suite
 
 setup:
 	@./envs/bootstrap.sh
@@ -23,6 +23,11 @@ test: setup
 # tracks every flow method and variant the table needs.
 table1: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES) table1_all
+
+# The benchmark suite (config/suite.yaml): varied bodies, meshes, motions, appearance and rigs, each
+# tracked (RAWFL, ST-A, ST-AB) and evaluated; results/suite.md, suite.csv and suite.png.
+suite: setup
+	$(BIN)/python bench/bench_suite.py --cores $(CORES)
 
 dry: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES) -n
