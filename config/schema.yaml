@@ -642,10 +642,20 @@ properties:
         exclusiveMinimum: 0
         default: 0.5
       min_markers:
-        description: Fewest markers Step B may run with (fewer is an error saying why).
+        description: >
+          Fewest markers Step B runs with. When fewer candidates pass tr_tsc and
+          tr_mov, too_few says what happens.
         type: integer
         minimum: 1
         default: 20
+      too_few:
+        description: >
+          best: keep the best-scoring rejected candidates (lowest tsc / tr_tsc + mov / tr_mov)
+          up to min_markers, log a warning with the thresholds that would have kept them,
+          and list them in markers.json (verdict 'marker: best of the rest', shortfall);
+          the run goes on. error: stop with that message instead.
+        enum: [best, error]
+        default: best
   step_b:
     description: The Laplacian deformation of Step B (paper 3.4; meshtrack.deform).
     type: object

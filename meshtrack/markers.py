@@ -84,6 +84,7 @@ class MarkerSelection:
     accepted: np.ndarray
     markers: np.ndarray
     thresholds: dict = field(default_factory=dict)
+    shortfall: str | None = None   # why too few passed and how to fix it, when the selection was topped up
 
     def as_records(self) -> list[dict]:
         """One JSON-ready dict per candidate (vertex, tsc, mov, verdict)."""
@@ -93,13 +94,18 @@ class MarkerSelection:
 
 def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn, n_cameras: int,
                    tr_tsc: float, tr_mov: float, min_markers: int = 1,
-                   param_prefix: str = "markers.", components: np.ndarray | None = None) -> MarkerSelection:
+                   param_prefix: str = "markers.", components: np.ndarray | None = None,
+                   too_few: str = "best") -> MarkerSelection:
     """Marker selection: candidates with tsc < tr_tsc and mov < tr_mov (paper 3.3).
 
     motion (F, V, 3), candidates (L,) int, ``inside(k, t, points (P, 3)) -> (P,) bool``.
-    Raises MeshtrackError when fewer than ``min_markers`` survive; the message says how
-    many each criterion rejected and which thresholds would keep ``min_markers``
-    (``param_prefix`` names the config section in that advice).
+    When fewer than ``min_markers`` survive, ``too_few`` says what happens: ``best``
+    keeps the best-scoring rejected candidates (the lowest sum of tsc / tr_tsc and
+    mov / tr_mov) up to ``min_markers`` (all of them if there are fewer), with the
+    verdict 'marker: best of the rest', and records in ``shortfall`` how many each
+    criterion rejected and which thresholds would have kept ``min_markers``; ``error``
+    raises MeshtrackError with that text (``param_prefix`` names the config section in
+    the advice).
 
     components (V,) int: connected-component label of every vertex. Step B needs a
     marker on every piece of the mesh (a piece without one has nothing to drive
@@ -107,6 +113,8 @@ def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn,
     lowest sum of tsc / tr_tsc and mov / tr_mov) is kept, with the verdict
     'marker: best of its component'.
     """
+    if too_few not in ("best", "error"):
+        raise MeshtrackError(f"{param_prefix}too_few must be best or error, got {too_few!r}")
     cand = np.asarray(candidates, dtype=np.int64)
     t = tsc(motion, cand, inside, n_cameras)
     m = mov(motion, cand)
@@ -117,37 +125,50 @@ def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn,
                "rejected: tsc+mov" if (bt and bm) else
                "rejected: tsc" if bt else "rejected: mov"
                for a, bt, bm in zip(ok, bad_t, bad_m)]
+    score = t / max(tr_tsc, 1e-12) + m / max(tr_mov, 1e-12)  # how badly a candidate fails
     if components is not None and len(cand):
         comp = np.asarray(components)[cand]
         covered = np.unique(comp[ok])
-        score = t / max(tr_tsc, 1e-12) + m / max(tr_mov, 1e-12)
         for c in np.setdiff1d(np.unique(comp), covered):
             idx = np.flatnonzero(comp == c)
             best = idx[np.argmin(score[idx])]
             ok[best] = True
             verdict[best] = "marker: best of its component"
-    sel = MarkerSelection(candidates=cand, tsc=t, mov=m, verdict=verdict, accepted=ok,
-                          markers=cand[ok], thresholds={"tr_tsc": tr_tsc, "tr_mov": tr_mov})
     n = int(ok.sum())
+    shortfall = None
     if n < min_markers:
-        L = len(cand)
-        msg = (f"only {n} of {L} marker candidates pass (at least {min_markers} needed): "
-               f"tsc >= {param_prefix}tr_tsc={tr_tsc:g} rejected {int(bad_t.sum())}, "
-               f"mov >= {param_prefix}tr_mov={tr_mov:g} rejected {int(bad_m.sum())} "
-               f"({int((bad_t & bad_m).sum())} by both).")
-        if min_markers > L:
-            msg += (f" There are fewer candidates than that: raise the number of patches of "
-                    f"the segmentation or lower {param_prefix}min_markers.")
-        else:
-            # the smallest pair of thresholds (each at one of the candidates' values) that
-            # keeps min_markers, giving priority to the criterion that rejected more
-            need_t, need_m = _thresholds_for(t, m, min_markers)
-            msg += (f" To keep {min_markers}, raise {param_prefix}tr_tsc to more than "
-                    f"{need_t:.4g} and {param_prefix}tr_mov to more than {need_m:.4g} "
-                    f"(or lower {param_prefix}min_markers); if many are rejected by tsc, "
-                    f"check the silhouettes and the Step A motion first.")
-        raise MeshtrackError(msg)
-    return sel
+        shortfall = _shortfall(t, m, bad_t, bad_m, n, min_markers, tr_tsc, tr_mov, param_prefix)
+        if too_few == "error":
+            raise MeshtrackError(shortfall)
+        rest = np.flatnonzero(~ok)
+        for i in rest[np.argsort(score[rest], kind="stable")][:min_markers - n]:
+            ok[i] = True
+            verdict[i] = "marker: best of the rest"
+    return MarkerSelection(candidates=cand, tsc=t, mov=m, verdict=verdict, accepted=ok,
+                           markers=cand[ok], thresholds={"tr_tsc": tr_tsc, "tr_mov": tr_mov},
+                           shortfall=shortfall)
+
+
+def _shortfall(t, m, bad_t, bad_m, n: int, min_markers: int, tr_tsc: float, tr_mov: float,
+               param_prefix: str) -> str:
+    """How many candidates each criterion rejected, and which thresholds would keep ``min_markers``."""
+    L = len(t)
+    msg = (f"only {n} of {L} marker candidates pass (at least {min_markers} needed): "
+           f"tsc >= {param_prefix}tr_tsc={tr_tsc:g} rejected {int(bad_t.sum())}, "
+           f"mov >= {param_prefix}tr_mov={tr_mov:g} rejected {int(bad_m.sum())} "
+           f"({int((bad_t & bad_m).sum())} by both).")
+    if min_markers > L:
+        msg += (f" There are fewer candidates than that: raise the number of patches of "
+                f"the segmentation or lower {param_prefix}min_markers.")
+    else:
+        # the smallest pair of thresholds (each at one of the candidates' values) that
+        # keeps min_markers, giving priority to the criterion that rejected more
+        need_t, need_m = _thresholds_for(t, m, min_markers)
+        msg += (f" To keep {min_markers}, raise {param_prefix}tr_tsc to more than "
+                f"{need_t:.4g} and {param_prefix}tr_mov to more than {need_m:.4g} "
+                f"(or lower {param_prefix}min_markers); if many are rejected by tsc, "
+                f"check the silhouettes and the Step A motion first.")
+    return msg
 
 
 def _thresholds_for(t: np.ndarray, m: np.ndarray, n: int) -> tuple[float, float]:

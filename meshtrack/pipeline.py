@@ -97,7 +97,10 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
     inside = silhouette_inside(ds, silhouette_reader(silhouettes_dir))
     sel = select_markers(motion, seg.candidates, inside, len(ds.camera_names), tr_tsc=float(params["tr_tsc"]),
                          tr_mov=float(params["tr_mov"]), min_markers=int(params["min_markers"]),
-                         components=connected_components(F, len(V))[1])
+                         components=connected_components(F, len(V))[1], too_few=str(params["too_few"]))
+    if sel.shortfall:
+        log.warning("markers: %s Kept the best-scoring rejected candidates instead (markers.too_few: best; "
+                    "markers.json lists them as 'marker: best of the rest').", sel.shortfall)
     log.info("markers: %d of %d candidates (tsc median %.3f, mov median %.3f m)", len(sel.markers),
              len(sel.candidates), float(np.median(sel.tsc)), float(np.median(sel.mov)))
     doc = {
@@ -110,6 +113,8 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
                      "mov": int(np.sum([v == "rejected: mov" for v in sel.verdict])),
                      "both": int(np.sum([v == "rejected: tsc+mov" for v in sel.verdict]))},
         "kept_for_component": int(np.sum([v == "marker: best of its component" for v in sel.verdict])),
+        "kept_best_of_rest": int(np.sum([v == "marker: best of the rest" for v in sel.verdict])),
+        "shortfall": sel.shortfall,
         "segmentation": {"patches": int(len(seg.candidates)), "imbalance": float(seg.imbalance),
                          "sizes_min": int(seg.sizes.min()), "sizes_max": int(seg.sizes.max()),
                          "iterations": int(seg.iterations)},

@@ -86,13 +86,39 @@ def test_too_few_markers_error_names_criteria_and_fix():
         return pts[:, 1] < 0.0                # about half the candidates are outside always
     n_in = int((M[0, cands, 1] < 0).sum())
     with pytest.raises(MeshtrackError) as err:
-        select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=n_in + 2)
+        select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=n_in + 2, too_few="error")
     msg = str(err.value)
     assert f"only {n_in} of 10" in msg
     assert f"tr_tsc=0.1 rejected {10 - n_in}" in msg and "tr_mov=1 rejected 0" in msg
     assert "raise markers.tr_tsc" in msg and "min_markers" in msg
     with pytest.raises(MeshtrackError, match="fewer candidates"):
-        select_markers(M, cands, inside, 2, tr_tsc=2.0, tr_mov=2.0, min_markers=11)
+        select_markers(M, cands, inside, 2, tr_tsc=2.0, tr_mov=2.0, min_markers=11, too_few="error")
+
+
+def test_too_few_markers_by_default_keeps_the_best_of_the_rest_and_says_why():
+    """Marker selection never ends a run: with too few passing, the best-scoring rejected
+    candidates (lowest tsc / tr_tsc + mov / tr_mov) make up min_markers, and the advice the
+    error would have given is kept in ``shortfall``."""
+    M = motion_with_outliers()
+    cands = np.arange(10)
+
+    def inside(k, t, pts):
+        return pts[:, 1] < 0.0                # about half the candidates are outside always
+    n_in = int((M[0, cands, 1] < 0).sum())
+    sel = select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=n_in + 2)
+    assert len(sel.markers) == n_in + 2
+    passed = [c for c, v in zip(sel.candidates, sel.verdict) if v == "marker"]
+    added = [i for i, v in enumerate(sel.verdict) if v == "marker: best of the rest"]
+    assert len(passed) == n_in and len(added) == 2
+    score = sel.tsc / 0.1 + sel.mov / 1.0
+    rejected = [i for i, v in enumerate(sel.verdict) if v.startswith("rejected")]
+    assert max(score[added]) <= min(score[rejected])  # the best of the rest, exactly
+    assert sel.shortfall.startswith(f"only {n_in} of 10") and "raise markers.tr_tsc" in sel.shortfall
+    everything = select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=11)
+    assert len(everything.markers) == 10 and "fewer candidates" in everything.shortfall
+    assert select_markers(M, cands, inside, 2, tr_tsc=2.0, tr_mov=2.0, min_markers=3).shortfall is None
+    with pytest.raises(MeshtrackError, match="too_few must be best or error"):
+        select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, too_few="maybe")
 
 
 def test_inside_shape_is_checked():
@@ -110,7 +136,7 @@ def test_advised_thresholds_keep_the_minimum():
     def inside(k, t, pts):                    # a noisy silhouette test
         return rng.random(len(pts)) < 0.8
     with pytest.raises(MeshtrackError) as err:
-        select_markers(M, cands, inside, 3, tr_tsc=0.05, tr_mov=0.001, min_markers=15)
+        select_markers(M, cands, inside, 3, tr_tsc=0.05, tr_mov=0.001, min_markers=15, too_few="error")
     nums = re.search(r"tr_tsc to more than ([0-9.e+-]+) and markers\.tr_mov to more than ([0-9.e+-]+)",
                      str(err.value))
     t_need, m_need = float(nums.group(1)), float(nums.group(2))
