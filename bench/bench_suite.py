@@ -28,24 +28,11 @@ import sys
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from common import REPO, merged_config  # bench/ is the script's folder
+
 sys.path.insert(0, str(REPO))
 
-from meshtrack.suite import collect, write_suite  # noqa: E402
-from meshtrack.suite import VARIANT_LABEL, summarize  # noqa: E402
-
-
-def merged_config(configfiles: list[str]) -> dict:
-    import yaml
-    from snakemake.utils import validate
-
-    from meshtrack.workflow_config import deep_merge
-
-    cfg: dict = {}
-    for c in configfiles:
-        cfg = deep_merge(cfg, yaml.safe_load(Path(c).read_text()) or {})
-    validate(cfg, str(REPO / "config/schema.yaml"))  # fills in the defaults
-    return cfg
+from meshtrack.suite import VARIANT_LABEL, collect, summarize, write_suite  # noqa: E402
 
 
 def cpu_name() -> str:

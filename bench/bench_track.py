@@ -33,7 +33,8 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parents[1]
+from common import REPO, merged_config  # bench/ is the script's folder
+
 PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
 
 
@@ -43,19 +44,6 @@ def run_pipeline(args, targets: list[str]) -> None:
            "--cores", str(args.cores), "--configfile", *[str(Path(c).resolve()) for c in args.configfile]]
     print("running:", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
-
-
-def merged_config(configfiles: list[str]) -> dict:
-    import yaml
-    from snakemake.utils import validate
-
-    from meshtrack.workflow_config import deep_merge
-
-    cfg: dict = {}
-    for c in configfiles:
-        cfg = deep_merge(cfg, yaml.safe_load(Path(c).read_text()) or {})
-    validate(cfg, str(REPO / "config/schema.yaml"))  # fills in the defaults
-    return cfg
 
 
 def track_first_frames(args, seq: str, method: str, variants: list[str], n: int) -> list[dict]:

@@ -61,19 +61,19 @@ sequences:
       seed: 106
       blend: 0
       template: {build: 1.3, mesh: irregular, irregularity: 0.8}
-  # fast waving overhead in nearly uniform clothing
+  # fast waving overhead in nearly uniform clothing (the arms go up from the A pose in 0.4 s)
   wave:
     synthetic:
       motion: wave
       seed: 107
-      blend: 0.1
+      blend: 0.4
       texture: {richness: 0.05}
   # reaching overhead and sideways; a short subject with a big head; cameras at three heights
   reach:
     synthetic:
       motion: reach
       seed: 108
-      blend: 0.1
+      blend: 0.4
       template: {height: 1.52, head: 1.2}
       cameras: {heights: [0.6, 1.6, 2.5]}
   # squats; the template has a separate hair piece; six irregularly spaced cameras

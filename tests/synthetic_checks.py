@@ -27,6 +27,20 @@ def assert_dataset_passes_check(ds: Dataset, seq) -> dict:
     return s
 
 
+def assert_scan_is_frame0(ds: Dataset) -> np.ndarray:
+    """scan.ply moved by ground_truth/synthetic.json's world_from_scan is frame 0's GT exactly;
+    returns frame 0's GT vertices (V, 3) float64."""
+    import json
+
+    meta = json.loads((Path(ds.root) / "ground_truth" / "synthetic.json").read_text())
+    V, _ = ds.scan
+    gt0 = np.asarray(ds.gt_vertices[0], dtype=np.float64)
+    T = meta["world_from_scan"]
+    back = T["scale"] * V @ np.asarray(T["R"]).T + np.asarray(T["t"])
+    assert np.abs(back - gt0).max() < 1e-4
+    return gt0
+
+
 def assert_gt_vertices_inside_gt_silhouettes(ds: Dataset, partial: tuple[str, ...] = (), max_px: float = 2.0) -> None:
     """Every frame's GT vertices that project into a camera's image lie on its GT silhouette.
 

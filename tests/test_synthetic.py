@@ -25,7 +25,7 @@ from meshtrack.synthetic.studio import Studio
 from meshtrack.synthetic.texture import BOTTOM, SKIRT, TOP, BodyTexture
 from meshtrack.workflow_config import deep_merge
 from synthetic_checks import (assert_dataset_passes_check, assert_gt_flow_explains_the_images,
-                              assert_gt_vertices_inside_gt_silhouettes)
+                              assert_gt_vertices_inside_gt_silhouettes, assert_scan_is_frame0)
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -279,12 +279,8 @@ def test_dataset_passes_check(dataset):
 def test_frame0_is_the_scan_pose_placed_in_the_world(tiny):
     root, seq = tiny
     ds = Dataset(root)
-    meta = json.loads((root / "ground_truth" / "synthetic.json").read_text())
     V, F = ds.scan
-    gt0 = np.asarray(ds.gt_vertices[0], dtype=np.float64)
-    T = meta["world_from_scan"]
-    back = T["scale"] * V @ np.asarray(T["R"]).T + np.asarray(T["t"])
-    assert np.abs(back - gt0).max() < 1e-4
+    gt0 = assert_scan_is_frame0(ds)
     assert np.abs(V - gt0).max() > 0.3  # the scan is in its own frame: alignment has work to do
     e = edges(F)
     rest = seq.template.vertices

@@ -2,7 +2,6 @@
 and abrupt starts (blend 0, blend_scope arms)."""
 from __future__ import annotations
 
-import json
 
 import numpy as np
 import pytest
@@ -14,7 +13,7 @@ from meshtrack.synthetic import Sequence, synthesize
 from meshtrack.synthetic import motion as motion_mod
 from meshtrack.synthetic.animation import animate
 from meshtrack.synthetic.body import J
-from synthetic_checks import assert_gt_flow_explains_the_images
+from synthetic_checks import assert_gt_flow_explains_the_images, assert_scan_is_frame0
 
 FPS = 50.0
 NEW = ("run", "jump", "wave", "reach", "crouch")
@@ -121,12 +120,8 @@ def abrupt(request, tmp_path_factory):
 def test_abrupt_start_frame0_is_the_scan_but_not_the_rest_pose(abrupt):
     root, seq = abrupt
     ds = Dataset(root)
-    meta = json.loads((root / "ground_truth" / "synthetic.json").read_text())
     V, F = ds.scan
-    gt0 = np.asarray(ds.gt_vertices[0], dtype=np.float64)
-    T = meta["world_from_scan"]
-    back = T["scale"] * V @ np.asarray(T["R"]).T + np.asarray(T["t"])
-    assert np.abs(back - gt0).max() < 1e-4                            # the scan is frame 0
+    gt0 = assert_scan_is_frame0(ds)                                   # the scan is frame 0
     e = edges(F)
     rest = seq.template.vertices
     change = np.abs(np.linalg.norm(gt0[e[:, 0]] - gt0[e[:, 1]], axis=1)

@@ -213,17 +213,23 @@ def _walk(t: np.ndarray, prm: dict, shape, blend: float, bb: float):
     p.add(p.yaw, "neck", -deg(2.0) * np.sin(phi))
     w = ramp(t, bb)
     local = p.rotations(w, ramp(t, blend))
-    # the path: a circle of radius R turning left, starting at the origin heading +y
+    bob = -0.022 * np.sin(phi) ** 2
+    sway = 0.018 * np.cos(phi)
+    return local, _path_root(s, R, heading, sway * w, bob * w)
+
+
+def _path_root(s: np.ndarray, R: float, heading: np.ndarray, sway: np.ndarray, bob: np.ndarray) -> np.ndarray:
+    """The pelvis (N, 3) at distance ``s`` along the path, ``sway`` to the side and ``bob`` up:
+    a circle of radius R turning left, starting at the origin heading +y (R = 0: straight along +y)."""
+    n = len(s)
     if R > 0:
         pos = np.stack([-R + R * np.cos(heading), R * np.sin(heading), np.zeros(n)], axis=1)
     else:
         pos = np.stack([np.zeros(n), s, np.zeros(n)], axis=1)
-    bob = -0.022 * np.sin(phi) ** 2
-    sway = 0.018 * np.cos(phi)
     lateral = np.stack([np.cos(heading), np.sin(heading), np.zeros(n)], axis=1)  # body x after the yaw
-    root = pos + (sway * w)[:, None] * lateral
-    root[:, 2] += bob * w
-    return local, root
+    root = pos + sway[:, None] * lateral
+    root[:, 2] += bob
+    return root
 
 
 def _kick_keys(first: str):
@@ -460,14 +466,7 @@ def _locomotion(t: np.ndarray, prm: dict, shape, blend: float, bb: float, run: b
     p.add(p.yaw, "pelvis", heading)
     w = ramp(t, bb)
     local = p.rotations(w, ramp(t, blend))
-    if R > 0:
-        pos = np.stack([-R + R * np.cos(heading), R * np.sin(heading), np.zeros(n)], axis=1)
-    else:
-        pos = np.stack([np.zeros(n), s, np.zeros(n)], axis=1)
-    lateral = np.stack([np.cos(heading), np.sin(heading), np.zeros(n)], axis=1)
-    root = pos + (sway * w)[:, None] * lateral
-    root[:, 2] += bob * w
-    return local, root
+    return local, _path_root(s, R, heading, sway * w, bob * w)
 
 
 def _run(t, prm, shape, blend, bb):
