@@ -8,6 +8,7 @@ track:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras
     max_step_m: 0.0           # no bound on a displacement
+    fill_invalid: false       # invalid displacements are zeroed
   silhouette: {weight: 0.0}   # flow rows only in the scene flow
 markers:
   max_step_a_overlap: null   # tsc and mov on every frame of Step A

@@ -551,6 +551,15 @@ properties:
             type: number
             minimum: 0
             default: 0.25
+          fill_invalid:
+            description: >
+              An invalid displacement (its vertex would leave the silhouettes, or it is
+              longer than max_step_m) takes the smoothed displacement of its valid
+              neighbourhood instead of zero (false: zero, the paper). Zeroed vertices
+              stay behind while the body moves on and end metres away; filled, they
+              move with the surface around them.
+            type: boolean
+            default: true
       silhouette:
         description: >
           Silhouette rim constraints in the scene flow (an addition to the paper;

@@ -11,7 +11,9 @@
    exchange motion. The filter is a normalised convolution over the valid
    vectors only: ``f_i <- sum_j g_ij m_j f_j / sum_j g_ij m_j`` with m the
    validity mask, so invalid vectors neither enter nor drag the average to zero.
-3. Invalid displacements are then set to zero (the paper).
+3. Invalid displacements are then set to zero (the paper), or (``fill_invalid``,
+   meshtrack's default in tracking) take the smoothed displacement of their valid
+   neighbourhood, like unmeasured ones.
 
 Two kernels (:class:`MeshGaussian`), both precomputed once for the rest mesh and
 reused for the whole sequence:
@@ -268,7 +270,7 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
                          cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
                          smoother: MeshGaussian | None, tolerance_px: float = 0.0,
                          fill_unmeasured: bool = True, camera_tolerance: int = 0,
-                         max_step_m: float = 0.0) -> FilteredFlow:
+                         max_step_m: float = 0.0, fill_invalid: bool = False) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
 
     displacement (V, 3): the scene flow; valid (V,) bool: where it could be measured
@@ -285,6 +287,13 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
     one camera) takes the smoothed displacement of its valid neighbourhood, so
     an occluded patch moves with the surface around it instead of tearing off;
     it stays still where no valid vector lies within the kernel's reach.
+
+    ``fill_invalid`` (an addition to the paper): a measured displacement found invalid
+    is replaced by the smoothed displacement of its valid neighbourhood too, instead of
+    zero. Zeroed, such a vertex stays where it was while the body moves on, falls
+    further behind at every frame pair (it is then outside the silhouettes, so its
+    flow is invalid again) and ends metres away; filled, it moves with the surface
+    around it whenever a valid vector lies within the kernel's reach.
     """
     X = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(displacement, dtype=np.float64)
@@ -297,8 +306,11 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
         out, support = smoother.smooth(f, ok, return_support=True)
     else:
         out, support = f.copy(), ok.astype(float)
-    keep = ok | (fill_unmeasured & ~measured & (support > 0))
-    if fill_unmeasured and smoother is not None:
+    if fill_invalid:
+        keep = ok | (support > 0)
+    else:
+        keep = ok | (fill_unmeasured & ~measured & (support > 0))
+    if fill_unmeasured and smoother is not None and not fill_invalid:
         # an unmeasured vertex is filled only if its smoothed position stays consistent
         keep &= ok | inside_silhouettes(X + out, cameras, silhouettes, tolerance_px, camera_tolerance)
     out[~keep] = 0.0

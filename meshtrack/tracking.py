@@ -78,6 +78,7 @@ class TrackParams:
     filter_tolerance_px: float = 2.0
     filter_camera_tolerance: int = 1
     filter_max_step_m: float = 0.25
+    filter_fill_invalid: bool = True
     silhouette_weight: float = 0.5
     silhouette_band_px: float = 1.5
     silhouette_max_px: float = 8.0
@@ -88,9 +89,9 @@ class TrackParams:
     def paper(cls, **overrides) -> "TrackParams":
         """The paper's loop, without meshtrack's additions (config/faithful.yaml):
         no prediction, the silhouette test in all cameras with 1 px of slack, no bound
-        on a displacement, no silhouette rim rows."""
+        on a displacement, invalid displacements zeroed, no silhouette rim rows."""
         base = dict(predict=0.0, predict_variants=(), filter_tolerance_px=1.0, filter_camera_tolerance=0,
-                    filter_max_step_m=0.0, silhouette_weight=0.0)
+                    filter_max_step_m=0.0, filter_fill_invalid=False, silhouette_weight=0.0)
         return cls(**{**base, **overrides})
 
     @classmethod
@@ -385,7 +386,7 @@ class Tracker:
                 fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
                                           tolerance_px=p.filter_tolerance_px,
                                           camera_tolerance=p.filter_camera_tolerance,
-                                          max_step_m=p.filter_max_step_m)
+                                          max_step_m=p.filter_max_step_m, fill_invalid=p.filter_fill_invalid)
                 disp, valid = fr.displacement, fr.moved
             else:
                 disp, valid = sf.displacement, sf.valid

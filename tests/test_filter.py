@@ -241,3 +241,25 @@ def test_camera_tolerance_and_filling_unmeasured(silhouette_case):
     off = filter_displacements(V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0,
                                fill_unmeasured=False)
     assert (off.displacement[:30] == 0).all()
+
+
+def test_invalid_displacements_zeroed_by_the_paper_filled_by_default(silhouette_case):
+    """A measured vertex whose displaced position leaves the silhouettes is zeroed in the
+    paper's filter (it is left behind while the body moves on); with fill_invalid it takes
+    its valid neighbourhood's smoothed displacement, exactly d for a translation."""
+    cams, V, F, d, sil = silhouette_case
+    g = MeshGaussian(V, F, 0.05)
+    disp = np.tile(d, (len(V), 1))
+    wild = np.zeros(len(V), bool)
+    wild[:25] = True
+    disp[wild] = d + 0.5 * V[wild]            # flow outliers: 20 cm outwards, outside the silhouettes
+    paper = filter_displacements(V, disp, np.ones(len(V), bool), cams, sil, g, tolerance_px=1.0)
+    assert not paper.valid[wild].any() and (paper.displacement[wild] == 0).all()
+    filled = filter_displacements(V, disp, np.ones(len(V), bool), cams, sil, g, tolerance_px=1.0,
+                                  fill_invalid=True)
+    assert not filled.valid[wild].any() and filled.moved[wild].all()
+    assert np.allclose(filled.displacement[wild], d, atol=1e-9)        # the neighbourhood's motion
+    assert np.allclose(filled.displacement[~wild], paper.displacement[~wild], atol=1e-12)
+    # no valid vector within reach: nothing to fill from, the vertex stays
+    none = filter_displacements(V, disp, np.zeros(len(V), bool), cams, sil, g, fill_invalid=True)
+    assert (none.displacement == 0).all() and not none.moved.any()
