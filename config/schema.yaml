@@ -103,7 +103,7 @@ properties:
       motions:
         description: >
           Motions to evaluate and report that the track stage does not make, as
-          "<method>/<variant>": path of a motion.npz (DESIGN.md format; a relative path is
+          "<method>/<variant>": path of a motion.npz (docs/FORMATS.md format; a relative path is
           relative to the working directory), e.g. another tracker's result or a run kept
           from elsewhere. Such an entry replaces results/<seq>/<method>/<variant>/motion.npz
           as the evaluation's (and report's) input; the track stage is not run for it.
@@ -452,7 +452,7 @@ properties:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering
           T_k is composited over the camera's clean plate, so its background
-          matches frame t+1 (METHODS.md 1a). mask: both images show a uniform grey
+          matches frame t+1 (docs/METHOD.md 1a). mask: both images show a uniform grey
           outside their silhouettes (grown by background_margin_px), so the flow's
           regulariser cannot drag the subject's motion towards the static
           background (thin limbs at low resolution).
@@ -471,7 +471,7 @@ properties:
         minimum: 0
         default: 24
       texture:
-        description: Projective texturing (Carranza et al.; METHODS.md 1a).
+        description: Projective texturing (Carranza et al.; docs/METHOD.md 1a).
         type: object
         default: {}
         additionalProperties: false
@@ -487,7 +487,7 @@ properties:
             minimum: 0
             default: 2.0
       sceneflow:
-        description: Scene flow from the 2D flows (Vedula et al.; METHODS.md 2).
+        description: Scene flow from the 2D flows (Vedula et al.; docs/METHOD.md 2).
         type: object
         default: {}
         additionalProperties: false

@@ -1,4 +1,4 @@
-"""Projective multi-view texturing of the model (Carranza et al. 2003; METHODS.md 1a).
+"""Projective multi-view texturing of the model (Carranza et al. 2003; docs/METHOD.md 1a).
 
 At the start of every frame pair t -> t+1 the model at t is textured from the
 images I_t^k of all K cameras. Texture coordinates (each vertex's projection
