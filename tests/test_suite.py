@@ -78,7 +78,7 @@ def test_rows_failed_rows_median_and_worst(tmp_path):
     png = (tmp_path / "results" / "suite.png").read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000
     assert not list((tmp_path / "results").glob(".*tmp*"))  # atomic writers left nothing behind
-    json.dumps(rows)  # rows are JSON-ready (None, not NaN)
+    json.dumps(rows, allow_nan=False)  # rows are JSON-ready (None, not NaN)
 
 
 @pytest.mark.slow
