@@ -329,3 +329,79 @@ def mean_up(cameras: list[Camera]) -> np.ndarray:
     """Unit world up direction: the mean of the cameras' image-up vectors, (3,)."""
     u = np.mean([c.up for c in cameras], axis=0)
     return u / np.linalg.norm(u)
+
+
+# Models whose projection is not a pinhole with polynomial distortion: no field-of-view or
+# distortion-size limits apply to them (their parameters are checked for sign and finiteness).
+FISHEYE_MODELS = {"SIMPLE_RADIAL_FISHEYE", "RADIAL_FISHEYE", "OPENCV_FISHEYE", "THIN_PRISM_FISHEYE",
+                  "RAD_TAN_THIN_PRISM_FISHEYE", "FOV", "SIMPLE_FISHEYE", "FISHEYE", "EUCM",
+                  "EQUIRECTANGULAR", "SIMPLE_DIVISION", "DIVISION"}
+MAX_FOV_DEG = 150.0         # widest field of view (across the image width) of a non-fisheye model
+PRINCIPAL_POINT_MARGIN = 0.1  # the principal point may lie this fraction of the size outside the image
+MAX_DISTORTION_RATIO = 2.0  # corner: undistorted / distorted distance from the principal point
+
+
+def intrinsics_problem(cam: Camera) -> str | None:
+    """What is wrong with a camera's intrinsics, as '<problem>: <likely fix>', or None.
+
+    Checks (all vectorised over a few hundred sample rays): finite parameters,
+    positive focal lengths that give a field of view below MAX_FOV_DEG (a focal
+    length in millimetres instead of pixels fails this), the principal point
+    inside the image or within PRINCIPAL_POINT_MARGIN of it, and a distortion
+    that maps the ray bundle onto the whole image monotonically (no fold-over
+    before the image corners) without moving a corner by more than a factor
+    MAX_DISTORTION_RATIO.
+    """
+    p = np.asarray(cam.params, dtype=np.float64)
+    info = cam._colmap.params_info
+    if not np.isfinite(p).all():
+        return f"parameters ({info}) hold NaN or infinity: {p.tolist()}"
+    fx, fy = cam.focal
+    cx, cy = cam.principal_point
+    W, H = cam.width, cam.height
+    if W <= 0 or H <= 0:
+        return f"image size {W}x{H} is not positive"
+    if fx <= 0 or fy <= 0:
+        return (f"focal length ({fx:g}, {fy:g}) px is not positive: COLMAP's focal lengths are "
+                "positive pixels (check the sign and the parameter order " + info + ")")
+    m = PRINCIPAL_POINT_MARGIN
+    if not (-m * W <= cx <= (1 + m) * W and -m * H <= cy <= (1 + m) * H):
+        return (f"principal point ({cx:g}, {cy:g}) px lies outside the {W}x{H} image: it is in pixels "
+                f"(about ({W / 2:g}, {H / 2:g}) for a centred lens), not normalised, and the image size "
+                "must be the frames' size")
+    if cam.model in FISHEYE_MODELS:
+        return None
+    fov = float(np.degrees(2 * np.arctan(W / (2 * fx))))
+    if fov > MAX_FOV_DEG:
+        return (f"focal length {fx:g} px gives a field of view of {fov:.0f} degrees across {W} px: "
+                f"focal lengths are in pixels (a focal length in mm times the sensor's pixels per mm)")
+    if cam.is_undistorted:
+        return None
+    # The rays towards the four corners: distort along each and require the distorted
+    # distance to grow monotonically until it reaches the corner.
+    corners = np.array([[0.0, 0.0], [W, 0.0], [0.0, H], [W, H]]) - [cx, cy]
+    r_corner = np.linalg.norm(corners, axis=1)                              # (4,) px
+    dirs = corners / np.maximum(r_corner, 1e-9)[:, None]
+    s = np.linspace(0.0, MAX_DISTORTION_RATIO, 400)[1:]                     # radius / corner radius
+    pix = s[None, :, None] * r_corner[:, None, None] * dirs[:, None, :]     # (4, S, 2) undistorted px
+    xn = pix / [fx, fy]
+    pts = np.concatenate([xn.reshape(-1, 2), np.ones((xn.size // 2, 1))], axis=1)
+    uv = np.asarray(cam._colmap.img_from_cam(pts, check_cheirality=False), dtype=np.float64)
+    rd = np.linalg.norm(uv.reshape(4, len(s), 2) - [cx, cy], axis=2) / r_corner[:, None]  # (4, S)
+    rd = np.where(np.isfinite(rd), rd, -np.inf)
+    reached = rd >= 1.0
+    n_pin = 3 if cam.model.startswith("SIMPLE") or cam.model == "RADIAL" else 4
+    k_info = ", ".join(f"{v:g}" for v in p[n_pin:])
+    fold = (f"distortion ({k_info}) folds the image over or does not reach its corners within a "
+            f"factor {MAX_DISTORTION_RATIO:g}: the coefficients are out of any lens's range (wrong sign "
+            f"or order? {info}); a fisheye lens needs a fisheye model such as OPENCV_FISHEYE")
+    for k in range(4):   # the 4 corners
+        if not reached[k].any():
+            return fold
+        first = int(np.argmax(reached[k]))
+        if np.any(np.diff(np.concatenate([[0.0], rd[k, :first + 1]])) <= 0):
+            return fold
+        if s[first] < 1.0 / MAX_DISTORTION_RATIO:
+            return (f"distortion moves the image corners by more than a factor {MAX_DISTORTION_RATIO:g} "
+                    f"(wrong sign or order of the coefficients? {info})")
+    return None

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from .cameras import Camera
+from .cameras import Camera, intrinsics_problem
 from .errors import DatasetError
 from .io import atomic_dir, write_image, write_mask
 
@@ -35,14 +35,46 @@ FRAME_RE = re.compile(r"^(\d{6})\.(png|jpg|jpeg)$", re.IGNORECASE)
 IMAGE_EXTS = (".png", ".jpg", ".jpeg")
 
 
+CAMERA_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]*$")  # as the workflow's {cam} wildcard
+# PNG colour types: channels, colour, alpha
+_PNG_COLOUR = {0: (1, False, False), 2: (3, True, False), 3: (3, True, False), 4: (2, False, True),
+               6: (4, True, True)}
+
+
 # ------------------------------------------------------------------ image headers
-def image_size(path: Path) -> tuple[int, int]:
-    """(width, height) of a PNG or JPEG from its header, without decoding."""
-    with open(path, "rb") as f:
+@dataclass(frozen=True)
+class ImageHeader:
+    """What a PNG or JPEG header says: size, bits per sample, colour or grey, alpha."""
+    width: int
+    height: int
+    bits: int
+    colour: bool
+    alpha: bool
+    kind: str  # "png" | "jpeg"
+
+    def describe(self) -> str:
+        return (f"{self.bits}-bit {'colour' if self.colour else 'greyscale'}"
+                f"{' with alpha' if self.alpha else ''} {self.kind.upper()}")
+
+
+def _open_image(path: Path):
+    try:
+        return open(path, "rb")
+    except OSError as exc:  # permission, a folder named like a frame, ...
+        raise DatasetError(path, f"cannot be opened ({exc.strerror or exc}): check its permissions") from None
+
+
+def image_header(path: Path) -> ImageHeader:
+    """The header of a PNG or JPEG (:class:`ImageHeader`), without decoding."""
+    with _open_image(path) as f:
         head = f.read(32)
-        if head.startswith(b"\x89PNG\r\n\x1a\n") and head[12:16] == b"IHDR":
+        if head.startswith(b"\x89PNG\r\n\x1a\n") and head[12:16] == b"IHDR" and len(head) >= 26:
             w, h = struct.unpack(">II", head[16:24])
-            return int(w), int(h)
+            bits, ctype = head[24], head[25]
+            if ctype not in _PNG_COLOUR:
+                raise DatasetError(path, f"PNG colour type {ctype} is not a valid PNG")
+            _, colour, alpha = _PNG_COLOUR[ctype]
+            return ImageHeader(int(w), int(h), 8 if ctype == 3 else int(bits), colour, alpha, "png")
         if head.startswith(b"\xff\xd8"):
             f.seek(2)
             while True:
@@ -57,27 +89,51 @@ def image_size(path: Path) -> tuple[int, int]:
                     break
                 length = struct.unpack(">H", seg)[0]
                 if 0xC0 <= code <= 0xCF and code not in (0xC4, 0xC8, 0xCC):
-                    data = f.read(5)
+                    data = f.read(6)
+                    if len(data) < 6:
+                        break
                     h, w = struct.unpack(">HH", data[1:5])
-                    return int(w), int(h)
+                    return ImageHeader(int(w), int(h), int(data[0]), data[5] >= 3, False, "jpeg")
                 f.seek(length - 2, 1)
     raise DatasetError(path, "not a readable PNG or JPEG image")
+
+
+def image_size(path: Path) -> tuple[int, int]:
+    """(width, height) of a PNG or JPEG from its header, without decoding."""
+    h = image_header(path)
+    return h.width, h.height
 
 
 def read_rgb(path: Path) -> np.ndarray:
     """Decode an 8-bit image as (H, W, 3) uint8 RGB; DatasetError if unreadable."""
     import cv2
 
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    _open_image(path).close()  # an unreadable file is named as such, not as corrupt
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)  # grey -> 3 equal channels; 16-bit -> top 8 bits
     if img is None:
         raise DatasetError(path, "cannot be decoded as an image (corrupt or not PNG/JPEG)")
     return cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+
+
+def check_high_bits(path: Path) -> None:
+    """A 16-bit image must use the high bits: 12-bit (or 10-bit) data stored in 16-bit PNGs
+    reads as almost black (the reader keeps the top 8 bits). Decodes the file."""
+    import cv2
+
+    img = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if img is None:
+        raise DatasetError(path, "cannot be decoded as an image (corrupt or not PNG/JPEG)")
+    if img.dtype == np.uint16 and int(img.max()) < 4096:
+        raise DatasetError(path, f"16-bit image whose values stay below 4096 (max {int(img.max())}): "
+                                 "12-bit data in a 16-bit PNG reads as black; scale it to the full "
+                                 "16-bit range (x16) or store 8-bit frames")
 
 
 def read_mask(path: Path) -> np.ndarray:
     """Decode a silhouette PNG as (H, W) bool (non-zero is subject)."""
     import cv2
 
+    _open_image(path).close()
     m = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
     if m is None:
         raise DatasetError(path, "cannot be decoded as a silhouette image")
@@ -113,15 +169,20 @@ class SequenceInfo:
             raise DatasetError(path, f"unknown format version {data['format']!r}; this meshtrack reads "
                                      f"format {FORMAT_VERSION}")
         frames = data["frames"]
-        if not isinstance(frames, int) or frames < 1:
+        if not isinstance(frames, int) or isinstance(frames, bool) or frames < 1:
             raise DatasetError(path, f"frames must be a positive integer, got {frames!r}")
         cams = data["cameras"]
         if not isinstance(cams, list) or not cams or not all(isinstance(c, str) and c for c in cams):
             raise DatasetError(path, "cameras must be a non-empty list of camera names")
         if len(set(cams)) != len(cams):
             raise DatasetError(path, "cameras lists a camera twice")
+        bad = [c for c in cams if not CAMERA_NAME_RE.match(c)]
+        if bad:
+            raise DatasetError(path, f"camera name {bad[0]!r} is not a plain folder name: use letters, "
+                                     "digits, '_', '.' and '-' (starting with a letter or digit), as "
+                                     "the frames/<camera>/ folders and the COLMAP image names")
         fps = data["fps"]
-        if not isinstance(fps, (int, float)) or fps <= 0:
+        if not isinstance(fps, (int, float)) or isinstance(fps, bool) or fps <= 0:
             raise DatasetError(path, f"fps must be a positive number, got {fps!r}")
         units = data.get("units", "m")
         if units != "m":
@@ -137,6 +198,33 @@ class SequenceInfo:
 
 
 # ------------------------------------------------------------------ calibration
+def _check_cameras_txt(path: Path) -> None:
+    """Each line of a COLMAP cameras.txt names a known model and gives its parameter count
+    (pycolmap's own message for either is an internal check failure)."""
+    import pycolmap
+
+    models = [m for m in pycolmap.CameraModelId.__members__ if m != "INVALID"]
+    for n, line in enumerate(path.read_text(errors="replace").splitlines(), start=1):
+        parts = line.split()
+        if not parts or parts[0].startswith("#"):
+            continue
+        where = f"line {n} (camera id {parts[0]})"
+        if len(parts) < 4:
+            raise DatasetError(path, f"{where}: needs CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]")
+        if parts[1] not in models:
+            raise DatasetError(path, f"{where}: unknown camera model {parts[1]!r} (COLMAP models: "
+                                     f"{', '.join(models)})")
+        try:
+            w, h = int(parts[2]), int(parts[3])
+            [float(x) for x in parts[4:]]
+        except ValueError:
+            raise DatasetError(path, f"{where}: width, height and parameters must be numbers") from None
+        want = pycolmap.Camera.create_from_model_name(1, parts[1], 1.0, max(w, 1), max(h, 1))
+        if len(parts) - 4 != len(want.params):
+            raise DatasetError(path, f"{where}: model {parts[1]} takes {len(want.params)} parameters "
+                                     f"({want.params_info}), the line gives {len(parts) - 4}")
+
+
 def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
     """Cameras ``names`` from the COLMAP model (text or binary) in ``folder``."""
     import pycolmap
@@ -148,6 +236,8 @@ def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
     if not (has_text or has_bin):
         raise DatasetError(folder, "holds no COLMAP model: need cameras.txt and images.txt "
                                    "(or cameras.bin and images.bin)")
+    if has_text:
+        _check_cameras_txt(folder / "cameras.txt")
     try:
         rec = pycolmap.Reconstruction()
         rec.read_text(str(folder)) if has_text else rec.read_binary(str(folder))
@@ -168,7 +258,15 @@ def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
         image = imgs[0]
         if not image.has_pose:
             raise DatasetError(folder, f"camera {name!r}: its COLMAP image is not registered (no pose)")
-        cams[name] = Camera.from_colmap(name, rec.cameras[image.camera_id], image)
+        try:
+            cam = Camera.from_colmap(name, rec.cameras[image.camera_id], image)
+        except ValueError as exc:
+            raise DatasetError(folder, str(exc)) from None
+        problem = intrinsics_problem(cam)
+        if problem:
+            raise DatasetError(folder / ("cameras.txt" if has_text else "cameras.bin"),
+                               f"camera {name!r} (COLMAP camera {image.camera_id}, {cam.model}): {problem}")
+        cams[name] = cam
     return cams
 
 
@@ -239,27 +337,41 @@ class Dataset:
                                        f"{folder} holds {n + len(extra)} (up to {max(extra):06d})")
         return files
 
-    def _check_size(self, path: Path, cam: Camera, what: str) -> None:
-        w, h = image_size(path)
-        if (w, h) != (cam.width, cam.height):
-            raise DatasetError(path, f"{what} is {w}x{h} but camera {cam.name} is calibrated at "
-                                     f"{cam.width}x{cam.height}")
+    def _check_size(self, path: Path, cam: Camera, what: str) -> ImageHeader:
+        head = image_header(path)
+        if (head.width, head.height) != (cam.width, cam.height):
+            raise DatasetError(path, f"{what} is {head.width}x{head.height} but camera {cam.name} is "
+                                     f"calibrated at {cam.width}x{cam.height}")
+        return head
 
     def _check_frame_folders(self, check_sizes: bool) -> None:
+        """Every frame's header: the camera's size, and stored like the camera's first frame
+        (bit depth, colour or grey, alpha), so that every frame of a camera reads alike."""
+        self.frame_header: dict[str, ImageHeader] = {}
         for name, cam in self.cameras.items():
             files = self._check_listing(self.root / "frames" / name, "frame")
             exts = {p.suffix.lower() for p in files.values()}
             if len(exts) > 1:
                 raise DatasetError(self.root / "frames" / name, f"mixes image types {sorted(exts)}")
             self._frame_ext[name] = files[0].suffix
-            if check_sizes:
-                for t in range(self.num_frames):
-                    self._check_size(files[t], cam, "frame")
+            first = self._check_size(files[0], cam, "frame")
+            self.frame_header[name] = first
+            for t in range(1, self.num_frames) if check_sizes else ():
+                head = self._check_size(files[t], cam, "frame")
+                if (head.bits, head.colour, head.alpha) != (first.bits, first.colour, first.alpha):
+                    raise DatasetError(files[t], f"is a {head.describe()} but {files[0].name} of camera "
+                                                 f"{name} is a {first.describe()}: store every frame of "
+                                                 "a camera alike")
 
     def _check_mask_folders(self, base: Path) -> None:
+        """Every shipped mask: a PNG (silhouette() reads <frame>.png) of the camera's size."""
         for name, cam in self.cameras.items():
             files = self._check_listing(base / name, "silhouette")
-            self._check_size(files[0], cam, "silhouette")
+            for t in range(self.num_frames):
+                if files[t].suffix.lower() != ".png":
+                    raise DatasetError(files[t], "silhouette must be a PNG (DATASET.md: 8-bit, 0 "
+                                                 "background, 255 subject); JPEG blurs the mask's edges")
+                self._check_size(files[t], cam, "silhouette")
 
     def _check_backgrounds(self) -> None:
         if self.has_silhouettes and not (self.root / "background").is_dir():
@@ -269,7 +381,13 @@ class Dataset:
             if p is None:
                 raise DatasetError(self.root / "background" / f"{name}.png",
                                    "background plate is missing (required unless silhouettes/ is given)")
-            self._check_size(p, cam, "background plate")
+            head = self._check_size(p, cam, "background plate")
+            frames = self.frame_header[name]
+            if head.colour != frames.colour:
+                raise DatasetError(p, f"background plate is {'colour' if head.colour else 'greyscale'} "
+                                      f"but the frames of camera {name} are "
+                                      f"{'colour' if frames.colour else 'greyscale'}: the silhouettes "
+                                      "compare frames with the plate; store both in colour (or both grey)")
 
     # -------------------------------------------------------------- paths and data
     def frame_path(self, camera: str, t: int) -> Path:
@@ -339,15 +457,41 @@ class Dataset:
 
     # -------------------------------------------------------------- full check
     def validate_all(self) -> None:
-        """Decode every frame and plate, and read the scan: slow, thorough."""
+        """Decode every frame, plate and shipped mask, and read the scan: slow, thorough.
+
+        16-bit frames and plates must use the high bits (:func:`check_high_bits`); a
+        shipped mask must hold its subject as values above 127 (0/1 masks read as empty).
+        """
         _ = self.scan
         for name in self.camera_names:
+            sixteen = self.frame_header[name].bits == 16
             for t in range(self.num_frames):
                 self.frame(name, t)
-            if self.background_path(name) is not None:
+                if sixteen:
+                    check_high_bits(self.frame_path(name, t))
+            bg = self.background_path(name)
+            if bg is not None:
                 self.background(name)
+                if image_header(bg).bits == 16:
+                    check_high_bits(bg)
+            if self.has_silhouettes:
+                for t in range(self.num_frames):
+                    self._check_mask_values(self.root / "silhouettes" / name / f"{t:06d}.png")
         if self.has_ground_truth:
             _ = self.gt_vertices
+
+    @staticmethod
+    def _check_mask_values(path: Path) -> None:
+        import cv2
+
+        _open_image(path).close()
+        m = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if m is None:
+            raise DatasetError(path, "cannot be decoded as a silhouette image")
+        top = int(m.max())
+        if 0 < top <= 127:
+            raise DatasetError(path, f"silhouette values stay at or below {top}: masks are 0 = "
+                                     "background, 255 = subject (a 0/1 mask reads as empty; scale it by 255)")
 
 
 # ------------------------------------------------------------------ the writer
