@@ -10,6 +10,12 @@ if not workflow.overwrite_configfiles:
     configfile: "config/config.yaml"
 
 
+# A config error is one line naming the key (and the nearest valid key), not the schema.
+import sys
+from meshtrack.workflow_config import config_problem
+
+if _problem := config_problem(config, workflow.source_path("config/schema.yaml")):
+    sys.exit(f"meshtrack: {_problem}")
 validate(config, "config/schema.yaml")
 
 

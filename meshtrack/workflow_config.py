@@ -8,6 +8,7 @@ and merges per-sequence stage overrides over the top-level sections.
 from __future__ import annotations
 
 import copy
+import difflib
 import re
 from pathlib import Path
 
@@ -25,6 +26,56 @@ def deep_merge(base: dict, over: dict) -> dict:
         else:
             out[k] = copy.deepcopy(v)
     return out
+
+
+def nearest(name: str, choices) -> str:
+    """' (did you mean X?)' for the closest of ``choices`` to ``name``, or ''."""
+    close = difflib.get_close_matches(str(name), [str(c) for c in choices], n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _choices(names) -> str:
+    names = sorted(str(n) for n in names)
+    return ", ".join(names) if len(names) <= 20 else f"{len(names)} keys, see config/schema.yaml"
+
+
+def _short(value, limit: int = 80) -> str:
+    r = repr(value)
+    return r if len(r) <= limit else r[:limit - 3] + "..."
+
+
+def schema_error_line(err, prefix: str = "") -> str:
+    """One line for a jsonschema ValidationError: the dotted key, what is wrong, and for an
+    unknown key the nearest valid one (never the schema itself)."""
+    parts = [prefix] if prefix else []
+    parts += [str(p) for p in err.absolute_path]
+    where = ".".join(parts)
+    if err.validator == "additionalProperties" and isinstance(err.instance, dict):
+        allowed = list(err.schema.get("properties", {}))
+        unknown = sorted(k for k in err.instance if k not in allowed)
+        if unknown and allowed:
+            key = unknown[0]
+            return (f"config: {where + '.' if where else ''}{key}: unknown key{nearest(key, allowed)}; "
+                    f"valid keys here: {_choices(allowed)}")
+    if err.validator == "oneOf" and len(parts) >= 2 and parts[-2] == "sequences" and not prefix:
+        return f"config: {where}: give either path (a dataset folder) or synthetic (its settings), not both"
+    if err.validator == "enum":
+        return (f"config: {where}: {_short(err.instance)} is not a valid choice{nearest(err.instance, err.validator_value)}"
+                f"; choices: {', '.join(map(str, err.validator_value))}")
+    msg = err.message.replace("\n", " ")
+    if len(msg) > 200:
+        msg = msg[:197] + "..."
+    return f"config: {where or '(top level)'}: {msg}"
+
+
+def config_problem(config: dict, schema_path: str | Path) -> str | None:
+    """The first problem of ``config`` against the schema as one line, or None."""
+    import jsonschema
+
+    schema = yaml.safe_load(Path(str(schema_path)).read_text())
+    cls = jsonschema.validators.validator_for(schema)
+    err = jsonschema.exceptions.best_match(cls(schema).iter_errors(config))
+    return None if err is None else schema_error_line(err)
 
 
 class WorkflowConfig:
@@ -80,12 +131,10 @@ class WorkflowConfig:
         sub = self.schema.get("properties", {}).get(stage)
         if sub is None:
             return
-        try:
-            jsonschema.validate(section, sub)
-        except jsonschema.ValidationError as exc:
-            where = "/".join(str(p) for p in exc.absolute_path)
-            raise MeshtrackError(f"config: sequences.{seq}.{stage}{'.' + where if where else ''}: "
-                                 f"{exc.message}") from None
+        err = jsonschema.exceptions.best_match(
+            jsonschema.validators.validator_for(sub)(sub).iter_errors(section))
+        if err is not None:
+            raise MeshtrackError(schema_error_line(err, f"sequences.{seq}.{stage}"))
 
     def validate_overrides(self) -> None:
         """Validate every sequence's stage overrides now (not only when a job needs them),
@@ -94,6 +143,54 @@ class WorkflowConfig:
             for stage, over in self.entry(seq).items():
                 if stage != "path" and isinstance(over, dict) and over:
                     self.stage_params(seq, stage)
+
+    # ------------------------------------------------------------ names
+    def check_names(self, flow_methods) -> None:
+        """Every config value that names something (a method, a camera, a frame, a reference)
+        names something that exists; MeshtrackError with the valid choices otherwise.
+
+        Reads every sequence's sequence.yaml (through the dataset reader) for its cameras
+        and frames, so a bad one fails here, before anything runs.
+        """
+        flow_methods = sorted(flow_methods)
+        for seq in self.sequences:
+            cams, n = self.cameras(seq), self.num_frames(seq)
+            motions = self.stage_params(seq, "evaluate").get("motions", {})
+            for key in motions:
+                m, _, variant = str(key).partition("/")
+                if variant not in ("rawfl", "step_a", "step_b") or not re.fullmatch(r"[A-Za-z0-9_]+", m):
+                    raise MeshtrackError(f"config: sequences.{seq}: evaluate.motions key {key!r} must be "
+                                         "<method>/<variant> with variant rawfl, step_a or step_b")
+            methods = sorted(set(flow_methods) | {str(k).partition("/")[0] for k in motions})
+
+            def one_of(key, value, choices, what):
+                if value not in choices:
+                    key = self._where(seq, key)
+                    raise MeshtrackError(f"config: {key}: {value!r} is not {what}{nearest(value, choices)}; "
+                                         f"choices: {', '.join(map(str, choices))}")
+
+            report = self.stage_params(seq, "report")
+            for m in report.get("methods", []):
+                one_of("report.methods", m, methods, "a flow method (or a method of evaluate.motions)")
+            for key in ("cameras", "video_cameras"):
+                for c in report.get(key, []):
+                    one_of(f"report.{key}", c, cams, f"a camera of sequence {seq!r}")
+            bad = [f for f in report.get("frames", []) if not -n <= f < n]
+            if bad:
+                raise MeshtrackError(f"config: {self._where(seq, 'report.frames')}: frame(s) {bad} outside sequence {seq!r}'s "
+                                     f"{n} frames (0..{n - 1}, or -{n}..-1 from the end)")
+            refine = self.stage_params(seq, "refine")
+            one_of("refine.method", refine.get("method"), flow_methods, "a flow method")
+            table1 = self.stage_params(seq, "table1")
+            one_of("table1.reference", table1.get("reference"), methods, "a flow method")
+            for m in table1.get("methods", []):
+                one_of("table1.methods", m, methods, "a flow method (or a method of evaluate.motions)")
+
+    def _where(self, seq: str, key: str) -> str:
+        """``stage.key``, or ``sequences.<seq>.stage.key`` when the sequence overrides it."""
+        stage, _, name = key.partition(".")
+        over = self.entry(seq).get(stage, {})
+        return f"sequences.{seq}.{key}" if isinstance(over, dict) and name in over else key
 
     # ------------------------------------------------------------ resources
     def resource(self, rule: str, key: str, default):
@@ -121,14 +218,14 @@ class WorkflowConfig:
                 else int(syn.get("cameras", 8))
             info = {"cameras": [f"cam{k:02d}" for k in range(n_cam)], "frames": int(syn.get("frames", 1))}
         else:
+            from .dataset import SequenceInfo
+
             path = Path(self.dataset_marker(seq))
             if not path.is_file():
                 raise DatasetError(path, f"sequence {seq!r}: sequence.yaml not found; is "
                                          f"sequences.{seq}.path right?")
-            data = yaml.safe_load(path.read_text()) or {}
-            if "cameras" not in data or "frames" not in data:
-                raise DatasetError(path, "lacks cameras or frames")
-            info = {"cameras": list(data["cameras"]), "frames": int(data["frames"])}
+            data = SequenceInfo.read(path)  # the dataset reader's own validation
+            info = {"cameras": list(data.cameras), "frames": data.frames}
         self._info_cache[seq] = info
         return info
 

@@ -1,9 +1,19 @@
 # Helpers shared by every rule file: sequences, their datasets, per-sequence
 # stage parameters, and resources. Keep the logic in meshtrack.workflow_config.
+import sys
+
+from meshtrack.errors import MeshtrackError
+from meshtrack.flow import METHODS as _FLOW_METHODS
 from meshtrack.workflow_config import WorkflowConfig
 
 WF = WorkflowConfig(config, workflow.source_path("../config/schema.yaml"))
-WF.validate_overrides()
+# Before anything runs: per-sequence overrides, every sequence.yaml (through the dataset
+# reader) and every config value naming a method, camera, frame or reference; one line each.
+try:
+    WF.validate_overrides()
+    WF.check_names(_FLOW_METHODS)
+except MeshtrackError as _exc:
+    sys.exit(f"meshtrack: {_exc}")
 SEQS = WF.sequences
 
 

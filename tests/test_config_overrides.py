@@ -46,7 +46,7 @@ def test_deep_merge_merges_nested_sections_and_replaces_the_rest():
 @pytest.mark.parametrize("override, message", [
     ({"min_cameras": 1}, "sequences.b.check.min_cameras: 1 is less than the minimum of 2"),
     ({"decode_all": "yes"}, "sequences.b.check.decode_all: 'yes' is not of type 'boolean'"),
-    ({"decode": False}, "'decode' was unexpected"),
+    ({"decode": False}, "sequences.b.check.decode: unknown key (did you mean 'decode_all'?)"),
 ])
 def test_bad_override_names_sequence_stage_and_key(override, message):
     wf = workflow_config({"sequences": {"a": {"path": "/d/a"}, "b": {"path": "/d/b", "check": override}}})
