@@ -2,13 +2,19 @@
 
 Every writer in meshtrack writes to a temporary name in the destination folder
 and renames it into place when done, so an interrupted or failed stage leaves
-no output file (or folder) that looks finished.
+no output file (or folder) that looks finished. A killed process cannot clean
+up: the next writer of the same path removes what the killed one left
+(:func:`remove_stale_temporaries`), e.g. ``datasets/.<seq>.<random>.tmp`` of a
+killed synthesize or ``results/<seq>/<method>/.report.<random>.tmp`` of a
+killed report. Snakemake never runs two jobs writing the same output at once,
+so a temporary of the same output path is always a dead writer's.
 """
 from __future__ import annotations
 
 import contextlib
 import json
 import os
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -22,11 +28,35 @@ def _umask() -> int:
     return mask
 
 
+def _temp_pattern(path: Path, folder: bool) -> re.Pattern:
+    """The names tempfile gives atomic_dir's (or atomic_path's) temporaries of ``path``:
+    '.<name>.<8 random>.tmp' (or '.<stem>.<8 random>.tmp<suffix>'); those of no other path."""
+    if folder:
+        return re.compile(rf"^\.{re.escape(path.name)}\.[A-Za-z0-9_]{{8}}\.tmp$")
+    return re.compile(rf"^\.{re.escape(path.stem)}\.[A-Za-z0-9_]{{8}}\.tmp{re.escape(path.suffix)}$")
+
+
+def remove_stale_temporaries(path: str | Path, folder: bool) -> list[Path]:
+    """Remove the temporaries a killed atomic writer of ``path`` left beside it; returns them."""
+    path = Path(path)
+    if not path.parent.is_dir():
+        return []
+    pat = _temp_pattern(path, folder)
+    stale = [p for p in path.parent.iterdir() if pat.match(p.name)]
+    for p in stale:
+        if p.is_dir() and not p.is_symlink():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+    return stale
+
+
 @contextlib.contextmanager
 def atomic_path(path: str | Path):
     """Yield a temporary path beside ``path``; rename it to ``path`` on success."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path, folder=False)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=f".tmp{path.suffix}", dir=path.parent)
     os.close(fd)
     tmp = Path(tmp)
@@ -48,6 +78,7 @@ def atomic_dir(path: str | Path):
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale_temporaries(path, folder=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
     os.chmod(tmp, 0o777 & ~_umask())
     try:
