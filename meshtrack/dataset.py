@@ -17,6 +17,7 @@ looks like a dataset:
 """
 from __future__ import annotations
 
+import difflib
 import re
 import struct
 from dataclasses import dataclass
@@ -159,7 +160,11 @@ class SequenceInfo:
         try:
             data = yaml.safe_load(path.read_text())
         except yaml.YAMLError as exc:
-            raise DatasetError(path, f"is not valid YAML ({exc})") from exc
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            what = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+            raise DatasetError(path, f"is not valid YAML{where} ({what}): DATASET.md shows the "
+                                     "expected keys") from None
         if not isinstance(data, dict):
             raise DatasetError(path, "must be a YAML mapping with format, fps, frames, cameras")
         missing = [k for k in ("format", "fps", "frames", "cameras") if k not in data]
@@ -212,8 +217,10 @@ def _check_cameras_txt(path: Path) -> None:
         if len(parts) < 4:
             raise DatasetError(path, f"{where}: needs CAMERA_ID MODEL WIDTH HEIGHT PARAMS[]")
         if parts[1] not in models:
-            raise DatasetError(path, f"{where}: unknown camera model {parts[1]!r} (COLMAP models: "
-                                     f"{', '.join(models)})")
+            close = difflib.get_close_matches(parts[1].upper(), models, n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise DatasetError(path, f"{where}: unknown camera model {parts[1]!r}{hint}; COLMAP's models: "
+                                     f"{', '.join(models)}")
         try:
             w, h = int(parts[2]), int(parts[3])
             [float(x) for x in parts[4:]]

@@ -155,12 +155,7 @@ class WorkflowConfig:
         flow_methods = sorted(flow_methods)
         for seq in self.sequences:
             cams, n = self.cameras(seq), self.num_frames(seq)
-            motions = self.stage_params(seq, "evaluate").get("motions", {})
-            for key in motions:
-                m, _, variant = str(key).partition("/")
-                if variant not in ("rawfl", "step_a", "step_b") or not re.fullmatch(r"[A-Za-z0-9_]+", m):
-                    raise MeshtrackError(f"config: sequences.{seq}: evaluate.motions key {key!r} must be "
-                                         "<method>/<variant> with variant rawfl, step_a or step_b")
+            motions = self.stage_params(seq, "evaluate").get("motions", {})  # keys: the schema's pattern
             methods = sorted(set(flow_methods) | {str(k).partition("/")[0] for k in motions})
 
             def one_of(key, value, choices, what):
