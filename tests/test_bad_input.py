@@ -215,6 +215,10 @@ REFUSED = [
     ("triangle soup", soup, "check", ["scan.ply: 1280 of 1280 faces share no edge with another face"]),
     ("face using a vertex twice", repeated_index, "check", ["scan.ply: 1 of 1281 faces use a vertex twice"]),
     ("unreferenced vertex", unreferenced, "check", ["scan.ply: 1 vertices are used by no face (first: 642)"]),
+    ("frame that cannot be opened", lambda r: (frames_of(r, "cam00")[1].unlink(),
+                                               (r / "frames" / "cam00" / "000001.png").mkdir()), "reader",
+     ["frames/cam00/000001.png: cannot be opened (Is a directory): check its permissions"]),  # as root,
+    # chmod 000 would not stop the reader; a folder under a frame's name fails the same open()
     # handled before this issue, kept in the catalogue
     ("missing frame", lambda r: frames_of(r, "cam02")[1].unlink(), "reader",
      ["frames/cam02/000001.png: frame is missing"]),
