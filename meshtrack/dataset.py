@@ -366,8 +366,8 @@ class Dataset:
             for t in range(1, self.num_frames) if check_sizes else ():
                 head = self._check_size(files[t], cam, "frame")
                 if (head.bits, head.colour, head.alpha) != (first.bits, first.colour, first.alpha):
-                    raise DatasetError(files[t], f"is a {head.describe()} but {files[0].name} of camera "
-                                                 f"{name} is a {first.describe()}: store every frame of "
+                    raise DatasetError(files[t], f"is stored as {head.describe()} but {files[0].name} of camera "
+                                                 f"{name} as {first.describe()}: store every frame of "
                                                  "a camera alike")
 
     def _check_mask_folders(self, base: Path) -> None:

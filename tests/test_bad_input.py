@@ -207,7 +207,7 @@ REFUSED = [
     ("greyscale camera, colour plate", lambda r: grey_camera(r, "cam01"), "reader",
      ["background/cam01.png: background plate is colour but the frames of camera cam01 are greyscale"]),
     ("one greyscale frame", lambda r: grey_frame(r, "cam02", 1), "reader",
-     ["frames/cam02/000001.png: is a 8-bit greyscale PNG but 000000.png of camera cam02 is a 8-bit colour PNG"]),
+     ["frames/cam02/000001.png: is stored as 8-bit greyscale PNG but 000000.png of camera cam02 as 8-bit colour PNG"]),
     ("12-bit data in 16-bit PNGs", lambda r: sixteen_bit(r, "cam03", 4), "check",
      ["frames/cam03/000000.png: 16-bit image whose values stay below 4096", "scale it"]),
     ("non-manifold scan", non_manifold, "check",
