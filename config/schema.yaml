@@ -63,6 +63,9 @@ properties:
         report:
           description: Per-sequence overrides of the report section.
           type: object
+        export:
+          description: Per-sequence overrides of the export section.
+          type: object
       oneOf:
         - required: [path]
         - required: [synthetic]
@@ -208,6 +211,41 @@ properties:
         description: >
           Also draw the video silhouette's outline (the masks evaluate.silhouettes names) in
           panels and videos, so a glance shows where mesh and subject part.
+        type: boolean
+        default: true
+  export:
+    description: >
+      The export files of a tracked sequence (meshtrack.export.write_exports), written into
+      its report folder and, by the export stage alone, into results/<seq>/<method>/export/
+      (README "Opening the exports"). Point caches and OBJ are Y up in metres, the subject
+      on the ground at the origin; the USD stage keeps world coordinates under a root
+      prim holding that placement.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      formats:
+        description: >
+          Which files to write. glb: animated glTF (tracked.glb, or chunks, see
+          glb_max_frames); npz: tracked.npz; ply: meshes/<frame>.ply; pc2 and mdd: the
+          point caches tracked.pc2 / tracked.mdd with the template tracked.obj they play
+          on (Blender's Mesh Cache modifier); usd: tracked.usdc, the time-sampled mesh and
+          the capture cameras.
+        type: array
+        items: {enum: [glb, npz, ply, pc2, mdd, usd]}
+        uniqueItems: true
+        default: [glb, npz, ply, pc2, mdd, usd]
+      glb_max_frames:
+        description: >
+          Longest sequence written as a single tracked.glb (one morph target per frame).
+          A longer one is split into glb/tracked_<first>-<last>.glb of at most this many
+          frames each, every chunk a standalone animation from time 0 (at 4K vertices
+          with normals a 100-frame chunk is about 10 MB); the report says which was done.
+        type: integer
+        minimum: 1
+        default: 100
+      usd_normals:
+        description: Store time-sampled per-vertex normals in tracked.usdc (smooth shading; about doubles the file).
         type: boolean
         default: true
   resources:

@@ -48,14 +48,8 @@ def _pad4(n: int) -> int:
     return (4 - n % 4) % 4
 
 
-def up_to_y_transform(up: np.ndarray, points: np.ndarray) -> tuple[list, list]:
-    """Node rotation (quaternion x, y, z, w) and translation putting ``up`` along +Y.
-
-    glTF is Y-up. The rotation is the smallest one taking the unit vector
-    ``up`` (3,) to +Y; the translation then centres ``points (N, 3)``
-    horizontally at the origin and puts their lowest point at y = 0 (the
-    subject stands on the ground plane of a viewer).
-    """
+def _up_rotation(up: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest rotation taking the unit vector ``up`` to +Y: quaternion (x, y, z, w) and (3, 3)."""
     u = np.asarray(up, dtype=np.float64)
     u = u / np.linalg.norm(u)
     y = np.array([0.0, 1.0, 0.0])
@@ -71,15 +65,36 @@ def up_to_y_transform(up: np.ndarray, points: np.ndarray) -> tuple[list, list]:
     R = np.array([[1 - 2 * (yq * yq + z * z), 2 * (x * yq - z * w), 2 * (x * z + yq * w)],
                   [2 * (x * yq + z * w), 1 - 2 * (x * x + z * z), 2 * (yq * z - x * w)],
                   [2 * (x * z - yq * w), 2 * (yq * z + x * w), 1 - 2 * (x * x + yq * yq)]])
+    return q, R
+
+
+def y_up_placement(up: np.ndarray, points: np.ndarray) -> np.ndarray:
+    """(4, 4) matrix M with ``[p', 1] = M @ [p, 1]`` putting ``up`` along +Y and ``points`` on the ground.
+
+    The rotation is the smallest one taking the unit vector ``up`` (3,) to +Y;
+    the translation then centres ``points (N, 3)`` horizontally at the origin
+    and puts their lowest point at y = 0 (the subject stands on the ground
+    plane of a viewer, at its origin).
+    """
+    _, R = _up_rotation(up)
     p = np.asarray(points, dtype=np.float64) @ R.T
     lo, hi = p.min(axis=0), p.max(axis=0)
-    t = np.array([-(lo[0] + hi[0]) / 2.0, -lo[1], -(lo[2] + hi[2]) / 2.0])
+    M = np.eye(4)
+    M[:3, :3] = R
+    M[:3, 3] = [-(lo[0] + hi[0]) / 2.0, -lo[1], -(lo[2] + hi[2]) / 2.0]
+    return M
+
+
+def up_to_y_transform(up: np.ndarray, points: np.ndarray) -> tuple[list, list]:
+    """Node rotation (quaternion x, y, z, w) and translation of :func:`y_up_placement` (glTF is Y-up)."""
+    q, _ = _up_rotation(up)
+    t = y_up_placement(up, points)[:3, 3]
     return [float(v) for v in q], [float(v) for v in t]
 
 
 def write_glb(path: str | Path, vertices: np.ndarray, faces: np.ndarray, fps: float,
               up: np.ndarray | None = None, normals: bool = True, name: str = "tracked",
-              color=(0.75, 0.75, 0.78)) -> dict:
+              color=(0.75, 0.75, 0.78), ground: np.ndarray | None = None) -> dict:
     """Write a tracked sequence as an animated glTF binary (.glb), atomically.
 
     vertices (F, V, 3): world positions per frame (metres; stored as float32,
@@ -88,6 +103,8 @@ def write_glb(path: str | Path, vertices: np.ndarray, faces: np.ndarray, fps: fl
     fps: frame rate (keyframe f is at f / fps seconds);
     up (3,): world up direction (e.g. ``cameras.mean_up``); None keeps the world
         axes as they are;
+    ground (N, 3): the points the Y-up placement stands on the ground (default
+        frame 0; the chunks of one sequence pass the same points so they line up);
     normals: also store smooth vertex normals and their per-frame morph deltas
         (smooth shading that follows the motion; doubles the file size).
 
@@ -182,7 +199,7 @@ def write_glb(path: str | Path, vertices: np.ndarray, faces: np.ndarray, fps: fl
 
     node = {"name": name, "mesh": 0}
     if up is not None:
-        node["rotation"], node["translation"] = up_to_y_transform(up, base)
+        node["rotation"], node["translation"] = up_to_y_transform(up, base if ground is None else ground)
     gltf = {
         "asset": {"version": "2.0", "generator": "meshtrack export.write_glb"},
         "scene": 0,
@@ -436,3 +453,126 @@ def write_sequence_npz(path: str | Path, vertices: np.ndarray, faces: np.ndarray
     ``fps`` () float64 and ``frames`` (F,) int32 (frame numbers)."""
     write_npz(path, vertices=np.asarray(vertices, dtype=np.float32), faces=np.asarray(faces, dtype=np.int32),
               fps=np.float64(fps), frames=np.arange(len(vertices), dtype=np.int32))
+
+
+# ------------------------------------------------------------------ every export of a sequence
+EXPORT_FORMATS = ("glb", "npz", "ply", "pc2", "mdd", "usd")
+DEFAULT_EXPORT = {"formats": list(EXPORT_FORMATS), "glb_max_frames": 100, "usd_normals": True}
+
+
+def glb_chunks(n_frames: int, max_frames: int) -> list[tuple[int, int]]:
+    """[first, last] frame ranges (inclusive) of the .glb files of a sequence.
+
+    One range (the whole sequence) when ``n_frames <= max_frames``; else
+    consecutive chunks of ``max_frames`` frames, the last one shorter.
+    """
+    if max_frames < 1:
+        raise MeshtrackError(f"export.glb_max_frames must be >= 1, got {max_frames}")
+    return [(a, min(a + max_frames, n_frames) - 1) for a in range(0, n_frames, max_frames)]
+
+
+def write_exports(out: str | Path, vertices: np.ndarray, faces: np.ndarray, fps: float, *,
+                  cameras: dict | None = None, params: dict | None = None, glb_normals: bool = True,
+                  name: str = "tracked", log=None) -> dict:
+    """Write the export files of a tracked sequence into folder ``out`` (README "exports").
+
+    vertices (F, V, 3) world positions (metres), faces (T, 3), fps > 0;
+    cameras: name -> Camera (their mean image-up is the world's up; USD gets
+    them as cameras); params: the export config section (formats,
+    glb_max_frames, usd_normals; missing keys take DEFAULT_EXPORT's values).
+
+    Files (each format in params["formats"]):
+      glb  tracked.glb, or above glb_max_frames frames glb/tracked_<first>-<last>.glb
+           chunks of at most glb_max_frames frames (each a standalone animation
+           starting at time 0; one morph target per frame stops being practical);
+      npz  tracked.npz;  ply  meshes/<frame>.ply;
+      pc2  tracked.pc2 + tracked.obj;  mdd  tracked.mdd + tracked.obj, the OBJ and
+           the caches in the Y-up placement (Y up, metres, subject on the ground at
+           the origin), the matrix in the summary;
+      usd  tracked.usdc (meshtrack.usdexport: mesh in world coordinates under a
+           root prim holding the same placement, cameras with their intrinsics).
+
+    Returns {"files": [{"path", "what"}], "glb": {...}, "placement": (4, 4) list,
+    "formats": [...], "frames", "loose_vertices"}.
+    """
+    from .cameras import mean_up
+    from .pointcache import loose_vertices, write_mdd, write_obj, write_pc2
+
+    out = Path(out)
+    p = {**DEFAULT_EXPORT, **(params or {})}
+    formats = list(p["formats"])
+    bad = [f for f in formats if f not in EXPORT_FORMATS]
+    if bad:
+        raise MeshtrackError(f"export.formats: unknown format(s) {bad}; known: {list(EXPORT_FORMATS)}")
+    vertices = np.asarray(vertices)
+    faces = np.asarray(faces)
+    F, V = vertices.shape[:2]
+    cameras = cameras or {}
+    up = mean_up(list(cameras.values())) if cameras else np.array([0.0, 1.0, 0.0])
+    placement = y_up_placement(up, vertices[0])
+    files: list[dict] = []
+    summary: dict = {"formats": formats, "frames": F, "placement": placement.tolist(), "glb": None}
+
+    def add(path: Path, what: str):
+        files.append({"path": str(Path(path).relative_to(out)), "what": what})
+
+    def say(msg, *args):
+        if log:
+            log.info(msg, *args)
+
+    if "glb" in formats:
+        ranges = glb_chunks(F, int(p["glb_max_frames"]))
+        chunks = []
+        for a, b in ranges:
+            path = out / "tracked.glb" if len(ranges) == 1 else out / "glb" / f"tracked_{a:06d}-{b:06d}.glb"
+            info = write_glb(path, vertices[a:b + 1], faces, fps=fps, up=up, normals=glb_normals,
+                             name=name, ground=vertices[0])
+            chunks.append({"path": str(path.relative_to(out)), "first": a, "last": b, **info})
+            add(path, f"animated glTF 2.0 binary, frames {a}-{b}: {info['vertices']} vertices, "
+                      f"{info['faces']} triangles, {info['targets']} morph targets at {fps:g} fps")
+        g = {"mode": "single" if len(ranges) == 1 else "chunks", "max_frames": int(p["glb_max_frames"]),
+             "chunks": chunks, "vertices": chunks[0]["vertices"], "faces": chunks[0]["faces"],
+             "targets": sum(c["targets"] for c in chunks)}
+        g["choice"] = (f"one file, one morph target per frame after the first ({F} frames <= "
+                       f"export.glb_max_frames = {g['max_frames']})" if g["mode"] == "single" else
+                       f"{len(ranges)} files of at most {g['max_frames']} frames each ({F} frames > "
+                       f"export.glb_max_frames = {g['max_frames']}): one morph target per frame grows the file "
+                       "with every frame and viewers blend few targets, so each chunk is a standalone "
+                       "animation starting at time 0; the point caches and USD hold the whole sequence")
+        summary["glb"] = g
+        say("export: glb as %s", g["choice"])
+    if "npz" in formats:
+        write_sequence_npz(out / "tracked.npz", vertices, faces, fps)
+        add(out / "tracked.npz", f"vertices ({F}, {V}, 3) float32 metres, faces, fps, frames")
+    if "ply" in formats:
+        say("export: writing %d per-frame PLYs", F)
+        write_meshes(out / "meshes", vertices, faces)
+        add(out / "meshes", f"{F} PLY meshes <frame>.ply, scan vertex order, metres")
+    if "pc2" in formats or "mdd" in formats:
+        R, t = placement[:3, :3].astype(np.float32), placement[:3, 3].astype(np.float32)
+        placed = np.asarray(vertices, dtype=np.float32) @ R.T + t  # (F, V, 3) float32
+        write_obj(out / "tracked.obj", placed[0], faces, name=name)
+        loose = loose_vertices(V, faces)
+        summary["loose_vertices"] = int(len(loose))
+        add(out / "tracked.obj", f"template for the point caches: {V} vertices in the scan's order, "
+                                 f"{len(faces)} triangles, frame 0, Y up, metres"
+                                 + (f" ({len(loose)} vertices no face uses: OBJ importers drop them, "
+                                    "so the caches will not fit the imported mesh)" if len(loose) else ""))
+        if "pc2" in formats:
+            write_pc2(out / "tracked.pc2", placed)
+            add(out / "tracked.pc2", f"PC2 point cache: {F} samples of {V} points from frame 0, one per frame, "
+                                     "float32, Y up, metres (tracked.obj's vertices)")
+        if "mdd" in formats:
+            write_mdd(out / "tracked.mdd", placed, fps)
+            add(out / "tracked.mdd", f"MDD point cache: {F} frames of {V} points at {fps:g} fps, float32, Y up, "
+                                     "metres (tracked.obj's vertices)")
+    if "usd" in formats:
+        from .usdexport import write_usd
+
+        info = write_usd(out / "tracked.usdc", vertices, faces, fps, cameras=cameras, placement=placement,
+                         normals=bool(p["usd_normals"]))
+        summary["usd"] = info
+        add(out / "tracked.usdc", f"USD stage: mesh with {F} time samples at {fps:g} fps, "
+                                  f"{len(info['cameras'])} capture cameras, Y up, metres")
+    summary["files"] = files
+    return summary

@@ -27,7 +27,7 @@ import numpy as np
 
 from .cameras import Camera, mean_up
 from .evaluate import read_per_frame_csv
-from .export import write_glb, write_meshes, write_sequence_npz
+from .export import write_exports
 from .io import atomic_path, write_image, write_json
 from .mesh import vertex_normals
 from .render import MeshScene, Render
@@ -318,14 +318,15 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
 def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np.ndarray,
                  cameras: dict[str, Camera], frame: callable, fps: float, metrics: dict,
                  per_frame_csv: str | Path, params: dict, silhouette: callable | None = None,
-                 log=None, progress_cls=None, nthreads: int = 0) -> dict:
+                 log=None, progress_cls=None, nthreads: int = 0, export_params: dict | None = None) -> dict:
     """Write a report folder ``out`` (it must not exist or be empty; see README "report").
 
     vertices (F, V, 3) metres, faces (T, 3); cameras: name -> Camera;
     frame(cam, t) -> (H, W, 3) uint8 input frame; silhouette(cam, t) -> (H, W)
     bool or None (video outline in overlays); metrics: the evaluation's
     metrics.json; per_frame_csv: its per_frame.csv (copied and plotted);
-    params: the report config section; progress_cls: e.g.
+    params: the report config section; export_params: the export section
+    (export.write_exports: which formats, glb chunking); progress_cls: e.g.
     ``lambda total, what: Progress(log, total, what)``.
 
     Returns the manifest (also written as ``manifest.json``): every file with
@@ -353,16 +354,10 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
         return progress_cls(total, what) if progress_cls else None
 
     # exports -------------------------------------------------------------
-    glb = write_glb(out / "tracked.glb", vertices, faces, fps=fps, up=up,
-                    normals=bool(params.get("glb_normals", True)), name=title.replace(" ", "_"))
-    add(out / "tracked.glb", f"animated glTF 2.0 binary: {glb['vertices']} vertices, {glb['faces']} triangles, "
-                             f"{glb['targets']} morph targets, {glb['keyframes']} keyframes at {fps:g} fps")
-    write_sequence_npz(out / "tracked.npz", vertices, faces, fps)
-    add(out / "tracked.npz", f"vertices ({F}, {vertices.shape[1]}, 3) float32 metres, faces, fps, frames")
-    if log:
-        log.info("report: writing %d per-frame PLYs", F)
-    write_meshes(out / "meshes", vertices, faces)
-    add(out / "meshes", f"{F} PLY meshes <frame>.ply, scan vertex order, metres")
+    exports = write_exports(out, vertices, faces, fps, cameras=cameras, params=export_params,
+                            glb_normals=bool(params.get("glb_normals", True)), name=title.replace(" ", "_"),
+                            log=log)
+    files += exports["files"]
     shutil.copyfile(per_frame_csv, out / "per_frame.csv")
     add(out / "per_frame.csv", "per-frame metrics (copy of the evaluation's)")
     write_json(out / "metrics.json", metrics)
@@ -435,7 +430,8 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
 
     manifest = {"title": title, "frames": F, "vertices": int(vertices.shape[1]), "faces": int(len(faces)),
                 "fps": fps, "panel_frames": panel_frames, "panels": panels, "videos": video_rows,
-                "glb": glb, "files": files}
+                "glb": exports["glb"], "exports": {k: v for k, v in exports.items() if k != "files"},
+                "files": files}
     write_index_html(out / "index.html", manifest, metrics)
     add(out / "index.html", "this report's page")
     write_json(out / "manifest.json", manifest)
@@ -455,6 +451,47 @@ figcaption{font-size:13px;color:#555;margin-top:4px}
 .legend span{display:inline-block;width:14px;height:4px;margin:0 4px 3px 10px;vertical-align:middle}
 code{background:#eee;padding:1px 4px;border-radius:3px}
 """
+
+
+def downloads_html(manifest: dict) -> str:
+    """The report page's list of export files, with how to open each (README "Opening the exports")."""
+    e = html.escape
+    ex = manifest.get("exports") or {}
+    formats = ex.get("formats", [])
+    items = []
+    g = manifest.get("glb")
+    if g:
+        how = ("open in Blender (File &gt; Import &gt; glTF 2.0 (.glb/.gltf): the frames are shape keys driven "
+               "by an action) or any three.js / glTF viewer")
+        if g["mode"] == "single":
+            items.append(f"<a href='tracked.glb'>tracked.glb</a>: animated glTF 2.0 ({g['vertices']} vertices, "
+                         f"{g['faces']} triangles, {g['targets']} morph targets, {manifest['fps']:g} fps, Y up, "
+                         f"metres); {how}.")
+        else:
+            links = ", ".join(f"<a href='{e(c['path'])}'>{c['first']}-{c['last']}</a>" for c in g["chunks"])
+            items.append(f"glb/: the animated glTF 2.0 split into {len(g['chunks'])} files (frames {links}), "
+                         f"{e(g['choice'])}; {how}.")
+    if "npz" in formats:
+        items.append(f"<a href='tracked.npz'>tracked.npz</a>: <code>vertices</code> ({manifest['frames']}, "
+                     f"{manifest['vertices']}, 3) float32 world positions in metres, <code>faces</code> "
+                     f"({manifest['faces']}, 3) int32, <code>fps</code>, <code>frames</code>.")
+    if "ply" in formats:
+        items.append("<a href='meshes/'>meshes/</a>: one PLY per frame (<code>000000.ply</code> ...), the scan's "
+                     "vertex order, metres.")
+    caches = [f"<a href='tracked.{k}'>tracked.{k}</a>" for k in ("pc2", "mdd") if k in formats]
+    if caches:
+        items.append(f"{' and '.join(caches)} with <a href='tracked.obj'>tracked.obj</a>: point caches of every "
+                     "vertex in every frame and the mesh they play on (Y up, metres). Blender: File &gt; Import "
+                     "&gt; Wavefront (.obj) with the default axes, then Add Modifier &gt; Deform &gt; Mesh Cache "
+                     "on it, pick the file, Frame Start 1 for a scene starting at frame 1.")
+    if "usd" in formats:
+        n = len((ex.get("usd") or {}).get("cameras", {}))
+        items.append(f"<a href='tracked.usdc'>tracked.usdc</a>: USD stage, the mesh time-sampled at "
+                     f"{manifest['fps']:g} fps and the {n} capture cameras with their intrinsics (Y up, metres); "
+                     "Blender: File &gt; Import &gt; Universal Scene Description (.usd*).")
+    items.append("<a href='per_frame.csv'>per_frame.csv</a>, <a href='metrics.json'>metrics.json</a>: the "
+                 "evaluation (units in the column names).")
+    return "<ul>" + "".join(f"<li>{i}</li>" for i in items) + "</ul>"
 
 
 def write_index_html(path: str | Path, manifest: dict, metrics: dict) -> None:
@@ -481,19 +518,7 @@ def write_index_html(path: str | Path, manifest: dict, metrics: dict) -> None:
         vids.append(f"<figure>{prev}<figcaption>Camera {e(v['camera'])}: "
                     f"<a href='{e(v['video'])}'>{e(v['video'])}</a> ({e(v['codec'] or '')}; "
                     f"plays in VLC, QuickTime, mpv; the picture is a small inline preview)</figcaption></figure>")
-    g = manifest["glb"]
-    downloads = (
-        f"<ul><li><a href='tracked.glb'>tracked.glb</a>: animated glTF 2.0 ({g['vertices']} vertices, "
-        f"{g['faces']} triangles, {g['targets']} morph targets, {manifest['fps']:g} fps, Y up, metres); "
-        "open in Blender (File &gt; Import &gt; glTF 2.0: the frames are shape keys driven by an action) "
-        "or any three.js / glTF viewer.</li>"
-        f"<li><a href='tracked.npz'>tracked.npz</a>: <code>vertices</code> ({manifest['frames']}, "
-        f"{manifest['vertices']}, 3) float32 world positions in metres, <code>faces</code> "
-        f"({manifest['faces']}, 3) int32, <code>fps</code>, <code>frames</code>.</li>"
-        f"<li><a href='meshes/'>meshes/</a>: one PLY per frame (<code>000000.ply</code> ...), the scan's "
-        "vertex order, metres.</li>"
-        "<li><a href='per_frame.csv'>per_frame.csv</a>, <a href='metrics.json'>metrics.json</a>: the "
-        "evaluation (units in the column names).</li></ul>")
+    downloads = downloads_html(manifest)
     gt_note = ("" if metrics.get("has_ground_truth") else
                "<p>This sequence has no ground truth: the silhouette overlap error E_ov is the quality "
                "signal (the share of silhouette pixels where the rendered mesh and the video silhouette "

@@ -34,7 +34,7 @@ def report_targets():
 
 
 rule report:
-    """Fig.-7 panels, overlay videos, animated glTF, PLYs, NPZ and index.html of one tracked sequence."""
+    """Fig.-7 panels, overlay videos, the exports (export section) and index.html of one tracked sequence."""
     input:
         unpack(report_inputs),
     output:
@@ -44,6 +44,7 @@ rule report:
     params:
         dataset=lambda w: dataset_dir(w.seq),
         report=lambda w: report_params(w.seq),
+        export=lambda w: stage_params(w.seq, "export"),
         variant=lambda w: report_variant(w.seq),
         silhouette_dir=lambda w: silhouette_dir(w.seq),
     log:
@@ -56,3 +57,30 @@ rule report:
         runtime=res("report", "runtime", 60),
     script:
         "../workflow_scripts/report.py"
+
+
+rule export:
+    """The export files alone (export section: glTF, NPZ, PLYs, PC2/MDD + OBJ, USD) of the report's
+    variant: results/<seq>/<method>/export/, no evaluation or rendering needed."""
+    input:
+        motion=lambda w: motion_file(w.seq, w.method, report_variant(w.seq)),
+        dataset=lambda w: dataset_marker(w.seq),
+    output:
+        directory("results/{seq}/{method}/export"),
+    wildcard_constraints:
+        method=r"[A-Za-z0-9_]+",
+    params:
+        dataset=lambda w: dataset_dir(w.seq),
+        export=lambda w: stage_params(w.seq, "export"),
+        glb_normals=lambda w: report_params(w.seq)["glb_normals"],
+        variant=lambda w: report_variant(w.seq),
+    log:
+        "logs/{seq}/{method}/export.log",
+    benchmark:
+        "benchmarks/{seq}/{method}/export.tsv"
+    threads: 1
+    resources:
+        mem_mb=res("export", "mem_mb", 2000),
+        runtime=res("export", "runtime", 30),
+    script:
+        "../workflow_scripts/export.py"

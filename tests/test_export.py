@@ -7,8 +7,9 @@ import pytest
 import trimesh
 
 from helpers import ball
-from meshtrack.export import (GlbError, accessor_array, check_glb, read_glb_json, up_to_y_transform,
-                              write_glb, write_meshes, write_sequence_npz)
+from meshtrack.errors import MeshtrackError
+from meshtrack.export import (GlbError, accessor_array, check_glb, glb_chunks, read_glb_json, up_to_y_transform,
+                              write_exports, write_glb, write_meshes, write_sequence_npz)
 from meshtrack.mesh import read_mesh
 
 
@@ -159,3 +160,97 @@ def test_write_glb_rejects_bad_input(tmp_path):
     with pytest.raises(Exception, match="outside"):
         write_glb(tmp_path / "x.glb", verts, faces + 1000, fps=25)
     assert not (tmp_path / "x.glb").exists()
+
+
+def test_glb_chunks_ranges():
+    assert glb_chunks(5, 100) == [(0, 4)]
+    assert glb_chunks(7, 3) == [(0, 2), (3, 5), (6, 6)]
+    assert glb_chunks(6, 3) == [(0, 2), (3, 5)]
+    with pytest.raises(MeshtrackError, match="glb_max_frames must be >= 1"):
+        glb_chunks(5, 0)
+
+
+def test_write_exports_every_format_reads_back(tmp_path):
+    """Every format of one sequence, read back with its own reader; a long glb comes in chunks."""
+    pytest.importorskip("pxr")
+    from pxr import Usd, UsdGeom
+
+    from helpers import ring_cameras
+    from meshtrack.pointcache import read_mdd, read_pc2
+
+    verts, faces = moving_ball(7)
+    cams = ring_cameras(3)  # z up
+    s = write_exports(tmp_path, verts, faces, fps=25, cameras=cams, params={"glb_max_frames": 3}, name="ball")
+    listed = {f["path"] for f in s["files"]}
+    assert listed == {"glb/tracked_000000-000002.glb", "glb/tracked_000003-000005.glb",
+                      "glb/tracked_000006-000006.glb", "tracked.npz", "meshes", "tracked.obj", "tracked.pc2",
+                      "tracked.mdd", "tracked.usdc"}
+    assert all((tmp_path / p).exists() for p in listed)
+    # glb: three standalone chunks, placed alike (the ground of frame 0), base + target = the frame
+    g = s["glb"]
+    assert g["mode"] == "chunks" and "3 files of at most 3 frames" in g["choice"]
+    assert [(c["first"], c["last"], c["targets"]) for c in g["chunks"]] == [(0, 2, 2), (3, 5, 2), (6, 6, 0)]
+    nodes = []
+    for c in g["chunks"]:
+        check_glb(tmp_path / c["path"])
+        gltf, binary = read_glb_json(tmp_path / c["path"])
+        nodes.append(gltf["nodes"][0])
+        prim = gltf["meshes"][0]["primitives"][0]
+        base = accessor_array(gltf, binary, prim["attributes"]["POSITION"])
+        np.testing.assert_array_equal(base, verts[c["first"]])
+        for k, t in enumerate(prim.get("targets", []), start=1):
+            d = accessor_array(gltf, binary, t["POSITION"])
+            assert np.abs(base + d - verts[c["first"] + k]).max() < 1e-6  # float32 sum (measured 7.5e-9 m)
+    assert all(n["translation"] == nodes[0]["translation"] and n["rotation"] == nodes[0]["rotation"]
+               for n in nodes)
+    # the placement: z (the cameras' up) goes to +Y, the subject stands on y = 0 at the origin
+    M = np.array(s["placement"])
+    np.testing.assert_allclose(M[:3, :3] @ [0, 0, 1.0], [0, 1, 0], atol=1e-12)
+    placed = verts.astype(np.float32) @ M[:3, :3].T.astype(np.float32) + M[:3, 3].astype(np.float32)
+    assert placed[0][:, 1].min() == pytest.approx(0.0, abs=1e-6)
+    # point caches: exactly the placed float32 positions; back in world coordinates within float32 rounding
+    pc2, mdd = read_pc2(tmp_path / "tracked.pc2")["vertices"], read_mdd(tmp_path / "tracked.mdd")["vertices"]
+    assert np.abs(pc2 - placed).max() == 0.0 and np.abs(mdd - placed).max() == 0.0
+    back = (pc2.astype(np.float64) - M[:3, 3]) @ M[:3, :3]
+    assert np.abs(back - verts).max() < 1e-6  # measured 6.0e-8 m
+    obj = trimesh.load(tmp_path / "tracked.obj", process=False, maintain_order=True, force="mesh")
+    np.testing.assert_array_equal(np.asarray(obj.vertices, dtype=np.float32), placed[0])
+    np.testing.assert_array_equal(np.asarray(obj.faces), faces)
+    # USD: world coordinates, exact
+    stage = Usd.Stage.Open(str(tmp_path / "tracked.usdc"))
+    pts = UsdGeom.Mesh(stage.GetPrimAtPath("/Tracked/mesh")).GetPointsAttr()
+    got = np.stack([np.array(pts.Get(Usd.TimeCode(f))) for f in range(7)])
+    assert np.abs(got - verts).max() == 0.0
+    assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Tracked/cameras").GetChildren()) == list(cams)
+    # a short sequence stays one tracked.glb; formats choose the files
+    s2 = write_exports(tmp_path / "short", verts[:3], faces, fps=25, cameras=cams,
+                       params={"formats": ["glb", "pc2"]})
+    assert {f["path"] for f in s2["files"]} == {"tracked.glb", "tracked.obj", "tracked.pc2"}
+    assert s2["glb"]["mode"] == "single" and "one file" in s2["glb"]["choice"]
+    with pytest.raises(MeshtrackError, match=r"unknown format\(s\) \['fbx'\]"):
+        write_exports(tmp_path / "bad", verts, faces, fps=25, params={"formats": ["fbx"]})
+
+
+def test_export_stage_alone_in_the_workflow(ball_dataset, tmp_path):
+    """results/<seq>/<method>/export: the export files of a motion without evaluation or report."""
+    pytest.importorskip("pxr")
+    from meshtrack.pointcache import read_pc2
+    from workflow_utils import run_snakemake, write_config
+
+    gt = np.load(ball_dataset / "ground_truth" / "vertices.npy")
+    _, faces = read_mesh(ball_dataset / "scan.ply")
+    np.savez(tmp_path / "gt.npz", vertices=gt, faces=faces)
+    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {
+        "path": str(ball_dataset), "evaluate": {"motions": {"brox/step_b": "gt.npz"}}}},
+        "export": {"formats": ["glb", "pc2", "usd"], "glb_max_frames": 2}})
+    run_snakemake(tmp_path, cfg, "results/ball/brox/export")
+    out = tmp_path / "results/ball/brox/export"
+    man = json.loads((out / "manifest.json").read_text())
+    assert man["sequence"] == "ball" and man["formats"] == ["glb", "pc2", "usd"]
+    assert sorted(f["path"] for f in man["files"]) == ["glb/tracked_000000-000001.glb",
+                                                       "glb/tracked_000002-000002.glb", "tracked.obj",
+                                                       "tracked.pc2", "tracked.usdc"]
+    M = np.array(man["placement"])
+    back = (read_pc2(out / "tracked.pc2")["vertices"].astype(np.float64) - M[:3, 3]) @ M[:3, :3]
+    assert np.abs(back - gt).max() < 1e-5  # float32 of world-scale coordinates (measured 3.0e-8 m)
+    assert "export: glb as 2 files of at most 2 frames" in (tmp_path / "logs/ball/brox/export.log").read_text()

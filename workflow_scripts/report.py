@@ -17,6 +17,7 @@ with stage(snakemake.log[0], "report") as log:
             tmp, title=f"{w.seq}: {w.method} / {p.variant}", vertices=motion.vertices, faces=motion.faces,
             cameras=ds.cameras, frame=ds.frame, fps=ds.info.fps, metrics=metrics,
             per_frame_csv=snakemake.input.per_frame, params=p.report, silhouette=sil, log=log,
-            progress_cls=lambda total, what: Progress(log, total, what), nthreads=snakemake.threads)
+            progress_cls=lambda total, what: Progress(log, total, what), nthreads=snakemake.threads,
+            export_params=p.export)
     log.info("report: %d files in %s; open %s/index.html", len(manifest["files"]), snakemake.output[0],
              snakemake.output[0])
