@@ -14,8 +14,9 @@ setup:
 run: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES)
 
-# SLURM (slurm-wlm, munge) is installed for the cluster test when run as root.
-test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge
+# SLURM (slurm-wlm, munge) for the cluster test and chromium for the report player test are
+# installed when run as root.
+test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge chromium
 test: setup
 	$(BIN)/python -m pytest -q -rs tests
 

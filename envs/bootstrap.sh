@@ -3,7 +3,8 @@
 #   1. system libraries the binary wheels load (only installed when run as root
 #      on Debian/Ubuntu; otherwise a missing one is reported),
 #   2. a virtual environment .venv with the pinned stack from envs/requirements.txt
-#      and meshtrack itself (editable).
+#      and meshtrack itself (editable),
+#   3. the report player's three.js bundle (needs npm; without it the reports have no player).
 # A second run finds everything in place and returns in well under a second.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -66,5 +67,31 @@ venv() {
   echo "$want" > "$stamp"
 }
 
+# The report's 3D player: three.js pinned in envs/player/package-lock.json (npm ci checks every
+# tarball against its sha512 there), bundled with esbuild into one classic script in
+# $VENV/share/meshtrack/player/ (the report copies it; nothing is fetched when the pipeline runs).
+player_bundle() {
+  local dest="$VENV/share/meshtrack/player" stamp
+  stamp=$(cat envs/player/package.json envs/player/package-lock.json envs/player/entry.js | sha256sum | cut -c1-16)
+  if [ -f "$dest/.stamp" ] && [ "$(cat "$dest/.stamp")" = "$stamp" ] && [ -f "$dest/three.player.js" ]; then
+    return 0
+  fi
+  command -v npm >/dev/null 2>&1 || { echo "bootstrap: npm not found: the report pages get no 3D player (install Node.js/npm and run again)" >&2; return 0; }
+  echo "bootstrap: building the report player's three.js bundle (first run only)"
+  local tmp; tmp=$(mktemp -d)
+  cp envs/player/package.json envs/player/package-lock.json envs/player/entry.js "$tmp/"
+  (cd "$tmp" && npm ci --ignore-scripts --no-audit --no-fund --loglevel=error >/dev/null \
+     && ./node_modules/.bin/esbuild entry.js --bundle --format=iife --minify --legal-comments=inline \
+          --log-level=warning --outfile=three.player.js) \
+    || { rm -rf "$tmp"; echo "bootstrap: could not build the player bundle (see above)" >&2; exit 1; }
+  mkdir -p "$dest"
+  cp "$tmp/three.player.js" "$dest/three.player.js"
+  cp "$tmp/node_modules/three/LICENSE" "$dest/LICENSE"
+  node -e 'process.stdout.write(require(process.argv[1]).version)' "$tmp/node_modules/three/package.json" > "$dest/VERSION"
+  rm -rf "$tmp"
+  echo "$stamp" > "$dest/.stamp"
+}
+
 system_libs
 venv
+player_bundle
