@@ -213,6 +213,27 @@ properties:
           panels and videos, so a glance shows where mesh and subject part.
         type: boolean
         default: true
+      player:
+        description: >
+          The 3D player in index.html (player/: the pinned three.js bundle the set-up builds,
+          the mesh frames in player/data.js, each camera's frames behind the mesh). Without
+          the bundle (set-up run without npm) the page says so and has no player.
+        type: boolean
+        default: true
+      player_frame_width:
+        description: >
+          Width in pixels of the input frames the player shows behind the mesh in a
+          capture camera's view (player/frames/<camera>/<frame>.jpg). 0: no frames.
+        type: integer
+        minimum: 0
+        default: 640
+      player_max_mb:
+        description: >
+          Largest player/data.js in MB (the mesh as 16-bit positions, 6 bytes per vertex per
+          frame, base64). A longer sequence's player shows every n-th frame; the page says so.
+        type: number
+        exclusiveMinimum: 0
+        default: 64
   export:
     description: >
       The export files of a tracked sequence (meshtrack.export.write_exports), written into

@@ -30,6 +30,7 @@ from .evaluate import read_per_frame_csv
 from .export import write_exports
 from .io import atomic_path, write_image, write_json
 from .mesh import vertex_normals
+from .player import PLAYER_CSS, player_html, write_player
 from .render import MeshScene, Render
 
 MESH_RGB = (205, 212, 228)
@@ -318,7 +319,8 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
 def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np.ndarray,
                  cameras: dict[str, Camera], frame: callable, fps: float, metrics: dict,
                  per_frame_csv: str | Path, params: dict, silhouette: callable | None = None,
-                 log=None, progress_cls=None, nthreads: int = 0, export_params: dict | None = None) -> dict:
+                 log=None, progress_cls=None, nthreads: int = 0, export_params: dict | None = None,
+                 gt_vertices: np.ndarray | None = None) -> dict:
     """Write a report folder ``out`` (it must not exist or be empty; see README "report").
 
     vertices (F, V, 3) metres, faces (T, 3); cameras: name -> Camera;
@@ -327,7 +329,8 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
     metrics.json; per_frame_csv: its per_frame.csv (copied and plotted);
     params: the report config section; export_params: the export section
     (export.write_exports: which formats, glb chunking); progress_cls: e.g.
-    ``lambda total, what: Progress(log, total, what)``.
+    ``lambda total, what: Progress(log, total, what)``; gt_vertices (F, V, 3) or None:
+    the ground truth, for the player's colour by per-vertex error.
 
     Returns the manifest (also written as ``manifest.json``): every file with
     what it is.
@@ -365,6 +368,11 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
     columns = read_per_frame_csv(out / "per_frame.csv")
     plot_per_frame(columns, out / "plots" / "per_frame.png", title=title)
     add(out / "plots" / "per_frame.png", "per-frame metrics plot")
+    player = {"available": False, "reason": "off (report.player)", "files": []}
+    if params.get("player", True):
+        player = write_player(out, vertices, faces, cameras, frame, fps, columns, up, params,
+                              gt_vertices=gt_vertices, log=log)
+        files += player["files"]
 
     # rendering pass over the sequence: panels, videos, previews ------------
     thickness = int(params.get("contour_px", 0)) or None
@@ -431,7 +439,7 @@ def build_report(out: str | Path, *, title: str, vertices: np.ndarray, faces: np
     manifest = {"title": title, "frames": F, "vertices": int(vertices.shape[1]), "faces": int(len(faces)),
                 "fps": fps, "panel_frames": panel_frames, "panels": panels, "videos": video_rows,
                 "glb": exports["glb"], "exports": {k: v for k, v in exports.items() if k != "files"},
-                "files": files}
+                "player": {k: v for k, v in player.items() if k != "files"}, "files": files}
     write_index_html(out / "index.html", manifest, metrics)
     add(out / "index.html", "this report's page")
     write_json(out / "manifest.json", manifest)
@@ -525,11 +533,12 @@ def write_index_html(path: str | Path, manifest: dict, metrics: dict) -> None:
                "disagree, summed over cameras).</p>")
     doc = f"""<!DOCTYPE html>
 <html lang="en"><head><meta charset="utf-8"><title>{e(manifest['title'])}</title>
-<meta name="viewport" content="width=device-width, initial-scale=1"><style>{_CSS}</style></head>
+<meta name="viewport" content="width=device-width, initial-scale=1"><style>{_CSS}{PLAYER_CSS}</style></head>
 <body><header><h1>{e(manifest['title'])}</h1>
 <p>sequence <b>{e(seq)}</b>, flow method <b>{e(method)}</b>, tracking variant <b>{e(variant)}</b>:
 {manifest['frames']} frames, {manifest['vertices']} vertices, {manifest['faces']} triangles</p></header>
 <main>
+<h2>3D player</h2>{player_html(manifest.get("player") or {})}
 <h2>Metrics</h2>{gt_note}<table>{rows}</table>
 <p style="font-size:13px;color:#555">ERROR: vertex position error against ground truth, averaged over all
 vertices and frames. VOLCHG: |V(t) - V(0)| / V(0) averaged over frames (holes capped). MQLT: Frobenius aspect

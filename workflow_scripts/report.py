@@ -18,6 +18,7 @@ with stage(snakemake.log[0], "report") as log:
             cameras=ds.cameras, frame=ds.frame, fps=ds.info.fps, metrics=metrics,
             per_frame_csv=snakemake.input.per_frame, params=p.report, silhouette=sil, log=log,
             progress_cls=lambda total, what: Progress(log, total, what), nthreads=snakemake.threads,
-            export_params=p.export)
+            export_params=p.export,
+            gt_vertices=ds.gt_vertices if ds.has_ground_truth and len(ds.gt_vertices) == len(motion.vertices) else None)
     log.info("report: %d files in %s; open %s/index.html", len(manifest["files"]), snakemake.output[0],
              snakemake.output[0])
