@@ -137,8 +137,11 @@ class SequenceInfo:
 
 
 # ------------------------------------------------------------------ calibration
-def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
-    """Cameras ``names`` from the COLMAP model (text or binary) in ``folder``."""
+def read_calibration(folder: Path, names: list[str] | None = None) -> dict[str, Camera]:
+    """Cameras ``names`` from the COLMAP model (text or binary) in ``folder``.
+
+    ``names=None`` reads every camera of the model, in COLMAP image-id order.
+    """
     import pycolmap
 
     if not folder.is_dir():
@@ -156,6 +159,9 @@ def read_calibration(folder: Path, names: list[str]) -> dict[str, Camera]:
     by_name: dict[str, list] = {}
     for image in rec.images.values():
         by_name.setdefault(image.name.replace("\\", "/").split("/")[0], []).append(image)
+    if names is None:
+        names = list(dict.fromkeys(image.name.replace("\\", "/").split("/")[0]
+                                   for _, image in sorted(rec.images.items())))
     cams = {}
     for name in names:
         imgs = by_name.get(name, [])
