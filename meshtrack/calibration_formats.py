@@ -232,7 +232,7 @@ def check_rig_size(cameras: dict[str, Camera], path, units: str) -> None:
             if best != units and lo <= raw * UNITS[best] <= hi else "")
     raise DatasetError(path, f"the cameras are {span:.3g} m apart with units: {units}, outside the "
                              f"{lo:g}-{hi:g} m a capture rig spans{hint}. If the rig really is that "
-                             "size, pass check_units=False")
+                             "size, pass check_units=False (--no-unit-check)")
 
 
 # ------------------------------------------------------------------ TOML family

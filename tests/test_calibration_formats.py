@@ -65,7 +65,7 @@ def cv_project(X, K, dist, rvec, tvec, fisheye=False):
     return uv.reshape(-1, 2)
 
 
-def max_diff(cam, X, ref_uv, X_cam_units=None):
+def max_diff(cam, X, ref_uv):
     uv, depth = cam.project(X)
     assert np.all(depth > 0)
     inside = cam.in_image(uv)
