@@ -236,8 +236,23 @@ def check_rig_size(cameras: dict[str, Camera], path, units: str) -> None:
 
 
 # ------------------------------------------------------------------ TOML family
-def read_toml(path, units=None) -> dict[str, Camera]:
-    """Anipose / aniposelib, Pose2Sim, FreeMoCap and Caliscope TOML (module docstring)."""
+def _whole_size(raw, path, where) -> tuple[int, int]:
+    """A TOML ``size``; Pose2Sim writes 2 x the principal point (not whole) when it converts a
+    calibration that has no image size, which only the frames can then tell."""
+    a = _array(raw, (2,), path, f"{where}: image size")
+    if np.any(a != np.round(a)):
+        raise DatasetError(path, f"{where}: size {a.tolist()} is not whole pixels (Pose2Sim writes twice "
+                                 "the principal point when it does not know the image size); give the "
+                                 "image size of the frames (image_size=(w, h), --image-size WxH)")
+    return _size(a, path, where)
+
+
+def read_toml(path, units=None, image_size=None) -> dict[str, Camera]:
+    """Anipose / aniposelib, Pose2Sim, FreeMoCap and Caliscope TOML (module docstring).
+
+    ``image_size`` (w, h) or ``{name: (w, h)}`` replaces the file's ``size`` (needed
+    when it is missing or not whole pixels).
+    """
     import tomllib
 
     path = Path(path)
@@ -264,12 +279,17 @@ def read_toml(path, units=None) -> dict[str, Camera]:
         d, where = tables[key], where_of[key]
         name = key if caliscope else d.get("name", key)
         name = _check_name(name, path, seen)
-        if "size" in d:
-            size = _size(d["size"], path, where)
-        elif "image_size" in d:  # FreeMoCap's loader accepts either
-            size = _size(d["image_size"], path, where)
-        else:
+        given = image_size.get(name) if isinstance(image_size, dict) else image_size
+        raw = d.get("size", d.get("image_size"))  # FreeMoCap's loader accepts either key
+        if given is not None:
+            size = _size(given, path, f"camera {name!r}: the image size given")
+            if raw is not None and not np.allclose(np.asarray(raw, float), size, atol=1.0):
+                log.warning("%s: %s says size %s, taking the image size given, %dx%d", path, where,
+                            list(raw), *size)
+        elif raw is None:
             _need(d, "size", path, where)
+        else:
+            size = _whole_size(raw, path, where)
         for k in ("matrix", "distortions", "rotation", "translation"):
             _need(d, k, path, where, "; is the camera posed (extrinsics calibrated)? Set ignore = true "
                   "to leave it out" if caliscope and k in ("rotation", "translation") else "")
@@ -570,7 +590,8 @@ def import_calibration(path, format: str = "auto", units: str | None = None, *, 
 
     ``format`` is one of FORMATS or "auto" (:func:`detect_format`); ``units`` the
     file's length unit (None: the format's own, where it has one); ``image_size``
-    (w, h) or ``{name: (w, h)}`` for formats that may not store it (EasyMocap).
+    (w, h) or ``{name: (w, h)}`` for formats that may not store it (EasyMocap; a TOML
+    without a whole ``size``).
     """
     path = Path(path)
     fmt = detect_format(path) if format == "auto" else format
@@ -578,7 +599,7 @@ def import_calibration(path, format: str = "auto", units: str | None = None, *, 
         raise DatasetError(path, f"unknown calibration format {fmt!r}; meshtrack reads {', '.join(FORMATS)}")
     if units is not None and units not in UNITS:
         raise DatasetError(path, f"units must be one of {', '.join(UNITS)}, got {units!r}")
-    kwargs = {"image_size": image_size} if fmt == "easymocap" else {}
+    kwargs = {"image_size": image_size} if fmt in ("easymocap", "toml") else {}
     cams = READERS[fmt](path, units=units, **kwargs)
     if check_units:
         default = {"panoptic": "cm"}.get(fmt, "m")
@@ -633,7 +654,8 @@ def main(argv=None) -> int:
     p.add_argument("--units", choices=tuple(UNITS), default=None,
                    help="unit of the file's translations (default: the format's own)")
     p.add_argument("--image-size", type=_parse_size, default=None,
-                   help="WxH for cameras whose file has no image size (EasyMocap)")
+                   help="WxH of the frames, for files without a (whole) image size "
+                        "(EasyMocap, Pose2Sim conversions)")
     p.add_argument("--binary", action="store_true", help="write the COLMAP model in binary")
     p.add_argument("--no-unit-check", action="store_true", help="skip the rig-size check")
     a = p.parse_args(argv)

@@ -152,6 +152,15 @@ def test_pose2sim_toml(tmp_path):
     (tmp_path / "Calib.toml").write_text(text)
     cams = cf.import_calibration(tmp_path / "Calib.toml", units="m")
     assert list(cams) == ["cam_01", "cam_02", "cam_03", "cam_04"]
+    # Pose2Sim's conversions without an image size write 2 x the principal point as size
+    # (Pose2Sim/calibration.py read_intrinsic_yml): not whole pixels, so the frames' size is asked for
+    (tmp_path / "Calib2.toml").write_text(text.replace("size = [ 640.0, 480.0]", "size = [ 636.4, 483.4]"))
+    with pytest.raises(DatasetError, match=r"Calib2\.toml: \[cam_01\]: size \[636.4, 483.4\] is not whole "
+                                           r"pixels .*--image-size WxH"):
+        cf.import_calibration(tmp_path / "Calib2.toml", units="m")
+    sizes = {f"cam_{i + 1:02d}": s for i, (_, _, _, _, s) in enumerate(cams_cv)}
+    fixed = cf.import_calibration(tmp_path / "Calib2.toml", units="m", image_size=sizes)
+    assert (fixed["cam_01"].width, fixed["cam_01"].height) == (640, 480)
     assert all(c.model in ("OPENCV", "PINHOLE") for c in cams.values())  # 4 coefficients: no k3
     X = points()
     worst = max(max_diff(cams[f"cam_{i + 1:02d}"], X, cv_project(X, K, d[:4], r, t) + 0.5)
