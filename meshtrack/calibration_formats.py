@@ -250,8 +250,8 @@ def _whole_size(raw, path, where) -> tuple[int, int]:
 def read_toml(path, units=None, image_size=None) -> dict[str, Camera]:
     """Anipose / aniposelib, Pose2Sim, FreeMoCap and Caliscope TOML (module docstring).
 
-    ``image_size`` (w, h) or ``{name: (w, h)}`` replaces the file's ``size`` (needed
-    when it is missing or not whole pixels).
+    ``image_size`` (w, h) or ``{name: (w, h)}`` stands in for a ``size`` that is missing
+    or not whole pixels; a whole ``size`` must equal it.
     """
     import tomllib
 
@@ -283,9 +283,11 @@ def read_toml(path, units=None, image_size=None) -> dict[str, Camera]:
         raw = d.get("size", d.get("image_size"))  # FreeMoCap's loader accepts either key
         if given is not None:
             size = _size(given, path, f"camera {name!r}: the image size given")
-            if raw is not None and not np.allclose(np.asarray(raw, float), size, atol=1.0):
-                log.warning("%s: %s says size %s, taking the image size given, %dx%d", path, where,
-                            list(raw), *size)
+            file_size = None if raw is None else _array(raw, (2,), path, f"{where}: image size")
+            if file_size is not None and np.all(file_size == np.round(file_size)) \
+                    and tuple(file_size.astype(int)) != size:
+                raise DatasetError(path, f"{where}: size {file_size.astype(int).tolist()} disagrees with the "
+                                         f"image size given, {size[0]}x{size[1]}")
         elif raw is None:
             _need(d, "size", path, where)
         else:
@@ -364,13 +366,14 @@ def read_easymocap(path, units=None, image_size=None, extri=None) -> dict[str, C
             dist = _opencv_matrix(di, f"D_{name}", intri)
         if dist is None:
             raise DatasetError(intri, f"lacks dist_{name} (or D_{name}) for camera {name!r}")
+        given = image_size.get(name) if isinstance(image_size, dict) else image_size
         if f"W_{name}" in di and f"H_{name}" in di:
             size = _size([float(di[f"W_{name}"]), float(di[f"H_{name}"])], intri, f"camera {name!r}")
-        elif image_size is not None:
-            s = image_size.get(name) if isinstance(image_size, dict) else image_size
-            if s is None:
-                raise DatasetError(intri, f"no H_{name}/W_{name} and no image size given for camera {name!r}")
-            size = _size(s, intri, f"camera {name!r}")
+            if given is not None and _size(given, intri, f"camera {name!r}") != size:
+                raise DatasetError(intri, f"W_{name}/H_{name} say {size[0]}x{size[1]}, the image size given "
+                                          f"is {given[0]}x{given[1]}")
+        elif given is not None:
+            size = _size(given, intri, f"camera {name!r}")
         else:
             raise DatasetError(intri, f"has no H_{name}/W_{name}: give the image size (w, h) from the "
                                       f"frames for camera {name!r}")

@@ -161,6 +161,9 @@ def test_pose2sim_toml(tmp_path):
     sizes = {f"cam_{i + 1:02d}": s for i, (_, _, _, _, s) in enumerate(cams_cv)}
     fixed = cf.import_calibration(tmp_path / "Calib2.toml", units="m", image_size=sizes)
     assert (fixed["cam_01"].width, fixed["cam_01"].height) == (640, 480)
+    with pytest.raises(DatasetError, match=r"Calib\.toml: \[cam_01\]: size \[640, 480\] disagrees with the "
+                                           r"image size given, 640x488"):
+        cf.import_calibration(tmp_path / "Calib.toml", units="m", image_size=(640, 488))
     assert all(c.model in ("OPENCV", "PINHOLE") for c in cams.values())  # 4 coefficients: no k3
     X = points()
     worst = max(max_diff(cams[f"cam_{i + 1:02d}"], X, cv_project(X, K, d[:4], r, t) + 0.5)
@@ -263,6 +266,8 @@ def test_easymocap_yml(tmp_path):
     easymocap_write(tmp_path / "extri.yml", extri)
     cams = cf.import_calibration(tmp_path)  # a folder with intri.yml: detected; EasyMocap is metric
     assert list(cams) == names
+    with pytest.raises(DatasetError, match=r"intri\.yml: W_01/H_01 say 640x480, the image size given is 640x488"):
+        cf.import_calibration(tmp_path, image_size=(640, 488))
     X = points()
     # the reference uses the values as the file holds them (6 decimals)
     worst = max(max_diff(cams[n], X, cv_project(X, r6(K), r6(d), r6(r), r6(t)) + 0.5)
