@@ -140,6 +140,22 @@ class Camera:
         pose = pycolmap.Rigid3d(pycolmap.Rotation3d(self.R), self.t)
         return cam, pose
 
+    def resized(self, width: int, height: int) -> "Camera":
+        """The same camera for its images resized to ``width`` x ``height`` (edges on edges, as
+        cv2.resize maps them): focal lengths and principal point scale by new/old size per axis,
+        distortion (in normalised coordinates) is unchanged. COLMAP's Camera.rescale; a model with
+        one focal length takes the mean of the two scales, so its aspect must be kept."""
+        cam, _ = self.to_colmap()
+        sx, sy = width / self.width, height / self.height
+        if self.model.startswith("SIMPLE") or self.model in {"RADIAL", "RADIAL_FISHEYE"}:
+            if abs(sx - sy) > 1e-9 * max(sx, sy):
+                raise ValueError(f"camera {self.name}: model {self.model} has one focal length, so its "
+                                 f"images must keep their aspect ({self.width}x{self.height} -> "
+                                 f"{width}x{height} scales x by {sx:.6g}, y by {sy:.6g})")
+        cam.rescale(int(width), int(height))
+        return Camera(name=self.name, model=self.model, width=int(width), height=int(height),
+                      params=np.array(cam.params), R=self.R, t=self.t)
+
     # ---------------------------------------------------------------- geometry
     @property
     def center(self) -> np.ndarray:

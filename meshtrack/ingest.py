@@ -1,0 +1,831 @@
+"""A real capture in: videos or image folders per camera plus another tool's calibration,
+turned into a dataset folder (docs/DATASET.md).
+
+The ``capture`` section of a sequence (config/schema.yaml, ``DEFAULTS`` here) names
+
+- the frames: ``videos`` (a folder holding one video per camera, matched to the camera
+  by name, or a mapping ``{camera: file}``) or ``images`` (a folder holding one image
+  folder per camera, or ``{camera: folder}``; png/jpg, any file names, sorted naturally:
+  ``img2`` before ``img10``);
+- ``calibration: {file, format, units}``, read by :mod:`meshtrack.calibration_formats`;
+- which ``cameras`` (default all of the calibration), ``frames: {start, stop, step}``, a
+  per-camera ``offsets`` (frames; the camera's frame ``start + offset + k step`` becomes
+  the sequence's frame k), a ``resize`` factor (the calibration scaled with the frames);
+- clean ``plates`` (a folder of ``<camera>.png|jpg``) or, without them, plates estimated
+  from the sequence (:func:`estimate_plate`);
+- the ``scan`` (PLY, OBJ, GLB in ``scan_units``) or, without one, a template made from the
+  visual hull of frame 0 (:func:`template_from_hull`; coarser than a scan).
+
+:func:`plan` finds and checks everything (decoding every video to count its frames: a
+container's frame count is only a guess) and fails with one line naming the camera, the
+file and by how much when the cameras disagree with each other or with the calibration.
+:func:`ingest` then writes the dataset atomically (meshtrack.dataset.DatasetWriter) with an
+``ingest/`` folder: report.json, report.md and, for estimated plates, a confidence image per
+camera. Nothing is written into the user's folders.
+
+Videos are read with OpenCV's bundled FFmpeg (cv2.VideoCapture), which applies the
+container's rotation metadata (CAP_PROP_ORIENTATION_AUTO): frames come out as a player
+shows them, as the calibration tools (which read with OpenCV too) saw them. The rotation,
+the container's frame rate and the spread of the frame timestamps (variable frame rate)
+are reported.
+
+Command line (the same, and a summary printed)::
+
+    python -m meshtrack.ingest FRAMES --calibration FILE --out DATASET_DIR [options]
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .calibration_formats import UNITS, import_calibration, natural_key
+from .cameras import Camera
+from .errors import DatasetError, MeshtrackError
+from .workflow_config import deep_merge
+
+log = logging.getLogger(__name__)
+
+VIDEO_EXTS = (".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm")
+IMAGE_EXTS = (".png", ".jpg", ".jpeg")
+# Frame rates of two cameras agreeing to this fraction are the same rate (29.97 vs 30 is not).
+FPS_TOL = 1e-3
+# A frame interval further than this fraction from 1/fps marks variable frame rate.
+VFR_TOL = 0.25
+REPORT = "ingest/report.json"
+
+DEFAULTS = {
+    "videos": None,
+    "images": None,
+    "calibration": {"file": None, "format": "auto", "units": None, "check_units": True},
+    "cameras": [],
+    "frames": {"start": 0, "stop": None, "step": 1},
+    "offsets": {},
+    "resize": 1.0,
+    "fps": None,
+    "plates": None,
+    "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.25},
+    "scan": None,
+    "scan_units": "m",
+    "template": {"faces": 5000},
+    "subject": None,
+}
+
+
+def resolve(params: dict | None) -> dict:
+    """``params`` over DEFAULTS, with the keys that must be given checked."""
+    p = deep_merge(DEFAULTS, params or {})
+    unknown = sorted(set(params or {}) - set(DEFAULTS))
+    if unknown:
+        raise MeshtrackError(f"capture: unknown key {unknown[0]!r} (keys: {', '.join(DEFAULTS)})")
+    if (p["videos"] is None) == (p["images"] is None):
+        raise MeshtrackError("capture: give exactly one of videos (one video per camera) or images "
+                             "(one image folder per camera)")
+    if not p["calibration"].get("file"):
+        raise MeshtrackError("capture: calibration.file is required (the calibration of the cameras; "
+                             "docs/CAPTURE.md lists the formats)")
+    fr = p["frames"]
+    if int(fr["step"]) < 1 or int(fr["start"]) < 0 or (fr["stop"] is not None and int(fr["stop"]) <= int(fr["start"])):
+        raise MeshtrackError(f"capture.frames: need start >= 0, step >= 1 and stop > start, got {fr}")
+    if not float(p["resize"]) > 0:
+        raise MeshtrackError(f"capture.resize must be positive, got {p['resize']}")
+    if p["scan_units"] not in (*UNITS, "auto"):
+        raise MeshtrackError(f"capture.scan_units must be one of {', '.join(UNITS)} or auto, got {p['scan_units']!r}")
+    return p
+
+
+# ------------------------------------------------------------------ frame sources
+@dataclass
+class Probe:
+    """What one camera's frames are: size as decoded, frame rate, frames counted by decoding."""
+
+    width: int
+    height: int
+    frames: int
+    fps: float | None = None
+    header_frames: int | None = None
+    rotation: int = 0
+    interval_ms: tuple[float, float] | None = None  # smallest and largest frame interval
+    vfr: bool = False
+
+    def to_dict(self) -> dict:
+        return {k: v for k, v in self.__dict__.items()}
+
+
+class VideoSource:
+    """One camera's video, decoded with OpenCV's FFmpeg, frames as RGB."""
+
+    kind = "video"
+
+    def __init__(self, camera: str, path: Path):
+        self.camera, self.path = camera, Path(path)
+        self._probe: Probe | None = None
+
+    def _open(self):
+        import cv2
+
+        if not self.path.is_file():
+            raise DatasetError(self.path, f"camera {self.camera}: video file is missing")
+        cap = cv2.VideoCapture(str(self.path), cv2.CAP_FFMPEG)
+        if not cap.isOpened():
+            raise DatasetError(self.path, f"camera {self.camera}: OpenCV's FFmpeg cannot open this video")
+        cap.set(cv2.CAP_PROP_ORIENTATION_AUTO, 1)
+        return cap
+
+    def probe(self) -> Probe:
+        """Decode the whole video once (grab: no colour conversion) to count its frames."""
+        import cv2
+
+        if self._probe is not None:
+            return self._probe
+        cap = self._open()
+        try:
+            fps = float(cap.get(cv2.CAP_PROP_FPS))
+            header = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+            rotation = int(round(cap.get(cv2.CAP_PROP_ORIENTATION_META))) % 360
+            ok, first = cap.read()
+            if not ok:
+                raise DatasetError(self.path, f"camera {self.camera}: no frame can be decoded")
+            stamps = [cap.get(cv2.CAP_PROP_POS_MSEC)]
+            n = 1
+            while cap.grab():
+                stamps.append(cap.get(cv2.CAP_PROP_POS_MSEC))
+                n += 1
+        finally:
+            cap.release()
+        d = np.diff(np.asarray(stamps, float))
+        interval = (float(d.min()), float(d.max())) if len(d) else None
+        vfr = bool(len(d) and fps > 0 and np.abs(d - 1000.0 / fps).max() > VFR_TOL * 1000.0 / fps)
+        self._probe = Probe(width=int(first.shape[1]), height=int(first.shape[0]), frames=n,
+                            fps=fps if fps > 0 else None, header_frames=header, rotation=rotation,
+                            interval_ms=interval, vfr=vfr)
+        return self._probe
+
+    def size(self) -> tuple[int, int]:
+        """(w, h) of the first decoded frame (cheap)."""
+        if self._probe is not None:
+            return self._probe.width, self._probe.height
+        cap = self._open()
+        try:
+            ok, first = cap.read()
+        finally:
+            cap.release()
+        if not ok:
+            raise DatasetError(self.path, f"camera {self.camera}: no frame can be decoded")
+        return int(first.shape[1]), int(first.shape[0])
+
+    def read(self, indices):
+        """Yield (index, RGB frame) for the sorted ``indices``, decoding sequentially."""
+        import cv2
+
+        want = sorted(set(int(i) for i in indices))
+        cap = self._open()
+        try:
+            i = 0
+            for target in want:
+                while i < target:
+                    if not cap.grab():
+                        raise DatasetError(self.path, f"camera {self.camera}: the video ends at frame {i}, "
+                                                      f"before frame {target}")
+                    i += 1
+                ok, frame = cap.read()
+                if not ok:
+                    raise DatasetError(self.path, f"camera {self.camera}: frame {target} cannot be decoded")
+                i += 1
+                yield target, cv2.cvtColor(frame, cv2.COLOR_BGR2RGB)
+        finally:
+            cap.release()
+
+
+class ImageSource:
+    """One camera's folder of images (png/jpg), in natural order of their names."""
+
+    kind = "images"
+
+    def __init__(self, camera: str, path: Path):
+        self.camera, self.path = camera, Path(path)
+        if not self.path.is_dir():
+            raise DatasetError(self.path, f"camera {self.camera}: image folder is missing")
+        self.files = sorted((p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTS and p.is_file()),
+                            key=lambda p: natural_key(p.name))
+        if not self.files:
+            raise DatasetError(self.path, f"camera {self.camera}: holds no png or jpg image")
+        self._probe: Probe | None = None
+
+    def size(self) -> tuple[int, int]:
+        from .dataset import image_size
+
+        return image_size(self.files[0])
+
+    def probe(self) -> Probe:
+        """Every image's size from its header (they must agree); decoding happens in read()."""
+        from .dataset import image_size
+
+        if self._probe is None:
+            w, h = self.size()
+            for p in self.files[1:]:
+                if image_size(p) != (w, h):
+                    ww, hh = image_size(p)
+                    raise DatasetError(p, f"camera {self.camera}: image is {ww}x{hh}, the folder's first "
+                                          f"image {self.files[0].name} is {w}x{h}")
+            self._probe = Probe(width=w, height=h, frames=len(self.files))
+        return self._probe
+
+    def read(self, indices):
+        from .dataset import read_rgb
+
+        for i in sorted(set(int(i) for i in indices)):
+            yield i, read_rgb(self.files[i])
+
+
+def _stem_match(names: list[str], entries: dict[str, Path], where: Path, what: str) -> dict[str, Path]:
+    """Entries (file stem -> path) matched to camera names: the stem equal to the name, else the
+    one stem ending in the name after a separator (``take1_cam00`` for ``cam00``)."""
+    out, used = {}, {}
+    for name in names:
+        hit = [s for s in entries if s == name] or \
+              [s for s in entries if s.endswith(name) and not s[-len(name) - 1].isalnum()]
+        if len(hit) > 1:
+            raise DatasetError(where, f"camera {name}: {len(hit)} {what}s match its name "
+                                      f"({', '.join(entries[s].name for s in hit)}); give capture.videos/"
+                                      "images as a mapping {camera: path}")
+        if hit:
+            if hit[0] in used:
+                raise DatasetError(entries[hit[0]], f"matches both camera {used[hit[0]]} and camera {name}")
+            used[hit[0]] = name
+            out[name] = entries[hit[0]]
+    return out
+
+
+def _entries(folder: Path, kind: str) -> tuple[Path, dict[str, Path]]:
+    """A capture folder's videos (by file stem) or image folders (by name)."""
+    if not folder.is_dir():
+        raise DatasetError(folder, f"capture.{kind}: folder does not exist")
+    if kind == "videos":
+        return folder, {q.stem: q for q in folder.iterdir() if q.is_file() and q.suffix.lower() in VIDEO_EXTS}
+    return folder, {q.name: q for q in folder.iterdir() if q.is_dir() and not q.name.startswith(".")}
+
+
+def _sources(p: dict, calibrated: list[str], selected: list[str], calib_path: Path) -> dict:
+    """camera -> VideoSource | ImageSource for the selected cameras, or a clear error."""
+    kind = "videos" if p["videos"] is not None else "images"
+    spec = p[kind]
+    Source = VideoSource if kind == "videos" else ImageSource
+    what = "video" if kind == "videos" else "image folder"
+    if isinstance(spec, dict):
+        unknown = [c for c in spec if c not in calibrated]
+        if unknown:
+            raise DatasetError(Path(spec[unknown[0]]), f"capture.{kind} names camera {unknown[0]}, which the "
+                                                       f"calibration {calib_path} does not have (cameras: "
+                                                       f"{', '.join(calibrated)})")
+        missing = [c for c in selected if c not in spec]
+        if missing:
+            raise DatasetError(calib_path, f"camera {missing[0]} of the calibration has no {what} in "
+                                           f"capture.{kind} (given: {', '.join(spec) or 'none'})")
+        return {c: Source(c, Path(spec[c])) for c in selected}
+    folder, entries = _entries(Path(spec), kind)
+    if not entries:
+        raise DatasetError(folder, f"holds no {what} (videos: {', '.join(VIDEO_EXTS)}; images: one folder "
+                                   "per camera)")
+    matched = _stem_match(calibrated, entries, folder, what)
+    stray = sorted(set(entries.values()) - set(matched.values()), key=lambda q: natural_key(q.name))
+    if stray:
+        raise DatasetError(stray[0], f"this {what} matches no camera of the calibration {calib_path} "
+                                     f"(cameras: {', '.join(calibrated)}); name it after its camera, move it "
+                                     f"away, or give capture.{kind} as a mapping {{camera: path}}")
+    missing = [c for c in selected if c not in matched]
+    if missing:
+        raise DatasetError(folder, f"camera {missing[0]} of the calibration {calib_path} has no {what} here "
+                                   f"(found: {', '.join(q.name for q in entries.values())})")
+    return {c: Source(c, matched[c]) for c in selected}
+
+
+class _FrameSizes(dict):
+    """An image_size lookup for calibration_formats: a camera's frame size, found on demand."""
+
+    def __init__(self, sizer):
+        super().__init__()
+        self._sizer = sizer
+
+    def get(self, name, default=None):
+        try:
+            return self._sizer(name)
+        except MeshtrackError:
+            return default
+
+
+# ------------------------------------------------------------------ the plan
+@dataclass
+class Plan:
+    """Everything ingest needs, checked: the source of every sequence frame of every camera."""
+
+    params: dict
+    calibration: Path
+    cameras: dict[str, Camera]       # as calibrated (the source frames' size)
+    out_cameras: dict[str, Camera]   # for the frames as written (resized)
+    sources: dict
+    probes: dict[str, Probe]
+    indices: dict[str, list[int]]    # camera -> source frame of each sequence frame
+    fps: float
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def frames(self) -> int:
+        return len(next(iter(self.indices.values())))
+
+    @property
+    def names(self) -> list[str]:
+        return list(self.cameras)
+
+
+def _describe(src) -> str:
+    return f"{src.camera} ({src.path})"
+
+
+def _import(p: dict, sizer) -> tuple[Path, dict[str, Camera]]:
+    c = p["calibration"]
+    path = Path(c["file"])
+    kw = dict(format=c.get("format", "auto"), units=c.get("units"), check_units=bool(c.get("check_units", True)))
+    try:
+        return path, import_calibration(path, **kw)
+    except DatasetError as first:
+        # a file without (whole) image sizes: take them from the frames
+        try:
+            return path, import_calibration(path, image_size=_FrameSizes(sizer), **kw)
+        except DatasetError:
+            raise first from None
+
+
+def plan(params: dict | None) -> Plan:
+    """Find, probe and check a capture (module docstring); raises MeshtrackError naming what is wrong."""
+    p = resolve(params)
+    kind = "videos" if p["videos"] is not None else "images"
+    Source = VideoSource if kind == "videos" else ImageSource
+
+    def sizer(name):  # a camera's frame size, before the calibration's names are checked
+        spec = p[kind]
+        if isinstance(spec, dict):
+            if name not in spec:
+                raise MeshtrackError(name)
+            return Source(name, Path(spec[name])).size()
+        folder, entries = _entries(Path(spec), kind)
+        hit = _stem_match([name], entries, folder, kind)
+        if name not in hit:
+            raise MeshtrackError(name)
+        return Source(name, hit[name]).size()
+
+    calib_path, calibrated = _import(p, sizer)
+    names = list(calibrated)
+    selected = list(p["cameras"]) or names
+    unknown = [c for c in selected if c not in calibrated]
+    if unknown:
+        raise DatasetError(calib_path, f"capture.cameras names camera {unknown[0]}, which this calibration "
+                                       f"does not have (cameras: {', '.join(names)})")
+    if len(set(selected)) != len(selected):
+        raise MeshtrackError(f"capture.cameras lists a camera twice: {selected}")
+    sources = _sources(p, names, selected, calib_path)
+    probes = {c: sources[c].probe() for c in selected}
+    warnings: list[str] = []
+    cams = {c: calibrated[c] for c in selected}
+
+    # sizes: the frames against the calibration
+    for c in selected:
+        pr, cam, src = probes[c], cams[c], sources[c]
+        if (pr.width, pr.height) != (cam.width, cam.height):
+            dw, dh = cam.width - pr.width, cam.height - pr.height
+            hint = ""
+            if (pr.width, pr.height) == (cam.height, cam.width):
+                hint = (f"; the frames are the calibration's size turned by 90 degrees (the video's rotation "
+                        f"metadata says {pr.rotation} degrees, applied when reading)")
+            raise DatasetError(src.path, f"camera {c}: the frames are {pr.width}x{pr.height} but the calibration "
+                                         f"{calib_path} says {cam.width}x{cam.height} ({dw:+d} px wide, "
+                                         f"{dh:+d} px high){hint}")
+        if pr.rotation:
+            warnings.append(f"camera {c}: {src.path} carries rotation metadata of {pr.rotation} degrees; its "
+                            f"frames were rotated accordingly (as players and OpenCV show them)")
+        if pr.vfr:
+            warnings.append(f"camera {c}: {src.path} has a variable frame rate (frame intervals "
+                            f"{pr.interval_ms[0]:.1f}-{pr.interval_ms[1]:.1f} ms at a nominal {pr.fps:g} fps); "
+                            "frames are taken in decoding order, so synchronisation may drift")
+        if pr.header_frames is not None and pr.header_frames != pr.frames:
+            warnings.append(f"camera {c}: {src.path}'s header says {pr.header_frames} frames, "
+                            f"{pr.frames} decode (the decoded count is used)")
+
+    # frame rates
+    rates = {c: probes[c].fps for c in selected if probes[c].fps}
+    if rates:
+        ref = selected[0] if selected[0] in rates else next(iter(rates))
+        for c, f in rates.items():
+            if abs(f - rates[ref]) > FPS_TOL * rates[ref]:
+                raise DatasetError(sources[c].path, f"camera {c}: {f:g} fps, but camera {_describe(sources[ref])} "
+                                                    f"has {rates[ref]:g} fps ({f - rates[ref]:+.3g} fps); the "
+                                                    "cameras must run at one rate")
+    if p["fps"] is not None:
+        fps = float(p["fps"])
+        if rates and abs(fps - rates[ref]) > FPS_TOL * rates[ref]:
+            warnings.append(f"capture.fps {fps:g} replaces the videos' {rates[ref]:g} fps")
+    elif rates:
+        fps = float(rates[ref])
+    else:
+        fps = 25.0
+        warnings.append("the frame rate is unknown (image folders): 25 fps assumed; set capture.fps")
+
+    # frame ranges
+    offsets = dict(p["offsets"] or {})
+    bad = [c for c in offsets if c not in selected]
+    if bad:
+        raise MeshtrackError(f"capture.offsets names camera {bad[0]}, which is not among the cameras "
+                             f"({', '.join(selected)})")
+    fr = p["frames"]
+    start, step = int(fr["start"]), int(fr["step"])
+    for c in selected:
+        if start + int(offsets.get(c, 0)) < 0:
+            raise DatasetError(sources[c].path, f"camera {c}: offset {offsets[c]} with frames.start {start} "
+                                                "points before its first frame")
+    ends = {c: probes[c].frames - int(offsets.get(c, 0)) for c in selected}  # in sequence-source numbering
+    if fr["stop"] is None:
+        lo = min(ends, key=ends.get)
+        hi = max(ends, key=ends.get)
+        if ends[lo] != ends[hi]:
+            raise DatasetError(sources[lo].path,
+                               f"camera {lo}: {probes[lo].frames} frames (offset {offsets.get(lo, 0)}), but "
+                               f"camera {_describe(sources[hi])} has {probes[hi].frames} (offset "
+                               f"{offsets.get(hi, 0)}): {ends[hi] - ends[lo]} frame(s) fewer; set "
+                               f"capture.frames.stop (at most {ends[lo]}) to use the part every camera has, or "
+                               "fix capture.offsets")
+        stop = ends[lo]
+    else:
+        stop = int(fr["stop"])
+        for c in selected:
+            if ends[c] < stop:
+                raise DatasetError(sources[c].path, f"camera {c}: {probes[c].frames} frames (offset "
+                                                    f"{offsets.get(c, 0)}), {stop - ends[c]} short of "
+                                                    f"capture.frames.stop = {stop}")
+    seq = list(range(start, stop, step))
+    if not seq:
+        raise MeshtrackError(f"capture.frames selects no frame (start {start}, stop {stop}, step {step})")
+    indices = {c: [t + int(offsets.get(c, 0)) for t in seq] for c in selected}
+
+    # resize
+    f = float(p["resize"])
+    out = {}
+    for c in selected:
+        cam = cams[c]
+        w, h = max(1, int(round(cam.width * f))), max(1, int(round(cam.height * f)))
+        try:
+            out[c] = cam if (w, h) == (cam.width, cam.height) else cam.resized(w, h)
+        except ValueError as exc:
+            raise DatasetError(calib_path, f"capture.resize {f:g}: {exc}") from None
+    return Plan(params=p, calibration=calib_path, cameras=cams, out_cameras=out, sources=sources,
+                probes=probes, indices=indices, fps=fps, warnings=warnings)
+
+
+# ------------------------------------------------------------------ plates
+def estimate_plate(samples: np.ndarray, tolerance: float = 12.0, method: str = "mode",
+                   max_elements: int = 20_000_000) -> tuple[np.ndarray, np.ndarray]:
+    """A clean plate from frames (S, H, W, 3) uint8 and its per-pixel confidence (H, W) float32.
+
+    ``median``: the per-pixel, per-channel temporal median. It is the background where the
+    background shows in more than half the frames. ``mode``: the colour most frames agree on
+    (the sample with the most others within ``tolerance``), refined to the median of the frames
+    that agree with it; it is the background wherever the background shows in more frames than
+    any one colour of the moving (textured) subject, also where the subject covers the pixel
+    most of the time. The confidence of a pixel is the fraction of frames within ``tolerance``
+    (every channel, 0-255 units) of the plate: about the fraction of frames the background shows
+    in. A subject that stands still on a pixel in most frames, in one colour, cannot be told
+    from background this way. Vectorised over strips of rows (``max_elements`` bounds the
+    S x S comparisons held at once).
+    """
+    if method not in ("median", "mode"):
+        raise MeshtrackError(f"capture.plate_estimate.method must be median or mode, got {method!r}")
+    S, H, W, _ = samples.shape
+    plate = np.empty((H, W, 3), np.uint8)
+    conf = np.empty((H, W), np.float32)
+    per_row = W * (S * S if method == "mode" else S) * 3
+    rows = int(max(1, min(H, max_elements // per_row)))
+    for r0 in range(0, H, rows):
+        x = samples[:, r0:r0 + rows].astype(np.int16)  # (S, h, W, 3)
+        if method == "median":
+            est = np.round(np.median(x, axis=0)).astype(np.int16)
+        else:
+            agree = (np.abs(x[:, None] - x[None]).max(axis=-1) <= tolerance).sum(axis=1)  # (S, h, W)
+            best = np.argmax(agree, axis=0)
+            centre = np.take_along_axis(x, best[None, ..., None], axis=0)[0]
+            member = np.abs(x - centre[None]).max(axis=-1) <= tolerance  # (S, h, W), the centre included
+            est = np.round(np.nanmedian(np.where(member[..., None], x, np.nan), axis=0)).astype(np.int16)
+        plate[r0:r0 + rows] = est.astype(np.uint8)
+        conf[r0:r0 + rows] = (np.abs(x - est[None]).max(axis=-1) <= tolerance).mean(axis=0)
+    return plate, conf
+
+
+def _resize(img: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    import cv2
+
+    if (img.shape[1], img.shape[0]) == tuple(size):
+        return img
+    shrink = size[0] < img.shape[1]
+    return cv2.resize(img, tuple(size), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+
+
+def _plate_file(folder: Path, camera: str) -> Path:
+    hits = [folder / f"{camera}{e}" for e in (*IMAGE_EXTS, *(x.upper() for x in IMAGE_EXTS))
+            if (folder / f"{camera}{e}").is_file()]
+    if not hits:
+        raise DatasetError(folder, f"camera {camera}: no clean plate {camera}.png (or .jpg) in capture.plates")
+    return hits[0]
+
+
+# ------------------------------------------------------------------ scan and template
+def read_scan(path, units: str = "m", scene_cameras: list[Camera] | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The user's scan (PLY, OBJ, GLB) in metres: vertices, faces and what was fixed.
+
+    Degenerate faces (a repeated vertex or zero area) are dropped and unreferenced vertices
+    removed (the others keep their order), each with a warning saying how many. ``units``
+    ``auto`` takes the unit that makes the scan's largest extent 0.3-3 m (a person).
+    """
+    from .mesh import read_mesh
+
+    path = Path(path)
+    V, F = read_mesh(path)
+    notes = {}
+    extent = float((V.max(axis=0) - V.min(axis=0)).max())
+    if units == "auto":
+        fits = [u for u in ("m", "cm", "mm") if 0.3 <= extent * UNITS[u] <= 3.0]
+        if not fits:
+            raise DatasetError(path, f"scan_units auto: the scan's largest extent is {extent:g}, a person in "
+                                     "no unit of m, cm, mm; give capture.scan_units")
+        units = fits[0]
+        notes["units_judged"] = units
+    V = V * UNITS[units]
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    area2 = np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    degenerate = (F[:, 0] == F[:, 1]) | (F[:, 1] == F[:, 2]) | (F[:, 0] == F[:, 2]) | (area2 <= 1e-14)
+    if degenerate.any():
+        log.warning("%s: %d degenerate face(s) (a repeated vertex or zero area) dropped", path, degenerate.sum())
+        F = F[~degenerate]
+    used = np.zeros(len(V), bool)
+    used[F.ravel()] = True
+    if not used.all():
+        log.warning("%s: %d unreferenced vertex(es) removed (the others keep their order)", path, (~used).sum())
+        remap = np.cumsum(used) - 1
+        V, F = V[used], remap[F].astype(np.int32)
+    notes.update(degenerate_faces=int(degenerate.sum()), unreferenced_vertices=int((~used).sum()),
+                 units=units, vertices=int(len(V)), faces=int(len(F)))
+    return V, F, notes
+
+
+def template_from_hull(cameras: list[Camera], images: list[np.ndarray], plates: list[np.ndarray],
+                       samples: list[list[np.ndarray]], faces: int, silhouettes: dict | None = None,
+                       hull: dict | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
+    """A template without a scan: frame 0's silhouettes (background subtraction against the
+    plates, meshtrack.silhouette), their visual hull (meshtrack.hull), remeshed isotropically to
+    about ``faces`` triangles (pymeshlab), one closed oriented manifold. It is as coarse as the
+    hull: concavities no camera sees (between the legs, the armpits) stay filled."""
+    from .hull import visual_hull
+    from .silhouette import check_plate, estimate_thresholds, silhouette
+    from .synthetic.body import _check_closed, _decimate, _isotropic
+
+    masks = []
+    for cam, img, plate, smp in zip(cameras, images, plates, samples):
+        thr = estimate_thresholds(smp, plate, silhouettes)
+        check_plate(thr, cam.name, silhouettes)
+        masks.append(silhouette(img, plate, thr, silhouettes))
+    h = visual_hull(cameras, masks, hull, log)
+    # as the synthetic bodies are meshed: the dense marching-cubes surface first decimated to
+    # 4x the target (so remeshing has less to do), then remeshed isotropically to the target
+    V, F = _isotropic(*_decimate(h.vertices, h.faces, 4 * int(faces)), int(faces))
+    try:
+        _check_closed(V, F, "the hull template")
+    except RuntimeError as exc:
+        raise MeshtrackError(f"{exc}: the visual hull of frame 0 did not remesh into one closed surface; "
+                             "give capture.scan, or a finer hull.resolution") from None
+    return V, F, {"hull": h.stats, "vertices": int(len(V)), "faces": int(len(F)),
+                  "silhouette_area": [float(m.mean()) for m in masks]}
+
+
+# ------------------------------------------------------------------ signature (DAG-time cache)
+def _stat_paths(p: dict) -> list[Path]:
+    out = []
+    for key in ("videos", "images", "plates", "scan"):
+        v = p.get(key)
+        if isinstance(v, dict):
+            out.extend(Path(x) for x in v.values())
+        elif v:
+            out.append(Path(v))
+    out.append(Path(p["calibration"]["file"]))
+    return out
+
+
+def signature(params: dict | None) -> str:
+    """A hash of the capture settings and of the size and time of every file they name, so a
+    dataset ingested from them is known to be current without decoding again."""
+    p = resolve(params)
+    h = hashlib.sha256(json.dumps(p, sort_keys=True, default=str).encode())
+    for root in _stat_paths(p):
+        files = [root] if not root.is_dir() else sorted(q for q in root.rglob("*") if q.is_file())
+        for q in files:
+            try:
+                st = q.stat()
+                h.update(f"{q}|{st.st_size}|{st.st_mtime_ns}\n".encode())
+            except FileNotFoundError:
+                h.update(f"{q}|missing\n".encode())
+    return h.hexdigest()
+
+
+def cameras_and_frames(params: dict | None, root: str | Path) -> dict:
+    """``{"cameras": [...], "frames": F}`` of a capture, for building the workflow's DAG: from the
+    dataset's ingest report when it was made from exactly these settings and files, else by
+    :func:`plan` (which decodes every video once)."""
+    report = Path(root) / REPORT
+    sig = signature(params)
+    if report.is_file():
+        try:
+            r = json.loads(report.read_text())
+            if r.get("signature") == sig:
+                return {"cameras": list(r["cameras"]), "frames": int(r["frames"])}
+        except (ValueError, KeyError):
+            pass
+    pl = plan(params)
+    return {"cameras": pl.names, "frames": pl.frames}
+
+
+# ------------------------------------------------------------------ ingest
+def _inside(a: Path, b: Path) -> bool:
+    a, b = a.resolve(), b.resolve()
+    return a == b or b in a.parents
+
+
+def _prepare_root(root: Path, p: dict) -> None:
+    for q in _stat_paths(p):
+        if q.exists() and (_inside(root, q) or _inside(q, root)):
+            raise MeshtrackError(f"{root}: the dataset would be written into (or over) the capture's own "
+                                 f"{q}; choose another sequence name or output folder")
+    if not root.exists() or (root.is_dir() and not any(root.iterdir())):
+        return
+    if (root / REPORT).is_file():
+        shutil.rmtree(root)  # a dataset this module wrote before
+        return
+    raise MeshtrackError(f"{root}: exists and is not a dataset written by meshtrack's ingest; not "
+                         "overwriting it (move it away or choose another sequence name)")
+
+
+def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = None, hull: dict | None = None,
+           plan_: Plan | None = None) -> dict:
+    """Write the dataset of a capture to ``root`` atomically; returns the report (report.json)."""
+    from .dataset import DatasetWriter, read_rgb
+    from .io import write_image, write_json
+    from .runtime import Progress
+    from .silhouette import sample_frames
+
+    root = Path(root)
+    pl = plan_ or plan(params)
+    p = pl.params
+    for w in pl.warnings:
+        log.warning("%s", w)
+    _prepare_root(root, p)
+    F = pl.frames
+    est = p["plate_estimate"]
+    plate_frames = set(sample_frames(F, int(est["samples"])))
+    need_hull = p["scan"] is None
+    subject = p["subject"] or f"capture: {p['videos'] or p['images']}"
+    rep_cams = {}
+    frame0, plates, thr_samples = [], [], []
+    with DatasetWriter(root, pl.out_cameras, fps=pl.fps, frames=F, subject=str(subject)) as w:
+        for c in pl.names:
+            src, out = pl.sources[c], pl.out_cameras[c]
+            size = (out.width, out.height)
+            k_of = {s: k for k, s in enumerate(pl.indices[c])}
+            samples = []
+            progress = Progress(log, F, f"frame of {c}")
+            for s, img in src.read(pl.indices[c]):
+                k = k_of[s]
+                img = _resize(img, size)
+                w.write_frame(c, k, img)
+                if k in plate_frames:
+                    samples.append(img)
+                if k == 0:
+                    frame0.append(img)
+                if k % 50 == 49 or k == F - 1:
+                    progress.step(n=k + 1 - progress.done)
+            entry = {"source": str(src.path), "kind": src.kind, "probe": pl.probes[c].to_dict(),
+                     "offset": int(p["offsets"].get(c, 0)), "first_source_frame": pl.indices[c][0],
+                     "last_source_frame": pl.indices[c][-1],
+                     "calibrated_size": [pl.cameras[c].width, pl.cameras[c].height], "size": list(size)}
+            if p["plates"] is not None:
+                pf = _plate_file(Path(p["plates"]), c)
+                plate = read_rgb(pf)
+                if (plate.shape[1], plate.shape[0]) != (pl.cameras[c].width, pl.cameras[c].height):
+                    raise DatasetError(pf, f"camera {c}: the clean plate is {plate.shape[1]}x{plate.shape[0]}, "
+                                           f"its frames {pl.cameras[c].width}x{pl.cameras[c].height}")
+                plate = _resize(plate, size)
+                entry["plate"] = {"source": str(pf)}
+            else:
+                plate, conf = estimate_plate(np.stack(samples), float(est["tolerance"]), est["method"])
+                unreliable = conf < float(est["min_confidence"])
+                write_image(w.tmp / "ingest" / "plate_confidence" / f"{c}.png",
+                            np.round(conf * 255).astype(np.uint8))
+                entry["plate"] = {"estimated_from_frames": len(samples),
+                                  "unreliable_fraction": float(unreliable.mean()),
+                                  "mean_confidence": float(conf.mean())}
+                log.info("camera %s: plate estimated from %d frames; %.1f%% of it unreliable (confidence "
+                         "< %g)", c, len(samples), 100 * unreliable.mean(), est["min_confidence"])
+            w.write_background(c, plate)
+            plates.append(plate)
+            thr_samples.append(samples[:max(1, int((silhouettes or {}).get("estimate_frames", 5)))])
+            rep_cams[c] = entry
+        if need_hull:
+            V, Fc, template = template_from_hull(list(pl.out_cameras.values()), frame0, plates, thr_samples,
+                                                 int(p["template"]["faces"]), silhouettes, hull)
+            template["source"] = "visual hull of frame 0"
+            log.info("template: the visual hull of frame 0, remeshed to %d vertices / %d faces (coarser "
+                     "than a scan)", template["vertices"], template["faces"])
+        else:
+            V, Fc, template = read_scan(p["scan"], p["scan_units"])
+            template["source"] = str(p["scan"])
+        w.write_scan(V, Fc)
+        report = {"signature": signature(params if plan_ is None else p), "cameras": pl.names, "frames": F,
+                  "fps": pl.fps, "calibration": str(pl.calibration), "resize": float(p["resize"]),
+                  "frames_selected": {"start": int(p["frames"]["start"]), "step": int(p["frames"]["step"])},
+                  "per_camera": rep_cams, "template": template, "warnings": pl.warnings}
+        write_json(w.tmp / REPORT, report)
+        (w.tmp / "ingest" / "report.md").write_text(report_markdown(report))
+    return report
+
+
+def report_markdown(r: dict) -> str:
+    lines = [f"# Ingest report", "", f"{len(r['cameras'])} cameras, {r['frames']} frames at {r['fps']:g} fps, "
+             f"calibration {r['calibration']}, resize {r['resize']:g}.", "",
+             "| camera | source | decoded frames | header frames | fps | rotation | size in | size out | "
+             "frames used | plate | unreliable plate |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for c, e in r["per_camera"].items():
+        pr = e["probe"]
+        pl = e["plate"]
+        unrel = f"{100 * pl['unreliable_fraction']:.1f} %" if "unreliable_fraction" in pl else "-"
+        lines.append(f"| {c} | {e['source']} | {pr['frames']} | {pr['header_frames'] if pr['header_frames'] is not None else '-'} "
+                     f"| {pr['fps'] if pr['fps'] else '-'} | {pr['rotation']} | {pr['width']}x{pr['height']} | "
+                     f"{e['size'][0]}x{e['size'][1]} | {e['first_source_frame']}-{e['last_source_frame']} | "
+                     f"{'given' if 'source' in pl else 'estimated'} | {unrel} |")
+    t = r["template"]
+    lines += ["", f"Template: {t['source']}, {t['vertices']} vertices, {t['faces']} faces."]
+    if r["warnings"]:
+        lines += ["", "Warnings:", ""] + [f"- {w}" for w in r["warnings"]]
+    return "\n".join(lines) + "\n"
+
+
+# ------------------------------------------------------------------ command line
+def main(argv=None) -> int:
+    import argparse
+    import sys
+
+    ap = argparse.ArgumentParser(prog="python -m meshtrack.ingest",
+                                 description="Turn a capture (one video or image folder per camera, a "
+                                             "calibration) into a meshtrack dataset folder.")
+    ap.add_argument("frames", type=Path, help="folder of one video per camera (named after the camera) or "
+                                              "of one image folder per camera")
+    ap.add_argument("--calibration", type=Path, required=True)
+    ap.add_argument("--out", type=Path, required=True, help="the dataset folder to write")
+    ap.add_argument("--format", default="auto")
+    ap.add_argument("--units", choices=tuple(UNITS), default=None, help="the calibration's unit")
+    ap.add_argument("--scan", type=Path, default=None)
+    ap.add_argument("--scan-units", choices=(*UNITS, "auto"), default="m")
+    ap.add_argument("--plates", type=Path, default=None)
+    ap.add_argument("--cameras", default=None, help="comma-separated subset")
+    ap.add_argument("--frames", dest="range", default=None, help="A:B (B exclusive)")
+    ap.add_argument("--step", type=int, default=1)
+    ap.add_argument("--offsets", default=None, help="cam=N,...")
+    ap.add_argument("--resize", type=float, default=1.0)
+    ap.add_argument("--fps", type=float, default=None)
+    a = ap.parse_args(argv)
+    images = a.frames.is_dir() and any(q.is_dir() for q in a.frames.iterdir())
+    params = {("images" if images else "videos"): str(a.frames),
+              "calibration": {"file": str(a.calibration), "format": a.format, "units": a.units},
+              "scan": str(a.scan) if a.scan else None, "scan_units": a.scan_units,
+              "plates": str(a.plates) if a.plates else None, "resize": a.resize, "fps": a.fps,
+              "frames": {"start": 0, "stop": None, "step": a.step}}
+    if a.cameras:
+        params["cameras"] = a.cameras.split(",")
+    if a.range:
+        lo, _, hi = a.range.partition(":")
+        params["frames"].update(start=int(lo or 0), stop=int(hi) if hi else None)
+    if a.offsets:
+        params["offsets"] = {k: int(v) for k, v in (x.split("=") for x in a.offsets.split(","))}
+    from .runtime import setup_logging
+
+    setup_logging(None, "meshtrack.ingest")
+    try:
+        r = ingest(a.out, params)
+    except MeshtrackError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    print(report_markdown(r))
+    print(f"wrote {a.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
