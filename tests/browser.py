@@ -136,8 +136,12 @@ class Browser:
 
     def open(self, url: str, ready: str, timeout: float | None = None) -> None:
         """Navigate to ``url`` and wait until the expression ``ready`` is true in the page."""
-        self.send("Page.navigate", session=True, url=url)
-        self.wait_for(ready, timeout)
+        r = self.send("Page.navigate", session=True, url=url)
+        if r.get("errorText"):
+            raise RuntimeError(f"chromium: cannot open {url}: {r['errorText']}")
+        # the new document, not the one before it
+        self.wait_for(f"location.href === {json.dumps(url)} && document.readyState === 'complete' && ({ready})",
+                      timeout)
 
     def wait_for(self, expression: str, timeout: float | None = None) -> None:
         deadline = time.monotonic() + (timeout or self.timeout)

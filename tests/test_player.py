@@ -7,6 +7,7 @@ leave their screenshots in the test's temporary folder.
 import base64
 import json
 import re
+import shutil
 from pathlib import Path
 
 import cv2
@@ -38,7 +39,7 @@ def test_gl_camera_projects_like_the_calibrated_camera(params):
     ndc = clip[:, :3] / clip[:, 3:]
     uv = np.stack([(ndc[:, 0] + 1) / 2 * cam.width, (1 - ndc[:, 1]) / 2 * cam.height], axis=1)
     ref, depth = cam.project(X)
-    assert np.abs(uv - ref).max() < 1e-9  # measured 1.4e-13 px
+    assert np.abs(uv - ref).max() < 1e-9  # measured 2.8e-14 px
     assert (depth > near).all() and (depth < far).all() and (np.abs(ndc[:, 2]) < 1).all()
 
 
@@ -46,6 +47,18 @@ def test_frame_step_keeps_data_under_the_budget():
     assert frame_step(24, 1000, 64, 6) == 1
     s = frame_step(500, 20000, 64, 6)  # 500 x 20000 x 6 B x 4/3 = 80 MB
     assert s == 2 and 500 / s * 20000 * 6 * 4 / 3 <= 64e6
+
+
+def test_without_the_bundle_the_page_says_why(tmp_path, monkeypatch):
+    import meshtrack.player as player
+
+    monkeypatch.setattr(player, "bundle_dir", lambda: tmp_path / "nothing")
+    cams = ring_cameras(2, 32, 24)
+    V = np.zeros((2, 3, 3))
+    res = player.write_player(tmp_path / "r", V, np.array([[0, 1, 2]]), cams, None, 25, {}, np.array([0, 0, 1.0]),
+                              {})
+    assert not res["available"] and "envs/bootstrap.sh" in res["reason"] and not (tmp_path / "r").exists()
+    assert "No 3D player in this report" in player.player_html(res) and "<script" not in player.player_html(res)
 
 
 # ------------------------------------------------------------------ a tiny report
@@ -92,7 +105,7 @@ def test_report_writes_the_player_and_its_data_decodes(report):
     # float32 input, then 16 bit over the box: within box/131070 per axis plus float32 rounding
     worst = np.abs(back - report["verts"]).max(axis=(0, 1))
     print("decoded positions: worst error per axis", worst, "box", box)
-    assert (worst <= box / 131070 + 1e-7).all()  # measured 5.3e-6 m of 0.75 m
+    assert (worst <= box / 131070 + 1e-7).all()  # measured 9.4e-6 m of a 1.24 m box
     faces = np.frombuffer(base64.b64decode(d["indices"]), "<u4").reshape(-1, 3)
     np.testing.assert_array_equal(faces, report["ds"].scan[1])
     err = np.frombuffer(base64.b64decode(d["error"]), np.uint8).reshape(d["frames"], V)
@@ -147,8 +160,8 @@ def test_page_opens_from_file_without_errors_and_draws(browser, report):
                          int(round(browser.evaluate("document.getElementById('mt-canvas').clientWidth"))), 3)
     mask = _mesh_mask(img)
     print(f"free orbit: mesh covers {mask.mean():.3f} of the canvas, std {img[mask].std():.1f}")
-    assert 0.02 < mask.mean() < 0.6  # the ball drawn, not blank, not everything (measured 0.113)
-    assert img[mask].std() > 10  # shaded, not one flat colour (measured 27)
+    assert 0.02 < mask.mean() < 0.6  # the ball drawn, not blank, not everything (measured 0.062)
+    assert img[mask].std() > 10  # shaded, not one flat colour (measured 22.4)
     label = browser.evaluate("document.getElementById('mt-label').textContent")
     assert label == "frame 0 / 3 \u00b7 E_ov 1.25 % \u00b7 mean vertex error 3.10 mm"
     assert browser.evaluate("document.querySelectorAll('button.mt-cam').length") == 4  # free + 3 cameras
@@ -158,6 +171,15 @@ def test_page_opens_from_file_without_errors_and_draws(browser, report):
     browser.wait_for("document.getElementById('mt-label').textContent.startsWith('frame 2 / 3')")
     assert "E_ov 1.75 %" in browser.evaluate("document.getElementById('mt-label').textContent")
     assert browser.errors == []
+    # a copy of the folder elsewhere plays the same (everything is relative, nothing fetched)
+    copy = report["tmp"] / "copied" / "report"
+    shutil.copytree(report["out"], copy)
+    browser.errors.clear()
+    browser.open((copy / "index.html").resolve().as_uri() + "?frame=1", READY)
+    assert browser.evaluate("document.getElementById('mt-label').textContent").startswith("frame 1 / 3")
+    again = browser.screenshot("#mt-canvas", _shots(report) / "free_orbit_copied_frame1.png")
+    assert _mesh_mask(again).mean() > 0.02 and browser.errors == []
+    shutil.rmtree(copy.parent)
 
 
 def test_frames_differ_where_the_mesh_moved_and_nowhere_else(browser, report):
@@ -177,7 +199,7 @@ def test_frames_differ_where_the_mesh_moved_and_nowhere_else(browser, report):
     print(f"frames 0/3: xor {moved.sum()} px, changed there {changed[moved].mean():.4f}, changed away from "
           f"the mesh {changed[~near_mesh].mean():.5f} ({changed[~near_mesh].sum()} px), changed in all "
           f"{changed.sum()} px")
-    assert moved.sum() > 200  # the ball moved by ~14 px (measured 1132 px of xor)
+    assert moved.sum() > 200  # the ball moved by ~14 px (measured 998 px of xor)
     assert changed[moved].mean() > 0.97  # where it moved, the picture changed (measured 1.0)
     assert changed[~near_mesh].mean() < 0.001  # away from it, nothing did (measured 0.0)
 
@@ -196,8 +218,8 @@ def test_camera_button_view_lines_up_with_the_silhouette(browser, report):
     own = MeshScene(report["verts"][2], ds.scan[1]).render(cam).mask
     iou, iou_own = _iou(_mesh_mask(img), sil), _iou(_mesh_mask(img), own)
     print(f"IoU player vs silhouette {iou:.4f}, vs meshtrack's renderer {iou_own:.4f}")
-    assert iou > 0.95  # measured 0.98
-    assert iou_own > 0.95  # measured 0.98
+    assert iou > 0.95  # measured 0.981
+    assert iou_own > 0.95  # measured 0.980
     assert browser.errors == []
 
 
@@ -209,7 +231,7 @@ def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
     mask = MeshScene(report["verts"][1], ds.scan[1]).render(cam).mask
     off = cv2.dilate(mask.astype(np.uint8), np.ones((5, 5), np.uint8)) == 0
     frame = ds.frame("cam01", 1)
-    # outside the mesh the input frame shows through (JPEG: small differences; measured 1.6)
+    # outside the mesh the input frame shows through (JPEG: small differences; measured 2.7)
     through = np.abs(overlay[off].astype(int) - frame[off].astype(int)).mean()
     print(f"frame behind the mesh: mean |screenshot - input frame| off the mesh {through:.2f}")
     assert through < 6
@@ -219,7 +241,7 @@ def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
     _open(browser, report, f"?frame=1&camera=cam01&bg=0&width={cam.width}")
     shaded = browser.screenshot("#mt-canvas", _shots(report) / "cam01_frame1_shaded.png")
     inner = cv2.erode(mask.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-    # shaded is grey-blue (channels close); the error ramp (viridis) is colourful (measured ...)
+    # shaded is grey-blue (channels close); the error ramp (viridis) is colourful (measured 9.3 and 58.3)
     chroma = lambda im: (im[inner].max(axis=1).astype(int) - im[inner].min(axis=1)).mean()  # noqa: E731
     print(f"chroma shaded {chroma(shaded):.1f}, by error {chroma(coloured):.1f}")
     assert chroma(shaded) < 30 < chroma(coloured)
