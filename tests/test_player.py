@@ -246,3 +246,30 @@ def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
     print(f"chroma shaded {chroma(shaded):.1f}, by error {chroma(coloured):.1f}")
     assert chroma(shaded) < 30 < chroma(coloured)
     assert browser.errors == []
+
+
+def test_distorted_camera_view_lines_up_with_the_undistorted_silhouette(browser, tmp_path):
+    """A camera with lens distortion: the player shows its pinhole part over the undistorted frame."""
+    root = tmp_path / "ball"
+    make_ball_dataset(root, n_cams=2, frames=2, width=160, height=120, model="OPENCV",
+                      distortion=(-0.25, 0.08, 0.002, -0.001))
+    ds = Dataset(root)
+    gt = np.asarray(ds.gt_vertices, dtype=np.float64)
+    write_per_frame_csv(tmp_path / "pf.csv", {"frame": np.arange(2.0), "eov_pct": np.ones(2)})
+    out = tmp_path / "report"
+    build_report(out, title="distorted", vertices=gt.astype(np.float32), faces=ds.scan[1], cameras=ds.cameras,
+                 frame=ds.frame, fps=25, metrics={"has_ground_truth": False}, per_frame_csv=tmp_path / "pf.csv",
+                 params={"frames": [0], "cameras": ["cam00"], "video": False, "player_frame_width": 160},
+                 export_params={"formats": ["npz"]})
+    cam = ds.cameras["cam01"]
+    browser.errors.clear()
+    browser.open((out / "index.html").resolve().as_uri() + f"?frame=1&camera=cam01&bg=0&width={cam.width}", READY)
+    img = browser.screenshot("#mt-canvas", tmp_path / "distorted_cam01.png")
+    sil = cv2.imread(str(root / "ground_truth" / "silhouettes" / "cam01" / "000001.png"), 0)
+    undist = cam.undistort_image(sil, cam.undistorted()) > 127
+    iou, iou_raw = _iou(_mesh_mask(img), undist), _iou(_mesh_mask(img), sil > 127)
+    print(f"distorted camera: IoU vs undistorted silhouette {iou:.4f}, vs the distorted one {iou_raw:.4f}")
+    # measured 0.968 (and 0.968 against the distorted mask: the ball sits at the image centre, where
+    # this distortion moves its outline by under a pixel; this checks the undistorted path runs and fits)
+    assert iou > 0.95
+    assert browser.errors == []
