@@ -11,8 +11,10 @@ properties:
   sequences:
     description: >
       The sequences to process, by name (the <seq> of every output path). Each
-      is either a dataset folder on disk (path) or a synthetic sequence that the
-      synthesize stage writes to datasets/<name>/ (synthetic).
+      is either a dataset folder on disk (path), a synthetic sequence that the
+      synthesize stage writes to datasets/<name>/ (synthetic), or a capture (videos
+      or image folders and a calibration) that the ingest stage writes to
+      datasets/<name>/ (capture).
     type: object
     minProperties: 1
     propertyNames:
@@ -26,6 +28,9 @@ properties:
           type: string
         synthetic:
           description: Overrides of the top-level synthetic section for this sequence.
+          type: object
+        capture:
+          description: The capture of this sequence, over the top-level capture section (see there).
           type: object
         check:
           description: Per-sequence overrides of the check section.
@@ -66,6 +71,7 @@ properties:
       oneOf:
         - required: [path]
         - required: [synthetic]
+        - required: [capture]
   check:
     description: The check stage (results/<seq>/check.json).
     type: object
@@ -942,6 +948,156 @@ properties:
         description: Seed of the surface sampling.
         type: integer
         default: 0
+  capture:
+    description: >
+      The ingest stage (meshtrack/ingest.py, docs/CAPTURE.md): a sequence's capture turned into
+      a dataset folder datasets/<seq>/ (docs/DATASET.md) for every sequence with a capture
+      entry (which overrides these keys; videos or images, and calibration.file, are needed).
+      Nothing is written into the capture's folders. Frames are decoded with OpenCV's FFmpeg,
+      rotation metadata applied; frame counts come from decoding, not the container's header.
+      The cameras must agree with each other and with the calibration in size and frame rate,
+      and every camera needs its frames. Relative paths are relative to the working directory.
+      datasets/<seq>/ingest/ holds report.json, report.md (per camera: source, frames, fps,
+      rotation, sizes, plate confidence) and plate_confidence/<camera>.png.
+    type: object
+    default: {}
+    additionalProperties: false
+    properties:
+      videos:
+        description: >
+          A folder of one video per camera (mp4, mov, avi, mkv, m4v, webm), each named after its
+          camera (cam00.mp4, or a name ending in _cam00 / -cam00), or a mapping {camera: file}.
+          A video matching no camera of the calibration is an error. Null: give images.
+        type: [string, object, "null"]
+        additionalProperties: {type: string}
+        default: null
+      images:
+        description: >
+          A folder of one image folder per camera (named like videos), or a mapping {camera:
+          folder}; png/jpg with any names, in natural order (img2 before img10). Null: give videos.
+        type: [string, object, "null"]
+        additionalProperties: {type: string}
+        default: null
+      calibration:
+        description: The cameras' calibration, read by meshtrack.calibration_formats (docs/CAPTURE.md).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          file:
+            description: The calibration file or folder (required).
+            type: [string, "null"]
+            default: null
+          format:
+            description: auto (from the file's name and content), colmap, toml, easymocap, panoptic, actorshq or nerfstudio.
+            enum: [auto, colmap, toml, easymocap, panoptic, actorshq, nerfstudio]
+            default: auto
+          units:
+            description: Unit of the file's translations (m, cm, mm); null is the format's own (the Anipose-style TOML has none and needs it).
+            enum: [m, cm, mm, null]
+            default: null
+          check_units:
+            description: Fail when the rig's span is outside 0.2-60 m (a wrong unit), naming the unit that fits.
+            type: boolean
+            default: true
+      cameras:
+        description: The cameras to use, a subset of the calibration's; empty is all of them.
+        type: array
+        items: {type: string}
+        default: []
+      frames:
+        description: >
+          The sequence's frames: source frames start, start + step, ... before stop (exclusive).
+          stop null: as far as every camera has frames (then their counts after offsets must agree).
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          start: {description: First source frame (0-based)., type: integer, minimum: 0, default: 0}
+          stop: {description: Source frame to stop before; null is the end., type: [integer, "null"], default: null}
+          step: {description: Take every step-th frame., type: integer, minimum: 1, default: 1}
+      offsets:
+        description: >
+          Per camera, frames to skip for synchronisation: the sequence's frame k of camera c is
+          its source frame start + offsets[c] + k step (may be negative if start allows).
+        type: object
+        additionalProperties: {type: integer}
+        default: {}
+      resize:
+        description: Scale factor of the frames and plates (0.5 halves them); the calibration is scaled with them.
+        type: number
+        exclusiveMinimum: 0
+        default: 1.0
+      fps:
+        description: Frame rate for sequence.yaml; null takes the videos' own (25 for image folders).
+        type: [number, "null"]
+        default: null
+      plates:
+        description: A folder of clean plates <camera>.png|jpg at the frames' size; null estimates them (plate_estimate).
+        type: [string, "null"]
+        default: null
+      plate_estimate:
+        description: Clean plates estimated from the sequence when plates is null.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          method:
+            description: >
+              mode: per pixel the colour most sampled frames agree on (within tolerance), refined
+              to their median; finds the background where it shows in more frames than any one
+              colour of the moving subject. median: the per-pixel temporal median; needs the
+              background in more than half the frames (on the tiny test ball, silhouettes of
+              frame 0 with the estimated plate: IoU 0.84-0.98 with mode, 0.55-0.80 with median).
+            enum: [mode, median]
+            default: mode
+          samples:
+            description: Frames sampled evenly over the sequence (memory S x H x W x 3 bytes per camera).
+            type: integer
+            minimum: 3
+            default: 30
+          tolerance:
+            description: Colour difference (0-255, largest over channels) within which a frame agrees with the plate.
+            type: number
+            exclusiveMinimum: 0
+            default: 12.0
+          min_confidence:
+            description: >
+              A plate pixel is unreliable (reported) when fewer than this fraction of the sampled
+              frames agree with it: the subject (almost) never uncovered the background there. On
+              the tiny test ball, 0-1.2 % of the pixels at confidence 0.5 are wrong, 5-35 % at 0.4,
+              25-70 % at 0.25 (the ball's large checks agree with each other in several frames).
+            type: number
+            minimum: 0
+            maximum: 1
+            default: 0.5
+      scan:
+        description: >
+          The subject's template mesh (PLY, OBJ or GLB; vertex order kept, degenerate faces and
+          unreferenced vertices removed with a warning). Null: the visual hull of frame 0
+          (silhouettes against the plates, the hull section's settings), remeshed to
+          template.faces; coarser than a scan (concavities no camera sees stay filled).
+        type: [string, "null"]
+        default: null
+      scan_units:
+        description: Unit of the scan (m, cm, mm), or auto (the unit making its largest extent 0.3-3 m).
+        enum: [m, cm, mm, auto]
+        default: m
+      template:
+        description: The template made from the visual hull when there is no scan.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          faces:
+            description: Target triangle count of the remeshed hull (pymeshlab isotropic remeshing).
+            type: integer
+            minimum: 200
+            default: 5000
+      subject:
+        description: Free text for sequence.yaml's subject; null names the capture folder.
+        type: [string, "null"]
+        default: null
   synthetic:
     description: >
       The synthesize stage: synthetic sequences with exact ground truth (the

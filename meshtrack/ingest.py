@@ -69,7 +69,7 @@ DEFAULTS = {
     "resize": 1.0,
     "fps": None,
     "plates": None,
-    "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.25},
+    "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.5},
     "scan": None,
     "scan_units": "m",
     "template": {"faces": 5000},
@@ -621,19 +621,25 @@ def _stat_paths(p: dict) -> list[Path]:
     return out
 
 
+def input_files(params: dict | None) -> list[Path]:
+    """Every existing file the capture's settings name (folders listed recursively)."""
+    out = []
+    for root in _stat_paths(resolve(params)):
+        if root.is_dir():
+            out.extend(sorted(q for q in root.rglob("*") if q.is_file() and not q.name.startswith(".")))
+        elif root.is_file():
+            out.append(root)
+    return out
+
+
 def signature(params: dict | None) -> str:
     """A hash of the capture settings and of the size and time of every file they name, so a
     dataset ingested from them is known to be current without decoding again."""
     p = resolve(params)
     h = hashlib.sha256(json.dumps(p, sort_keys=True, default=str).encode())
-    for root in _stat_paths(p):
-        files = [root] if not root.is_dir() else sorted(q for q in root.rglob("*") if q.is_file())
-        for q in files:
-            try:
-                st = q.stat()
-                h.update(f"{q}|{st.st_size}|{st.st_mtime_ns}\n".encode())
-            except FileNotFoundError:
-                h.update(f"{q}|missing\n".encode())
+    for q in input_files(p):
+        st = q.stat()
+        h.update(f"{q}|{st.st_size}|{st.st_mtime_ns}\n".encode())
     return h.hexdigest()
 
 
@@ -748,7 +754,7 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
             V, Fc, template = read_scan(p["scan"], p["scan_units"])
             template["source"] = str(p["scan"])
         w.write_scan(V, Fc)
-        report = {"signature": signature(params if plan_ is None else p), "cameras": pl.names, "frames": F,
+        report = {"signature": signature(p), "cameras": pl.names, "frames": F,
                   "fps": pl.fps, "calibration": str(pl.calibration), "resize": float(p["resize"]),
                   "frames_selected": {"start": int(p["frames"]["start"]), "step": int(p["frames"]["step"])},
                   "per_camera": rep_cams, "template": template, "warnings": pl.warnings}

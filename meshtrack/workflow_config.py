@@ -56,9 +56,21 @@ class WorkflowConfig:
     def synthetic_sequences(self) -> list[str]:
         return [s for s in self.sequences if self.is_synthetic(s)]
 
+    def is_capture(self, seq: str) -> bool:
+        return "capture" in self.entry(seq)
+
+    def capture_sequences(self) -> list[str]:
+        return [s for s in self.sequences if self.is_capture(s)]
+
+    def capture_inputs(self, seq: str) -> list[str]:
+        """Every file a capture's ingest reads (so that changing one re-runs it)."""
+        from .ingest import input_files
+
+        return [str(p) for p in input_files(self.stage_params(seq, "capture"))]
+
     def dataset_dir(self, seq: str) -> str:
         e = self.entry(seq)
-        return str(Path(self.datasets_dir) / seq) if "synthetic" in e else str(e["path"])
+        return str(Path(self.datasets_dir) / seq) if ("synthetic" in e or "capture" in e) else str(e["path"])
 
     def dataset_marker(self, seq: str) -> str:
         return str(Path(self.dataset_dir(seq)) / "sequence.yaml")
@@ -120,6 +132,10 @@ class WorkflowConfig:
             n_cam = int(syn.get("cameras", {}).get("count", 8)) if isinstance(syn.get("cameras"), dict) \
                 else int(syn.get("cameras", 8))
             info = {"cameras": [f"cam{k:02d}" for k in range(n_cam)], "frames": int(syn.get("frames", 1))}
+        elif self.is_capture(seq):
+            from .ingest import cameras_and_frames
+
+            info = cameras_and_frames(self.stage_params(seq, "capture"), self.dataset_dir(seq))
         else:
             path = Path(self.dataset_marker(seq))
             if not path.is_file():

@@ -1,0 +1,307 @@
+"""Captures in (meshtrack.ingest): a tiny synthetic ball sequence written out as one mp4 per
+camera and as image folders with odd names, its calibration as an Anipose TOML (mm) or an
+EasyMocap intri/extri.yml without image sizes, ingested and compared with the original."""
+from __future__ import annotations
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+import yaml
+
+from helpers import make_ball_dataset
+from test_calibration_formats import easymocap_write, write_toml
+from meshtrack import ingest as ig
+from meshtrack.dataset import Dataset, read_mask
+from meshtrack.errors import MeshtrackError
+
+FRAMES = 16
+TOL_PX = 0.01  # the issue's bound on calibration projection differences
+
+
+def opencv_of(cam):
+    """K (OpenCV pixel frame: top-left pixel centre at 0, 0), Rodrigues vector, translation."""
+    K = cam.K.copy()
+    K[0, 2] -= 0.5
+    K[1, 2] -= 0.5
+    return K, cv2.Rodrigues(cam.R)[0].ravel(), cam.t
+
+
+def write_anipose(path, cams, sizes=None):
+    tables = {}
+    for i, (n, cam) in enumerate(cams.items()):
+        K, r, t = opencv_of(cam)
+        tables[f"cam_{i}"] = {"name": n, "size": list((sizes or {}).get(n, (cam.width, cam.height))),
+                              "matrix": K.tolist(), "distortions": [0.0] * 4, "rotation": r.tolist(),
+                              "translation": (t * 1000).tolist()}  # Anipose: board units, here mm
+    write_toml(path, tables)
+    return path
+
+
+def write_easymocap_no_size(folder, cams):
+    folder.mkdir(parents=True, exist_ok=True)
+    intri, extri = {"names": ("list", list(cams))}, {"names": ("list", list(cams))}
+    for n, cam in cams.items():
+        K, r, t = opencv_of(cam)
+        intri[f"K_{n}"] = ("mat", K)
+        intri[f"dist_{n}"] = ("mat", np.zeros((1, 5)))
+        extri[f"R_{n}"] = ("mat", r[:, None])
+        extri[f"T_{n}"] = ("mat", t[:, None])
+    easymocap_write(folder / "intri.yml", intri)
+    easymocap_write(folder / "extri.yml", extri)
+    return folder
+
+
+def write_video(path, frames, fps=25.0):
+    h, w = frames[0].shape[:2]
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    assert vw.isOpened()
+    for f in frames:
+        vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    vw.release()
+
+
+@pytest.fixture(scope="module")
+def capture(tmp_path_factory):
+    """The ball moving 1.4 m over 16 frames (it uncovers most of what it covers), 4 cameras,
+    160x120; videos/<cam>.mp4, images/<cam>/IMG_<t+1>.png (unpadded: only natural order is
+    right), calibration.toml (mm) and easymocap/ (no image sizes)."""
+    root = tmp_path_factory.mktemp("capture")
+    make_ball_dataset(root / "truth", n_cams=4, frames=FRAMES, step=(0.07, 0.05, 0.0))
+    ds = Dataset(root / "truth")
+    frames = {c: [ds.frame(c, t) for t in range(FRAMES)] for c in ds.camera_names}
+    (root / "videos").mkdir()
+    for c, fr in frames.items():
+        write_video(root / "videos" / f"{c}.mp4", fr)
+        d = root / "images" / c
+        d.mkdir(parents=True)
+        for t, f in enumerate(fr):
+            cv2.imwrite(str(d / f"IMG_{t + 1}.png"), cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    write_anipose(root / "calibration.toml", ds.cameras)
+    write_easymocap_no_size(root / "easymocap", ds.cameras)
+    return root, ds, frames
+
+
+def params(root, **over):
+    p = {"videos": str(root / "videos"),
+         "calibration": {"file": str(root / "calibration.toml"), "units": "mm"},
+         "scan": str(root / "truth" / "scan.ply")}
+    p.update(over)
+    return p
+
+
+def projection_error(a, b, scale=(1.0, 1.0)):
+    X = np.random.default_rng(0).uniform(-0.6, 0.6, (400, 3))
+    return float(np.abs(a.project(X)[0] - b.project(X)[0] * np.asarray(scale)).max())
+
+
+# ------------------------------------------------------------------ configuration
+def test_schema_documents_every_default():
+    from test_synthetic import _schema_defaults
+    from conftest import REPO
+
+    schema = yaml.safe_load((REPO / "config" / "schema.yaml").read_text())
+    assert _schema_defaults(schema["properties"]["capture"]) == ig.DEFAULTS
+    assert "capture" in schema["properties"]["sequences"]["additionalProperties"]["properties"]
+
+
+# ------------------------------------------------------------------ videos
+def test_videos_in(capture, tmp_path):
+    root, ds, frames = capture
+    r = ig.ingest(tmp_path / "ds", params(root))
+    out = Dataset(tmp_path / "ds")
+    assert out.camera_names == ds.camera_names and out.num_frames == FRAMES and out.info.fps == 25.0
+    for c in ds.camera_names:
+        pr = r["per_camera"][c]["probe"]
+        assert pr["frames"] == FRAMES and pr["rotation"] == 0 and not pr["vfr"] and pr["fps"] == 25.0
+        a = np.stack(frames[c]).astype(float)
+        b = np.stack([out.frame(c, t) for t in range(FRAMES)]).astype(float)
+        assert b.shape == a.shape  # 16 frames of 160x120
+        psnr = 10 * np.log10(255 ** 2 / ((a - b) ** 2).mean())
+        assert psnr > 23.0  # mp4v at OpenCV's default bitrate on this noisy texture: measured 25.3-25.8 dB
+        assert np.abs(a - b).mean() < 11.0  # measured 8.6-9.1 (0-255)
+        assert projection_error(out.cameras[c], ds.cameras[c]) <= TOL_PX  # measured ~1e-13 px
+    report = json.loads((tmp_path / "ds" / "ingest" / "report.json").read_text())
+    assert report["frames"] == FRAMES and "unreliable plate" in (tmp_path / "ds/ingest/report.md").read_text()
+
+
+# ------------------------------------------------------------------ image folders and plates
+def test_image_folders_and_estimated_plates(capture, tmp_path):
+    root, ds, frames = capture
+    p = params(root, videos=None, images=str(root / "images"),
+               calibration={"file": str(root / "easymocap")})  # no sizes in intri.yml: from the frames
+    r = ig.ingest(tmp_path / "ds", p)
+    out = Dataset(tmp_path / "ds")
+    assert out.info.fps == 25.0 and r["warnings"]  # image folders: 25 fps assumed, and said
+    for c in ds.camera_names:
+        for t in range(FRAMES):  # PNG: lossless, and in natural order (IMG_2 before IMG_10)
+            assert np.array_equal(out.frame(c, t), frames[c][t])
+        assert projection_error(out.cameras[c], ds.cameras[c]) <= TOL_PX  # EasyMocap's 6 decimals: ~1e-5 px
+        conf = read_mask_u8(tmp_path / "ds" / "ingest" / "plate_confidence" / f"{c}.png") / 255.0
+        reliable = conf >= 0.5
+        err = np.abs(out.background(c).astype(int) - ds.background(c).astype(int)).max(axis=-1)
+        assert np.mean(err[reliable] > 3) < 0.01  # measured: 0 px of the reliable plate off by more than 0
+        cover = np.stack([ds.gt_silhouette(c, t) for t in range(FRAMES)]).mean(axis=0)
+        unreliable = r["per_camera"][c]["plate"]["unreliable_fraction"]
+        assert unreliable == pytest.approx(1 - reliable.mean(), abs=0.002)  # the PNG rounds the confidence
+        # the ball never uncovers 0-2.7 % of an image, covers more than half the frames at 11-23 %;
+        # the reported unreliable part (0.6-3.1 %) lies between: the temporal mode finds the background
+        # wherever it shows in more frames than any one colour of the ball
+        assert (cover == 1).mean() - 0.01 <= unreliable <= (cover >= 0.5).mean()
+
+
+def read_mask_u8(path):
+    return cv2.imread(str(path), cv2.IMREAD_UNCHANGED).astype(float)
+
+
+def test_mode_plate_finds_background_the_median_cannot(capture):
+    root, ds, frames = capture
+    for c in ds.camera_names:
+        true = ds.background(c).astype(int)
+        cover = np.stack([ds.gt_silhouette(c, t) for t in range(FRAMES)]).mean(axis=0)
+        hard = (cover >= 0.5) & (cover < 1)  # the ball covers it in most frames, but not all
+        good = {}
+        for method in ("median", "mode"):
+            plate, conf = ig.estimate_plate(np.stack(frames[c]), 12.0, method)
+            err = np.abs(plate.astype(int) - true).max(axis=-1)
+            assert np.all(err[cover < 0.5] == 0)  # where the background shows in most frames, both exact
+            good[method] = np.mean(err[hard] <= 3)
+        # measured: mode right at 65-91 % of those pixels, median at 8-11 %
+        assert good["mode"] > 0.6 and good["median"] < 0.15, (c, good)
+
+
+def test_offsets_range_step_and_resize(capture, tmp_path):
+    root, ds, frames = capture
+    imgs = tmp_path / "images"
+    shutil.copytree(root / "images", imgs)
+    for k in range(2):  # cam01 started recording two frames early
+        cv2.imwrite(str(imgs / "cam01" / f"IMG_0{k}.png"), np.zeros((120, 160, 3), np.uint8))
+    p = params(root, videos=None, images=str(imgs), offsets={"cam01": 2}, cameras=["cam00", "cam01"],
+               frames={"start": 1, "stop": 14, "step": 3}, resize=0.5, plates=None)
+    r = ig.ingest(tmp_path / "ds", p)
+    out = Dataset(tmp_path / "ds")
+    assert out.camera_names == ["cam00", "cam01"] and out.num_frames == 5  # source frames 1, 4, 7, 10, 13
+    assert r["per_camera"]["cam01"]["first_source_frame"] == 3
+    for c in out.camera_names:
+        cam = out.cameras[c]
+        assert (cam.width, cam.height) == (80, 60)
+        assert projection_error(cam, ds.cameras[c], (0.5, 0.5)) <= TOL_PX  # measured ~1e-13 px
+        for k, t in enumerate(range(1, 14, 3)):
+            ref = cv2.resize(frames[c][t], (80, 60), interpolation=cv2.INTER_AREA)
+            assert np.array_equal(out.frame(c, k), ref)
+
+
+def test_given_plates_are_used_and_checked(capture, tmp_path):
+    root, ds, frames = capture
+    plates = tmp_path / "plates"
+    plates.mkdir()
+    for c in ds.camera_names:
+        shutil.copy(ds.background_path(c), plates / f"{c}.png")
+    r = ig.ingest(tmp_path / "ds", params(root, videos=None, images=str(root / "images"), plates=str(plates)))
+    out = Dataset(tmp_path / "ds")
+    assert np.array_equal(out.background("cam02"), ds.background("cam02"))
+    assert r["per_camera"]["cam02"]["plate"] == {"source": str(plates / "cam02.png")}
+    cv2.imwrite(str(plates / "cam02.png"), np.zeros((100, 160, 3), np.uint8))
+    with pytest.raises(MeshtrackError, match=r"plates/cam02\.png: camera cam02: the clean plate is 160x100, "
+                                             r"its frames 160x120"):
+        ig.ingest(tmp_path / "ds2", params(root, videos=None, images=str(root / "images"), plates=str(plates)))
+    assert not (tmp_path / "ds2").exists()
+
+
+# ------------------------------------------------------------------ without a scan
+def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
+    from meshtrack.hull import mesh_volume
+    from meshtrack.synthetic.body import mesh_topology
+
+    root, ds, frames = capture
+    p = params(root, videos=None, images=str(root / "images"), scan=None, template={"faces": 1500})
+    r = ig.ingest(tmp_path / "ds", p, hull={"resolution": 0.02})
+    V, F = Dataset(tmp_path / "ds").scan
+    topo = mesh_topology(F, len(V))
+    assert topo["boundary_edges"] == 0 and topo["components"] == 1 and topo["nonmanifold_edges"] == 0
+    assert abs(len(F) / 1500 - 1) < 0.15  # measured -
+    # four cameras in a ring carve a 1 m ball into a rounded box: bigger than the ball, not smaller
+    ball = 4 / 3 * np.pi * 0.5 ** 3
+    assert ball * 0.95 < mesh_volume(V, F) < ball * 1.6  # measured -
+    assert r["template"]["source"] == "visual hull of frame 0"
+
+
+# ------------------------------------------------------------------ bad captures
+def _fails(tmp_path, p, pattern):
+    with pytest.raises(MeshtrackError, match=pattern) as exc:
+        ig.ingest(tmp_path / "out", p)
+    assert "\n" not in str(exc.value)  # one line
+    assert not (tmp_path / "out").exists()  # nothing half-written
+
+
+def test_frame_counts_disagree(capture, tmp_path):
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    shutil.copytree(root / "videos", vids)
+    write_video(vids / "cam02.mp4", frames["cam02"][:13])
+    _fails(tmp_path, params(root, videos=str(vids)),
+           r"videos/cam02\.mp4: camera cam02: 13 frames \(offset 0\), but camera cam00 \(.*cam00\.mp4\) has 16 "
+           r"\(offset 0\): 3 frame\(s\) fewer; set capture\.frames\.stop \(at most 13\)")
+    _fails(tmp_path, params(root, videos=str(vids), frames={"stop": 15}),
+           r"cam02\.mp4: camera cam02: 13 frames \(offset 0\), 2 short of capture\.frames\.stop = 15")
+
+
+def test_fps_disagree(capture, tmp_path):
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    shutil.copytree(root / "videos", vids)
+    write_video(vids / "cam03.mp4", frames["cam03"], fps=30.0)
+    _fails(tmp_path, params(root, videos=str(vids)),
+           r"videos/cam03\.mp4: camera cam03: 30 fps, but camera cam00 \(.*\) has 25 fps \(\+5 fps\)")
+
+
+def test_calibration_size_disagrees_with_the_frames(capture, tmp_path):
+    root, ds, frames = capture
+    calib = write_anipose(tmp_path / "calibration.toml", ds.cameras, sizes={"cam01": (160, 128)})
+    _fails(tmp_path, params(root, calibration={"file": str(calib), "units": "mm"}),
+           r"videos/cam01\.mp4: camera cam01: the frames are 160x120 but the calibration .*calibration\.toml "
+           r"says 160x128 \(\+0 px wide, \+8 px high\)")
+
+
+def test_missing_and_stray_videos(capture, tmp_path):
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    shutil.copytree(root / "videos", vids)
+    (vids / "cam03.mp4").unlink()
+    _fails(tmp_path, params(root, videos=str(vids)),
+           r"videos: camera cam03 of the calibration .*calibration\.toml has no video here")
+    shutil.copy(root / "videos" / "cam03.mp4", vids / "take1_cam03.mp4")  # matched by its name's end
+    shutil.copy(root / "videos" / "cam03.mp4", vids / "cam09.mp4")
+    _fails(tmp_path, params(root, videos=str(vids)),
+           r"videos/cam09\.mp4: this video matches no camera of the calibration")
+    (vids / "cam09.mp4").unlink()
+    assert ig.plan(params(root, videos=str(vids))).sources["cam03"].path.name == "take1_cam03.mp4"
+    _fails(tmp_path, params(root, videos=str(vids), cameras=["cam00", "cam07"]),
+           r"calibration\.toml: capture\.cameras names camera cam07, which this calibration does not have")
+
+
+def test_wrong_units_and_unwritable_places(capture, tmp_path):
+    root, ds, frames = capture
+    _fails(tmp_path, params(root, calibration={"file": str(root / "calibration.toml"), "units": "m"}),
+           r"calibration\.toml: the cameras are .* m apart with units: m.*did you mean units: mm\?")
+    with pytest.raises(MeshtrackError, match="would be written into"):
+        ig.ingest(root / "images" / "ds", params(root, videos=None, images=str(root / "images")))
+    assert not (root / "images" / "ds").exists()
+
+
+# ------------------------------------------------------------------ the workflow
+def test_ingest_and_check_through_snakemake(capture, tmp_path):
+    from workflow_utils import run_snakemake, write_config
+
+    root, ds, frames = capture
+    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"take": {"capture": params(
+        root, videos=None, images=str(root / "images"), cameras=["cam00", "cam01", "cam02"],
+        frames={"stop": 8})}}})
+    run_snakemake(tmp_path, cfg, "results/take/check.json")
+    summary = json.loads((tmp_path / "results/take/check.json").read_text())
+    assert summary["frames"] == 8 and [c["name"] for c in summary["cameras"]] == ["cam00", "cam01", "cam02"]
+    # the DAG now takes cameras and frames from the ingest report: nothing to do, nothing decoded
+    dry = run_snakemake(tmp_path, cfg, "-n", "results/take/check.json")
+    assert "Nothing to be done" in dry.stdout + dry.stderr
