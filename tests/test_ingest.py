@@ -216,15 +216,21 @@ def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
     from meshtrack.synthetic.body import mesh_topology
 
     root, ds, frames = capture
-    p = params(root, videos=None, images=str(root / "images"), scan=None, template={"faces": 1500})
+    plates = tmp_path / "plates"
+    plates.mkdir()
+    for c in ds.camera_names:
+        shutil.copy(ds.background_path(c), plates / f"{c}.png")
+    p = params(root, videos=None, images=str(root / "images"), scan=None, plates=str(plates),
+               template={"faces": 1500})
     r = ig.ingest(tmp_path / "ds", p, hull={"resolution": 0.02})
     V, F = Dataset(tmp_path / "ds").scan
     topo = mesh_topology(F, len(V))
     assert topo["boundary_edges"] == 0 and topo["components"] == 1 and topo["nonmanifold_edges"] == 0
-    assert abs(len(F) / 1500 - 1) < 0.15  # measured -
+    assert topo["euler"] == 2  # a sphere's topology, as the ball's
+    assert abs(len(F) / 1500 - 1) < 0.1  # measured 1508 faces
     # four cameras in a ring carve a 1 m ball into a rounded box: bigger than the ball, not smaller
     ball = 4 / 3 * np.pi * 0.5 ** 3
-    assert ball * 0.95 < mesh_volume(V, F) < ball * 1.6  # measured -
+    assert 1.2 * ball < mesh_volume(V, F) < 1.7 * ball  # measured 1.46 x the ball (1.47 x from the true masks)
     assert r["template"]["source"] == "visual hull of frame 0"
 
 
