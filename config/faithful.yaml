@@ -4,12 +4,14 @@
 # (later files override earlier ones). Every key is documented in config/schema.yaml.
 track:
   predict: 0.0                # start each pair from X_t
+  background: plate           # the rendering over the clean plate
   filter:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras
     max_step_m: 0.0           # no bound on a displacement
     fill_invalid: false       # invalid displacements are zeroed
-  silhouette: {weight: 0.0}   # flow rows only in the scene flow
+    accept_closer: false      # valid only if the displaced vertex ends inside
+  silhouette: {weight: 0.0, pull: 0.0}   # flow rows only in the scene flow
 markers:
   max_step_a_overlap: null   # tsc and mov on every frame of Step A
 step_b:

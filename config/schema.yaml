@@ -455,9 +455,12 @@ properties:
           matches frame t+1 (docs/METHOD.md 1a). mask: both images show a uniform grey
           outside their silhouettes (grown by background_margin_px), so the flow's
           regulariser cannot drag the subject's motion towards the static
-          background (thin limbs at low resolution).
+          background (thin limbs at low resolution). The default since the suite
+          showed it (docs/METHOD.md 1a): on 10 suite sequences of 30 frames the ST-AB
+          error fell on 9 (run 89 -> 33 mm, skirt 76 -> 38, wave 45 -> 24 mm); it
+          needs silhouettes that hold (turn_light, whose light drifts, got worse).
         enum: [plate, mask]
-        default: plate
+        default: mask
       background_margin_px:
         description: With background mask, pixels of real image kept around each silhouette.
         type: integer
@@ -560,11 +563,21 @@ properties:
               move with the surface around them.
             type: boolean
             default: true
+          accept_closer:
+            description: >
+              A vertex that already lies outside the silhouettes may also move by a
+              displacement that brings it closer to them (its summed distance outside
+              drops by more than half a pixel) though not yet inside (false: only a
+              displacement that ends inside is valid, the paper). The test then rejects
+              what leaves the subject, not what returns to it.
+            type: boolean
+            default: true
       silhouette:
         description: >
-          Silhouette rim constraints in the scene flow (an addition to the paper;
+          Silhouette constraints in the scene flow (an addition to the paper;
           meshtrack.silhouette_fit): rim vertices of the model move towards the
-          video silhouette's contour. weight 0 turns them off (the paper).
+          video silhouette's contour, and vertices outside the video silhouettes are
+          pulled back into them. weight 0 and pull 0 turn them off (the paper).
         type: object
         default: {}
         additionalProperties: false
@@ -590,6 +603,23 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.5
+          pull:
+            description: >
+              Weight of a pull row against a flow row: a vertex that projects outside
+              the video silhouette of t+1 by more than pull_min_px, in more cameras
+              than filter.camera_tolerance, moves in each of them along the
+              silhouette's distance gradient by the distance it lies outside (visible
+              or not: no point of the surface may project outside the subject). The
+              rows pull a limb the flow has lost back towards the visual hull however
+              far off it is, where the rim rows stop at max_px (0 = no pull).
+            type: number
+            minimum: 0
+            default: 0.5
+          pull_min_px:
+            description: Pixels outside the video silhouette before a vertex is pulled (quantisation slack).
+            type: number
+            minimum: 0
+            default: 1.0
   markers:
     description: >
       Automatic marker selection (paper 3.3): a curvature-based segmentation of the

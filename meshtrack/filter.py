@@ -100,6 +100,24 @@ def inside_silhouettes(points: np.ndarray, cameras: Sequence[Camera], silhouette
     return misses <= camera_tolerance
 
 
+def outside_excess(points: np.ndarray, cameras: Sequence[Camera], sdfs: Sequence[np.ndarray],
+                   tolerance_px: float = 0.0) -> np.ndarray:
+    """(N,) pixels by which ``points`` (N, 3) lie outside the silhouettes, summed over the
+    cameras: max(0, sdf_k(pi_k(p)) - tolerance_px) with ``sdfs`` K (H, W) signed distances
+    (positive outside; meshtrack.silhouette_fit.signed_distance). Outside an image or
+    behind a camera counts the image's diagonal."""
+    from .texture import sample_bilinear
+
+    points = np.asarray(points, dtype=np.float64)
+    total = np.zeros(len(points))
+    for cam, sdf in zip(cameras, sdfs):
+        uv, z = cam.project(points)
+        s = sample_bilinear(np.asarray(sdf, dtype=np.float32), uv).reshape(-1)
+        s = np.where((z > 0) & np.isfinite(s), s, float(np.hypot(cam.width, cam.height)))
+        total += np.maximum(s - tolerance_px, 0.0)
+    return total
+
+
 # ---------------------------------------------------------------------------- mesh Gaussian
 def vertex_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     """(V,) barycentric vertex areas: a third of the area of every incident triangle."""
@@ -270,7 +288,8 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
                          cameras: Sequence[Camera], silhouettes: Sequence[np.ndarray],
                          smoother: MeshGaussian | None, tolerance_px: float = 0.0,
                          fill_unmeasured: bool = True, camera_tolerance: int = 0,
-                         max_step_m: float = 0.0, fill_invalid: bool = False) -> FilteredFlow:
+                         max_step_m: float = 0.0, fill_invalid: bool = False,
+                         closer_sdf: Sequence[np.ndarray] | None = None) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
 
     displacement (V, 3): the scene flow; valid (V,) bool: where it could be measured
@@ -293,13 +312,28 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
     zero. Zeroed, such a vertex stays where it was while the body moves on, falls
     further behind at every frame pair (it is then outside the silhouettes, so its
     flow is invalid again) and ends metres away; filled, it moves with the surface
-    around it whenever a valid vector lies within the kernel's reach.
+    around it. With ``fill_invalid`` an unmeasured or invalid vertex beyond the
+    kernel's reach of every valid vector takes the filled displacement of the nearest
+    vertex that has one (by position): no vertex is left behind.
+
+    ``closer_sdf`` (K (H, W) signed distances of the silhouettes at t+1, positive
+    outside; an addition to the paper): a vertex that already lies outside the
+    silhouettes may also move by a displacement that brings it closer to them (its
+    total distance outside, :func:`outside_excess`, drops by more than half a
+    pixel) though not yet inside: the test rejects displacements that leave the
+    subject, not the ones that return to it.
     """
     X = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(displacement, dtype=np.float64)
     measured = np.ones(len(X), dtype=bool) if valid is None else np.asarray(valid, dtype=bool).copy()
     inside = inside_silhouettes(X + f, cameras, silhouettes, tolerance_px, camera_tolerance)
     ok = measured & inside
+    if closer_sdf is not None:
+        cand = np.flatnonzero(measured & ~inside)
+        if len(cand):
+            before = outside_excess(X[cand], cameras, closer_sdf, tolerance_px)
+            after = outside_excess(X[cand] + f[cand], cameras, closer_sdf, tolerance_px)
+            ok[cand[after < before - 0.5]] = True
     if max_step_m > 0:
         ok &= np.einsum("ij,ij->i", f, f) <= max_step_m ** 2
     if smoother is not None:
@@ -308,6 +342,17 @@ def filter_displacements(vertices: np.ndarray, displacement: np.ndarray, valid: 
         out, support = f.copy(), ok.astype(float)
     if fill_invalid:
         keep = ok | (support > 0)
+        far = np.flatnonzero(~keep)
+        if len(far) and keep.any():
+            # beyond the kernel's reach of any valid vector (a patch no camera sees, a limb
+            # that left the silhouettes): the displacement of the nearest vertex that has one,
+            # so that nothing stands still while the surface around it moves on
+            from scipy.spatial import cKDTree
+
+            have = np.flatnonzero(keep)
+            _, j = cKDTree(X[have]).query(X[far])
+            out[far] = out[have[j]]
+            keep[far] = True
     else:
         keep = ok | (fill_unmeasured & ~measured & (support > 0))
     if fill_unmeasured and smoother is not None and not fill_invalid:

@@ -112,3 +112,57 @@ def rim_constraints(vertices: np.ndarray, normals: np.ndarray, cameras: Sequence
         nrm[k, idx] = n2
         tgt[k, idx] = uv[idx] - s[:, None] * n2
     return LineConstraints(weight=w, normal=nrm, target=tgt)
+
+
+def outside_constraints(vertices: np.ndarray, cameras: Sequence[Camera], video_sdf: Sequence[np.ndarray],
+                        weight: float = 0.5, min_px: float = 1.0, camera_tolerance: int = 1) -> LineConstraints:
+    """Pull rows for the vertices of ``vertices`` (V, 3) that project outside the video silhouettes.
+
+    The rim rows above only act within ``max_px`` of the model's own contour, so a
+    limb the flow has lost by more than that keeps no force towards the subject. A
+    point of the surface can never project outside the subject's silhouette,
+    visible or not, so wherever a vertex does by more than ``min_px`` in more than
+    ``camera_tolerance`` cameras (one camera's silhouette may miss a thin limb),
+    each such camera k gets the row n . (pi_k(x + f) - u) = -s: the vertex moves
+    along the video signed distance's gradient n (unit, outward) by the distance
+    s it lies outside. Together these rows pull it towards the visual hull of
+    t+1; once inside, a vertex has none. ``video_sdf``: K (H, W) signed distances
+    (:func:`signed_distance`).
+    """
+    X = np.asarray(vertices, dtype=np.float64)
+    K, V = len(cameras), len(X)
+    s_all = np.full((K, V), np.nan)
+    n_all = np.zeros((K, V, 2))
+    uv_all = np.zeros((K, V, 2))
+    for k, cam in enumerate(cameras):
+        uv, z = cam.project(X)
+        ok = (z > 0) & cam.in_image(uv, margin=1.0)
+        idx = np.flatnonzero(ok)
+        sdf = np.asarray(video_sdf[k], dtype=np.float32)
+        s = sample_bilinear(sdf, uv[idx]).reshape(-1)
+        out = np.isfinite(s) & (s > min_px)
+        idx, s = idx[out], s[out]
+        if not len(idx):
+            continue
+        gy, gx = np.gradient(sdf)
+        g = np.stack([sample_bilinear(gx, uv[idx]).reshape(-1), sample_bilinear(gy, uv[idx]).reshape(-1)], axis=1)
+        length = np.linalg.norm(g, axis=1)
+        good = np.isfinite(length) & (length > 1e-6)
+        idx, s, g = idx[good], s[good], g[good] / length[good, None]
+        s_all[k, idx] = s
+        n_all[k, idx] = g
+        uv_all[k, idx] = uv[idx]
+    outside = np.isfinite(s_all)
+    pulled = outside & (outside.sum(axis=0) > camera_tolerance)[None, :]
+    w = np.where(pulled, float(weight), 0.0)
+    s_all = np.where(pulled, s_all, 0.0)
+    return LineConstraints(weight=w, normal=np.where(pulled[..., None], n_all, 0.0),
+                           target=np.where(pulled[..., None], uv_all - s_all[..., None] * n_all, 0.0))
+
+
+def merge_constraints(first: LineConstraints, second: LineConstraints) -> LineConstraints:
+    """One row per camera and vertex: ``second``'s where it has one, else ``first``'s."""
+    use = second.weight > 0
+    return LineConstraints(weight=np.where(use, second.weight, first.weight),
+                           normal=np.where(use[..., None], second.normal, first.normal),
+                           target=np.where(use[..., None], second.target, first.target))

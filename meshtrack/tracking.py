@@ -42,7 +42,7 @@ from .metrics import overlap_error
 from .render import MeshScene, Render
 from .mesh import vertex_normals
 from .sceneflow import scene_flow
-from .silhouette_fit import rim_constraints, signed_distance
+from .silhouette_fit import merge_constraints, outside_constraints, rim_constraints, signed_distance
 from .texture import ProjectiveTexture
 
 log = logging.getLogger("meshtrack.tracking")
@@ -64,7 +64,7 @@ class TrackParams:
     predict: float = 1.0
     predict_variants: tuple = ("step_b",)
     cached_flow_first_iteration: bool = True
-    background: str = "plate"
+    background: str = "mask"
     background_margin_px: int = 3
     texture_alpha: float = 4.0
     texture_band_px: float = 2.0
@@ -83,15 +83,19 @@ class TrackParams:
     silhouette_band_px: float = 1.5
     silhouette_max_px: float = 8.0
     silhouette_max_cos: float = 0.5
+    silhouette_pull: float = 0.5
+    silhouette_pull_min_px: float = 1.0
+    filter_accept_closer: bool = True
     nthreads: int = 0
 
     @classmethod
     def paper(cls, **overrides) -> "TrackParams":
         """The paper's loop, without meshtrack's additions (config/faithful.yaml):
-        no prediction, the silhouette test in all cameras with 1 px of slack, no bound
+        no prediction, the rendering over the clean plate, the silhouette test in all cameras with 1 px of slack, no bound
         on a displacement, invalid displacements zeroed, no silhouette rim rows."""
-        base = dict(predict=0.0, predict_variants=(), filter_tolerance_px=1.0, filter_camera_tolerance=0,
-                    filter_max_step_m=0.0, filter_fill_invalid=False, silhouette_weight=0.0)
+        base = dict(predict=0.0, predict_variants=(), background="plate", filter_tolerance_px=1.0, filter_camera_tolerance=0,
+                    filter_max_step_m=0.0, filter_fill_invalid=False, silhouette_weight=0.0,
+                    silhouette_pull=0.0, filter_accept_closer=False)
         return cls(**{**base, **overrides})
 
     @classmethod
@@ -334,7 +338,8 @@ class Tracker:
         if masked:
             images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
-        sdf_n = [signed_distance(s) for s in sil_n] if p.silhouette_weight > 0 else None
+        need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer
+        sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
         if renders_t is None:
             renders_t = self.render(X_t)
             t0 = self._tick("render", t0)
@@ -374,10 +379,15 @@ class Tracker:
             t0 = time.perf_counter()
             weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
             lines = None
-            if sdf_n is not None:
+            if p.silhouette_weight > 0:
                 lines = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n,
                                         weight=p.silhouette_weight, band_px=p.silhouette_band_px,
                                         max_px=p.silhouette_max_px, max_cos=p.silhouette_max_cos)
+            if p.silhouette_pull > 0:
+                pull = outside_constraints(Y, self.cameras, sdf_n, weight=p.silhouette_pull,
+                                           min_px=p.silhouette_pull_min_px,
+                                           camera_tolerance=p.filter_camera_tolerance)
+                lines = pull if lines is None else merge_constraints(lines, pull)
             sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
                             min_condition=p.min_condition, gauss_newton=p.gauss_newton,
                             renders=renders, nthreads=p.nthreads, lines=lines)
@@ -386,7 +396,8 @@ class Tracker:
                 fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
                                           tolerance_px=p.filter_tolerance_px,
                                           camera_tolerance=p.filter_camera_tolerance,
-                                          max_step_m=p.filter_max_step_m, fill_invalid=p.filter_fill_invalid)
+                                          max_step_m=p.filter_max_step_m, fill_invalid=p.filter_fill_invalid,
+                                          closer_sdf=sdf_n if p.filter_accept_closer else None)
                 disp, valid = fr.displacement, fr.moved
             else:
                 disp, valid = sf.displacement, sf.valid

@@ -114,7 +114,7 @@ def test_faithful_config_is_the_papers_loop():
                      yaml.safe_load((repo / "config/faithful.yaml").read_text()))
     validate(cfg, str(repo / "config/schema.yaml"))
     got, want = TrackParams.from_config(cfg["track"]), TrackParams.paper()
-    for name in ("predict", "filter_tolerance_px", "filter_camera_tolerance", "filter_max_step_m",
-                 "silhouette_weight"):
+    for name in ("predict", "background", "filter_tolerance_px", "filter_camera_tolerance", "filter_max_step_m",
+                 "filter_fill_invalid", "filter_accept_closer", "silhouette_weight", "silhouette_pull"):
         assert getattr(got, name) == getattr(want, name), name
     assert cfg["step_b"]["dense_weight"] == 0 and cfg["markers"]["max_step_a_overlap"] is None

@@ -1,0 +1,123 @@
+"""The tracker's hold on the subject (meshtrack.silhouette_fit.outside_constraints and the
+filter's accept_closer): a model that has left the silhouettes is pulled back into them,
+on a small textured ball seen by 4 cameras."""
+import numpy as np
+import pytest
+
+from meshtrack.dataset import Dataset
+from meshtrack.deform import LaplacianDeformer
+from meshtrack.filter import outside_excess
+from meshtrack.mesh import vertex_normals
+from meshtrack.render import MeshScene
+from meshtrack.silhouette_fit import outside_constraints, signed_distance
+from meshtrack.texture import sample_bilinear
+from meshtrack.tracking import DatasetFrames, FlowProvider, StepB, Tracker, TrackParams
+
+
+@pytest.fixture(scope="module")
+def ball(tmp_path_factory):
+    from helpers import make_ball_dataset
+
+    root = tmp_path_factory.mktemp("holds") / "ball"
+    make_ball_dataset(root, n_cams=4, frames=6, width=200, height=160)
+    ds = Dataset(root)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    V, F = ds.scan
+    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+
+
+def _offset_px(cams, points, other):
+    """Mean over cameras of the mean image distance between the projections of two point sets."""
+    return float(np.mean([np.linalg.norm(c.project(points)[0] - c.project(other)[0], axis=1).mean() for c in cams]))
+
+
+def test_pull_rows_point_into_the_silhouette(ball):
+    """Every pulled vertex's row moves it towards the silhouette by the distance it lies outside."""
+    ds, cams, V, F, gt = ball
+    sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
+    X = gt[0] + np.array([0.0, 0.0, 0.4])          # 0.4 m up: the top cap is outside everywhere
+    rows = outside_constraints(X, cams, sdf, weight=0.5, min_px=1.0, camera_tolerance=1)
+    excess = outside_excess(X, cams, sdf)
+    assert (rows.count[excess > 20] >= 2).all()    # far outside: pulled in >= 2 cameras
+    assert (rows.count[excess == 0] == 0).all()    # inside everywhere: no row
+    k, v = np.nonzero(rows.weight)
+    uv = np.stack([cams[kk].project(X[vv:vv + 1])[0][0] for kk, vv in zip(k[:200], v[:200])])
+    # the target lies inside the silhouette (within the 1 px of the distance's quantisation)
+    t = rows.target[k[:200], v[:200]]
+    s_t = np.array([sample_bilinear(sdf[kk], p[None])[0] for kk, p in zip(k[:200], t)]).ravel()
+    s_u = np.array([sample_bilinear(sdf[kk], p[None])[0] for kk, p in zip(k[:200], uv)]).ravel()
+    assert (s_u > 1.0).all()                       # pulled only where more than min_px outside
+    assert (s_t < 1.5).all(), s_t.max()            # measured: max 1.0 px
+
+
+def test_a_model_started_40_px_off_is_pulled_towards_the_silhouettes(ball):
+    """The issue's test: the model starts 40 px off in every camera (0.77 m beside the
+    ball, which is 60 px across; the two still overlap). Flow alone cannot recover it:
+    the texture it carries is partly the background's. With the pull rows (and the
+    filter's accept_closer) Step B moves the part outside the silhouettes back into them,
+    so E_ov falls to under half within 3 frame pairs; the paper's loop stays off.
+    What the pull cannot do is move the part that is already inside: the centre stays
+    0.38 m off (a global re-alignment step would be needed for that)."""
+    ds, cams, V, F, gt = ball
+    shift = np.array([0.0, 0.57, 0.52])
+    X0 = gt[0] + shift
+    assert 38 < _offset_px(cams, X0, gt[0]) < 48    # measured: 40 px
+    markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    out = {}
+    for name, params in [("pull", TrackParams(cached_flow_first_iteration=False, predict=0.0)),
+                         ("paper", TrackParams.paper(cached_flow_first_iteration=False))]:
+        deform = StepB(LaplacianDeformer(V + shift, F, markers, dense_weight=0.1))
+        res = Tracker(cams, F, frames, FlowProvider("dis"), params, rest_vertices=V + shift).run(
+            X0, deform, ds.num_frames)
+        out[name] = res.overlap_error
+    e_pull, e_paper = out["pull"], out["paper"]
+    assert e_pull[0] > 1.5                          # measured: 1.62 at the start
+    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.67 after 3 pairs
+    assert e_pull[-1] <= e_pull[3] + 0.02, e_pull   # and it keeps what it gained (measured: 0.59 at pair 5)
+    assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
+
+
+@pytest.fixture(scope="module")
+def ball21(tmp_path_factory):
+    from helpers import make_ball_dataset
+
+    root = tmp_path_factory.mktemp("holds") / "ball21"
+    make_ball_dataset(root, n_cams=4, frames=21, width=200, height=160, step=(0.02, 0.01, 0.0))
+    ds = Dataset(root)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    V, F = ds.scan
+    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+
+
+def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbours(ball21):
+    """The issue's test: the ball's bottom cap is seen by no camera in any of 21 frames (the
+    ring looks down on it); its vertices have no flow at all, so only the filter's fill, the
+    pull rows and Step B's Laplacian move them. After 20 frame pairs (0.45 m of motion) they
+    must be where the ball is, not left behind or drifting on their own: their error stays
+    within a small multiple of the seen vertices' error, and no vertex's error exceeds 10
+    times the mean (the issue's runaway bound).
+
+    With the rendering over the clean plate (background: plate). With the default
+    background: mask this ball's cap lags: 134 mm against 27 mm for the seen vertices
+    (the rim vertices next to it, whose displacement it takes, move too little when the
+    grey replaces the plate at this size); a known shortfall, see issue 13."""
+    ds, cams, V, F, gt = ball21
+    seen = np.zeros(len(V), dtype=bool)
+    for t in range(ds.num_frames):
+        scene_t = MeshScene(gt[t], F)
+        nrm = vertex_normals(gt[t], F)
+        for c in cams:
+            seen |= scene_t.visible(c, gt[t], nrm, 1e-3)
+    hidden = ~seen
+    assert hidden.sum() >= 10                        # measured: 12 vertices never seen
+    markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    res = Tracker(cams, F, frames, FlowProvider("dis"), TrackParams(cached_flow_first_iteration=False,
+                                                                    background="plate"),
+                  rest_vertices=V).run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)),
+                                       ds.num_frames)
+    err = np.linalg.norm(res.vertices - gt, axis=2) * 1000          # (F, V) mm
+    # measured: hidden 34.7 mm, seen 18.8 mm (without the nearest-vertex fill: 70.7 mm)
+    assert err[-1, hidden].mean() < 2.5 * err[-1, seen].mean(), (err[-1, hidden].mean(), err[-1, seen].mean())
+    assert err.max() < 10 * err.mean(), err.max() / err.mean()   # measured: 6.5 (without the fill: 14.0)
