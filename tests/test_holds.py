@@ -55,9 +55,9 @@ def test_a_model_started_40_px_off_is_pulled_towards_the_silhouettes(ball):
     ball, which is 60 px across; the two still overlap). Flow alone cannot recover it:
     the texture it carries is partly the background's. With the pull rows (and the
     filter's accept_closer) Step B moves the part outside the silhouettes back into them,
-    so E_ov falls to under half within 3 frame pairs; the paper's loop stays off.
-    What the pull cannot do is move the part that is already inside: the centre stays
-    0.38 m off (a global re-alignment step would be needed for that)."""
+    so E_ov falls to under a third within 3 frame pairs; the paper's loop stays off.
+    What the pull cannot do is move the part that is already inside: the model's centre
+    stays about 0.38 m off (a global re-alignment step would be needed for that)."""
     ds, cams, V, F, gt = ball
     shift = np.array([0.0, 0.57, 0.52])
     X0 = gt[0] + shift
@@ -73,8 +73,8 @@ def test_a_model_started_40_px_off_is_pulled_towards_the_silhouettes(ball):
         out[name] = res.overlap_error
     e_pull, e_paper = out["pull"], out["paper"]
     assert e_pull[0] > 1.5                          # measured: 1.62 at the start
-    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.67 after 3 pairs
-    assert e_pull[-1] <= e_pull[3] + 0.02, e_pull   # and it keeps what it gained (measured: 0.59 at pair 5)
+    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.47 after 3 pairs (0.65 over the plate)
+    assert e_pull[-1] <= e_pull[3] + 0.02, e_pull   # and it keeps what it gained (measured: 0.39 at pair 5)
     assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
 
 
