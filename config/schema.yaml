@@ -921,6 +921,30 @@ properties:
         type: number
         exclusiveMinimum: 0
         default: 20.0
+      lighting_compensation:
+        description: >
+          Per-frame compensation of a global lighting change since the plate was shot (auto
+          exposure, white balance, clouds, a light turning): the plate is scaled, per channel,
+          to the frame's light, fitted on confidently background pixels. none: off; gain: one
+          gain per channel; field: a smooth gain field (for light that changes differently
+          across the view, e.g. a wall lit anew while the floor is not).
+        enum: [none, gain, field]
+        default: field
+      compensation_scale:
+        description: >
+          Size of the gain field's window (Gaussian sigma) as a fraction of the image's larger side.
+        type: number
+        exclusiveMinimum: 0
+        default: 0.05
+      match_jpeg:
+        description: >
+          For a camera whose frames are JPEG files: its plate is encoded like its frames (their
+          quantisation tables and chroma subsampling) before subtraction, its thresholds also
+          cover the heavy tails of JPEG residuals, and the silhouette's outline is refined
+          against the subject's chroma spilling into the background. false: treat JPEG frames
+          as lossless.
+        type: boolean
+        default: true
   hull:
     description: >
       The hull stage (results/<seq>/hull/000000.ply and .json): the visual hull of frame 0 by

@@ -39,6 +39,15 @@ than a fraction of the subject filled (large holes are real gaps, e.g. between
 an arm and the body). Finally a silhouette that is (nearly) empty or covers
 (nearly) the whole image is an error naming the camera and frame.
 
+Lighting that changes over a take (auto exposure, white balance, clouds, a
+light turning) is compensated per frame before the test: the plate is scaled
+to the frame's light by a per-channel gain or a smooth gain field fitted on
+confidently background pixels (:func:`compensate_plate`,
+``lighting_compensation``). JPEG frames (``match_jpeg``): the plate is encoded
+like the camera's frames, the thresholds cover JPEG's heavy-tailed residuals,
+and the outline is refined against the subject's chroma spilling into the
+background (:func:`jpeg_like`, :func:`refine_boundary`).
+
 Everything is vectorised per image (float32 numpy and OpenCV).
 """
 from __future__ import annotations
@@ -69,6 +78,9 @@ DEFAULTS = {
     "min_area_fraction": 0.0005,
     "max_area_fraction": 0.9,
     "max_background_difference": 20.0,
+    "lighting_compensation": "field",
+    "compensation_scale": 0.05,
+    "match_jpeg": True,
 }
 
 # Half width of the peak on its upper side at half height, in units of sigma:
@@ -124,6 +136,82 @@ def distortions(image: np.ndarray, plate: np.ndarray) -> tuple[np.ndarray, np.nd
     return alpha, cd, beta
 
 
+def _gain_field(I: np.ndarray, E: np.ndarray, w: np.ndarray, scale: float) -> np.ndarray:
+    """Per-channel gain (H, W, 3) with I ~ gain * E on the pixels ``w``: a weighted least-squares
+    fit in a Gaussian window of sigma ``scale`` pixels (normalised convolution, computed on a
+    grid coarser by up to scale / 4 and interpolated back). Where the window holds no weighted
+    pixel the gain tends to 1."""
+    H, W = w.shape
+    f = max(1, int(scale // 4))
+    wf = w.astype(np.float32)[..., None]
+    EE = E * E
+    stack = np.concatenate([wf * I * E, wf * EE, EE], axis=2)  # (H, W, 9)
+    small = cv2.resize(stack, (max(1, W // f), max(1, H // f)), interpolation=cv2.INTER_AREA) if f > 1 else stack
+    sig = max(scale / f, 0.5)
+    small = np.stack([cv2.GaussianBlur(small[..., k], (0, 0), sig, borderType=cv2.BORDER_REFLECT)
+                      for k in range(small.shape[2])], axis=2)
+    eps = 0.02  # prior weight pulling the gain to 1 where no background pixel is near
+    g = (small[..., 0:3] + eps * small[..., 6:9]) / np.maximum(small[..., 3:6] + eps * small[..., 6:9], 1e-6)
+    if f > 1:
+        g = cv2.resize(g, (W, H), interpolation=cv2.INTER_LINEAR)
+    return np.clip(g, 0.25, 4.0).astype(np.float32)
+
+
+def compensate_plate(image: np.ndarray, plate: np.ndarray, params: dict | None = None,
+                     thr: "Thresholds | None" = None) -> np.ndarray:
+    """The plate under this frame's light (H, W, 3) float32: photometric compensation of a
+    global lighting change (exposure, white balance, a light turning) since the plate was shot.
+
+    ``lighting_compensation``: ``none`` returns the plate; ``gain`` scales each channel by
+    one gain; ``field`` by a smooth gain field (Gaussian window of ``compensation_scale``
+    times the image size), for light that changes differently across the view. The gains are
+    fitted (least squares, I ~ gain * E) on confidently background pixels, found robustly:
+    first a per-channel median of frame / plate ratios over the unsaturated pixels (most of a
+    frame is background), then the pixels whose chromaticity distortion against the scaled
+    plate is small (a brightness change leaves it unchanged) and whose brightness ratio is
+    plausible, eroded by a pixel; twice more, dropping those the fitted plate does not
+    explain in brightness either (shadows, subject parts of the plate's colour). ``thr``
+    (the camera's thresholds) sets those tolerances; without it (while estimating them)
+    they come from the frame's own median distortions. With too few such pixels (a plate
+    that does not fit the frame at all) the plate is returned unchanged.
+    """
+    p = params_with_defaults(params)
+    mode = p["lighting_compensation"]
+    if mode not in ("none", "gain", "field"):
+        raise MeshtrackError(f"silhouettes.lighting_compensation must be none, gain or field, got {mode!r}")
+    E = np.asarray(plate, dtype=np.float32)
+    if mode == "none":
+        return E
+    I = np.asarray(image, dtype=np.float32)
+    valid = (E.min(axis=2) > 8.0) & (E.max(axis=2) < 250.0) & (I.max(axis=2) < 250.0)
+    if np.count_nonzero(valid) < 0.05 * valid.size:
+        return E
+    g0 = np.median(I[valid] / E[valid], axis=0).astype(np.float32)  # (3,)
+    E1 = E * g0
+    alpha, cd, beta = distortions(I, E1)
+    cdv = cd[valid]
+    cap = float(thr.chroma) if thr is not None else \
+        min(max(3.0 * float(np.median(cdv)), float(p["min_threshold"])), float(p["max_background_difference"]))
+    bg = valid & (cd < cap) & (alpha > 0.5) & (alpha < 2.0)
+    k3 = np.ones((3, 3), np.uint8)
+    scale = float(p["compensation_scale"]) * max(E.shape[:2])
+    gain = np.ones(3, np.float32)
+    for _ in range(3):
+        bg = cv2.erode(bg.astype(np.uint8), k3, borderType=cv2.BORDER_REPLICATE) > 0
+        if np.count_nonzero(bg) < 0.05 * bg.size:
+            return E1 if _ else E
+        if mode == "gain":
+            Ib, Eb = I[bg], E1[bg]
+            gain = (np.einsum("nc,nc->c", Ib, Eb) / np.maximum(np.einsum("nc,nc->c", Eb, Eb), 1e-6)).astype(np.float32)
+        else:
+            gain = _gain_field(I, E1, bg, scale)
+        _, cd, beta = distortions(I, E1 * gain)
+        tb = float(thr.brightness) if thr is not None else \
+            max(3.0 * 1.4826 * float(np.median(np.abs(beta[bg]))), float(p["min_threshold"]))
+        bg = valid & (cd < cap) & (np.abs(beta) < 2.0 * tb)  # loose: a field still catching up is not an outlier
+    return E1 * gain
+
+
 def _peak(values: np.ndarray, lo: float, hi: float) -> tuple[float, float]:
     """Mode of ``values`` and the half width of its peak on the upper side (same units)."""
     n = int(round((hi - lo) / _BIN))
@@ -169,18 +257,56 @@ def _darkest_shadow(alpha, cd, beta, thr: "Thresholds", p: dict) -> float | None
     return float(np.percentile(alpha[cand], 1.0))
 
 
-def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dict | None = None) -> Thresholds:
+def jpeg_like(plate: np.ndarray, reference) -> np.ndarray:
+    """``plate`` (H, W, 3) uint8 RGB encoded as the JPEG file ``reference`` was (its quantisation
+    tables and chroma subsampling) and decoded as the frames are (OpenCV): the plate then carries
+    the same chroma blur and block artefacts as the background of those frames."""
+    import io
+
+    from PIL import Image, JpegImagePlugin
+
+    try:
+        with Image.open(reference) as im:
+            tables, sampling = im.quantization, JpegImagePlugin.get_sampling(im)
+    except (OSError, AttributeError) as exc:
+        raise MeshtrackError(f"{reference}: cannot read its JPEG quantisation tables ({exc})") from None
+    buf = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(plate, dtype=np.uint8)).save(
+        buf, "JPEG", qtables=tables, subsampling=sampling if sampling >= 0 else 0)
+    out = cv2.imdecode(np.frombuffer(buf.getvalue(), np.uint8), cv2.IMREAD_COLOR)
+    return cv2.cvtColor(out, cv2.COLOR_BGR2RGB)
+
+
+def _tail_spreads(dist, thr: "Thresholds", p: dict) -> tuple[float, float]:
+    """Noise spreads of cd and beta from the 95th percentiles over pixels away from the
+    confident foreground, in Gaussian sigma units (Rayleigh: 2.448 sigma, |N|: 1.960 sigma).
+    For lossy frames, whose residuals are peaked at 0 with heavy tails, where the half width
+    of the peak underestimates them."""
+    cds, bs = [], []
+    for alpha, cd, beta in dist:
+        strong = _strong(alpha, cd, beta, thr.chroma, thr.brightness, p).astype(np.uint8)
+        r = max(3, int(round(0.03 * max(strong.shape))))
+        far = cv2.dilate(strong, _disk(r)) == 0
+        if np.count_nonzero(far) > 100:
+            cds.append(np.percentile(cd[far], 99.0) / 3.035)
+            bs.append(np.percentile(np.abs(beta[far]), 99.0) / 2.576)
+    return (float(np.median(cds)), float(np.median(bs))) if cds else (thr.chroma_spread, thr.brightness_spread)
+
+
+def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dict | None = None,
+                        lossy: bool = False) -> Thresholds:
     """Per-camera thresholds from the distortion distributions of some of its frames.
 
     The per-frame modes and spreads are combined by their medians. Config
     overrides (``threshold_chroma``, ``threshold_brightness``) win over estimates.
     The weak darkness threshold (``shadow_weak_brightness``) is lowered below
     the darkest shadow seen away from the subject, so hysteresis never grows
-    the silhouette into a shadow.
+    the silhouette into a shadow. ``lossy`` (JPEG frames): the spreads are at least those of
+    the distortions' 95th percentiles away from the subject (:func:`_tail_spreads`).
     """
     p = params_with_defaults(params)
     cm, cs, bm, bs = [], [], [], []
-    dist = [distortions(img, plate) for img in images]
+    dist = [distortions(img, compensate_plate(img, plate, p)) for img in images]
     for _, cd, beta in dist:
         m, hw = _peak(cd, 0.0, 128.0)
         cm.append(m)
@@ -191,6 +317,12 @@ def estimate_thresholds(images: list[np.ndarray], plate: np.ndarray, params: dic
     cmode, cspread = float(np.median(cm)), float(np.median(cs))
     bmode, bspread = float(np.median(bm)), float(np.median(bs))
     floor = float(p["min_threshold"])
+    if lossy:
+        first = Thresholds(chroma=max(floor, cmode + float(p["k_chroma"]) * cspread),
+                           brightness=max(floor, abs(bmode) + float(p["k_brightness"]) * bspread),
+                           chroma_spread=cspread, brightness_spread=bspread)
+        tc_s, tb_s = _tail_spreads(dist, first, p)
+        cspread, bspread = max(cspread, tc_s), max(bspread, tb_s)
     tc = max(floor, cmode + float(p["k_chroma"]) * cspread)
     tb = max(floor, abs(bmode) + float(p["k_brightness"]) * bspread)
     est = p["threshold_chroma"] is None and p["threshold_brightness"] is None
@@ -304,9 +436,33 @@ def check_plate(thr: Thresholds, camera: str, params: dict | None = None, plate_
             "moved, or the lighting or exposure changed since the plate was taken")
 
 
-def silhouette(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None) -> np.ndarray:
-    """The cleaned silhouette (H, W) bool of one frame."""
-    return clean_mask(raw_foreground(image, plate, thr, params), params)
+def refine_boundary(image: np.ndarray, plate: np.ndarray, mask: np.ndarray, radius: int = 2) -> np.ndarray:
+    """``mask`` with its outer band (``radius`` pixels inside its outline) decided by colour:
+    a band pixel stays subject when it is closer to the mean colour of the subject's core
+    pixels around it (a (2 radius + 3)^2 window) than to the plate. Lossy frames spill the
+    subject's chroma a chroma sample or two into the background (JPEG's chroma subsampling and
+    block ringing), past any threshold; a spilled pixel is still more like the plate."""
+    core = cv2.erode(mask.astype(np.uint8), _disk(radius)) > 0
+    band = mask & ~core
+    F = np.asarray(image, dtype=np.float32)
+    w = core.astype(np.float32)
+    win = (2 * radius + 3, 2 * radius + 3)
+    den = cv2.blur(w, win)
+    subject = cv2.blur(F * w[..., None], win) / np.maximum(den, 1e-6)[..., None]
+    closer = np.linalg.norm(F - subject, axis=2) < np.linalg.norm(F - np.asarray(plate, np.float32), axis=2)
+    return core | (band & (closer | (den < 1e-3)))
+
+
+def silhouette(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None,
+               lossy: bool = False) -> np.ndarray:
+    """The cleaned silhouette (H, W) bool of one frame, against the plate compensated for
+    the frame's lighting (:func:`compensate_plate`); ``lossy`` (JPEG frames, with
+    ``match_jpeg``): its outline refined against chroma spill (:func:`refine_boundary`)."""
+    plate = compensate_plate(image, plate, params, thr)
+    m = clean_mask(raw_foreground(image, plate, thr, params), params)
+    if lossy and params_with_defaults(params)["match_jpeg"]:
+        m = clean_mask(refine_boundary(image, plate, m), params)
+    return m
 
 
 def sample_frames(n_frames: int, count: int) -> list[int]:
@@ -360,15 +516,20 @@ class CameraSilhouettes:
         self.from_dataset = use_dataset_silhouettes(ds, self.params)
         self.thresholds: Thresholds | None = None
         self.plate = None
+        self.lossy = False
         if not self.from_dataset:
             self.plate = ds.background(camera)
             if self.plate is None:
                 raise DatasetError(ds.root / "background" / f"{camera}.png",
                                    "background plate is missing: background subtraction needs it "
                                    "(or ship silhouettes/ and set silhouettes.source to auto or dataset)")
+            first = ds.frame_path(camera, 0)
+            self.lossy = first.suffix.lower() in (".jpg", ".jpeg")
+            if self.lossy and self.params["match_jpeg"]:
+                self.plate = jpeg_like(self.plate, first)
             frames = sample_frames(ds.num_frames, self.params["estimate_frames"])
             self.thresholds = estimate_thresholds([ds.frame(camera, t) for t in frames], self.plate,
-                                                  self.params)
+                                                  self.params, lossy=self.lossy and self.params["match_jpeg"])
             check_plate(self.thresholds, camera, self.params, ds.background_path(camera))
 
     def __call__(self, t: int) -> np.ndarray:
@@ -376,6 +537,6 @@ class CameraSilhouettes:
             m = self.ds.silhouette(self.camera, t)
             check_mask(m, self.camera, t, self.params, where=str(self.ds.root / "silhouettes"))
             return m
-        m = silhouette(self.ds.frame(self.camera, t), self.plate, self.thresholds, self.params)
+        m = silhouette(self.ds.frame(self.camera, t), self.plate, self.thresholds, self.params, self.lossy)
         check_mask(m, self.camera, t, self.params)
         return m
