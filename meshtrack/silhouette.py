@@ -145,11 +145,12 @@ def _gain_field(I: np.ndarray, E: np.ndarray, w: np.ndarray, scale: float) -> np
     f = max(1, int(scale // 4))
     wf = w.astype(np.float32)[..., None]
     EE = E * E
-    stack = np.concatenate([wf * I * E, wf * EE, EE], axis=2)  # (H, W, 9)
-    small = cv2.resize(stack, (max(1, W // f), max(1, H // f)), interpolation=cv2.INTER_AREA) if f > 1 else stack
+    size = (max(1, W // f), max(1, H // f))
     sig = max(scale / f, 0.5)
-    small = np.stack([cv2.GaussianBlur(small[..., k], (0, 0), sig, borderType=cv2.BORDER_REFLECT)
-                      for k in range(small.shape[2])], axis=2)
+    # three-channel planes (OpenCV's area resize takes at most 4 channels)
+    small = np.concatenate([cv2.GaussianBlur(cv2.resize(a, size, interpolation=cv2.INTER_AREA) if f > 1 else a,
+                                             (0, 0), sig, borderType=cv2.BORDER_REFLECT)
+                            for a in (wf * I * E, wf * EE, EE)], axis=2)  # (h, w, 9)
     eps = 0.02  # prior weight pulling the gain to 1 where no background pixel is near
     g = (small[..., 0:3] + eps * small[..., 6:9]) / np.maximum(small[..., 3:6] + eps * small[..., 6:9], 1e-6)
     if f > 1:
@@ -186,7 +187,9 @@ def compensate_plate(image: np.ndarray, plate: np.ndarray, params: dict | None =
     valid = (E.min(axis=2) > 8.0) & (E.max(axis=2) < 250.0) & (I.max(axis=2) < 250.0)
     if np.count_nonzero(valid) < 0.05 * valid.size:
         return E
-    g0 = np.median(I[valid] / E[valid], axis=0).astype(np.float32)  # (3,)
+    Iv, Ev = I[valid], E[valid]
+    step = max(1, len(Iv) // 200_000)  # the median of a regular subsample: as robust, faster
+    g0 = np.median(Iv[::step] / Ev[::step], axis=0).astype(np.float32)  # (3,)
     E1 = E * g0
     alpha, cd, beta = distortions(I, E1)
     cdv = cd[valid]

@@ -132,3 +132,15 @@ def test_the_plate_is_encoded_like_the_jpeg_frames(jpeg_walks):
     raw_err = np.abs(frame - plate)[bg].mean()
     like_err = np.abs(frame - like)[bg].mean()
     assert like_err < 0.9 * raw_err, (raw_err, like_err)  # measured 2.67 against 3.37
+
+
+def test_gain_field_on_an_image_not_a_multiple_of_its_grid():
+    """The field's coarse grid (5 px here) does not divide 301x413; a brightening ramp is followed."""
+    rng = np.random.default_rng(1)
+    yy, xx = np.mgrid[0:301, 0:413]
+    plate = np.stack([90 + 0.2 * xx, 110 + 0.2 * yy, 70 + 30 * np.sin(xx / 11.0)], axis=2)
+    ramp = (1.0 + 0.2 * xx / 412.0)[..., None]  # the light brightens to the right
+    img = np.clip(plate * ramp + rng.normal(0, 2.0, plate.shape), 0, 255)
+    out = compensate_plate(img, plate, {})
+    err = np.abs(out / plate - ramp)[:, 20:-20]
+    assert np.median(err) < 0.005 and err.max() < 0.03, (np.median(err), err.max())  # measured 0.0011, 0.0084
