@@ -1033,6 +1033,28 @@ properties:
         type: integer
         minimum: 10
         default: 400
+      finalists:
+        description: >
+          The best orientations of the coarse start that get the full ICP and the first
+          refinement level; the best refined fit wins (1: the best after ICP against the hull).
+        type: integer
+        minimum: 1
+        maximum: 24
+        default: 3
+      max_overlap_error:
+        description: >
+          The aligned scan's overlap error (XOR / silhouette area, all cameras) above which
+          the fit is poor: the message names the cameras that disagree most (suite 0.004-0.023,
+          tiny 0.049; one camera's frames in JPEG 0.19-0.29, in greyscale 0.73).
+        type: number
+        exclusiveMinimum: 0
+        default: 0.15
+      poor_fit:
+        description: >
+          What a fit above max_overlap_error does: error stops the stage with the message,
+          warn logs it and goes on.
+        enum: [error, warn]
+        default: error
       seed:
         description: Seed of the surface sampling.
         type: integer

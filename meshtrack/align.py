@@ -10,11 +10,16 @@ the subject's). We find the similarity ``world = s R scan + t`` in three steps:
    rotations: all 24 proper rotations that map the scan's axes onto the
    hull's (6 axis orders x 4 sign patterns), since the axes of a person's
    width and depth can swap between a scan and a hull and every axis has a
-   sign ambiguity. Each candidate gets a short similarity ICP; the one with
-   the smallest silhouette overlap error at a coarse resolution wins.
+   sign ambiguity. Each candidate gets a short similarity ICP and is scored
+   by its silhouette overlap error at a coarse resolution.
 2. ICP with scale: open3d's point-to-point ``registration_icp`` with
    ``TransformationEstimationPointToPoint(with_scaling=True)``, scan samples
-   against hull samples, with shrinking correspondence distances.
+   against hull samples, with shrinking correspondence distances, from each
+   of the ``finalists`` (3) best candidates. ICP fits the hull, not the
+   silhouettes, and the hull is biased wherever one camera's silhouettes are
+   (JPEG chroma blur grows them): two orientations a half turn apart can end
+   ICP with nearly the same overlap error, the wrong one ahead. So each
+   finalist gets the first level of step 3, and the best refined fit wins.
 3. Silhouette refinement. The visual hull is fatter than the subject (it fills
    concavities), so ICP leaves a bias. We minimise the silhouette overlap
    error of the scan rendered into every camera against the frame-0
@@ -54,6 +59,9 @@ DEFAULTS = {
     "refine_levels": [128, 256],
     "refine_step": 0.01,
     "refine_max_evaluations": 400,
+    "finalists": 3,
+    "max_overlap_error": 0.15,
+    "poor_fit": "error",
     "seed": 0,
 }
 
@@ -109,6 +117,11 @@ def rotation_from_vector(w: np.ndarray) -> np.ndarray:
     k = w / th
     K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
     return np.eye(3) + np.sin(th) * K + (1 - np.cos(th)) * K @ K
+
+
+def rotation_angle(A: np.ndarray, B: np.ndarray) -> float:
+    """Degrees of the rotation taking B to A."""
+    return float(np.degrees(np.arccos(np.clip((np.trace(A @ B.T) - 1) / 2, -1.0, 1.0))))
 
 
 def similarity_matrix(s: float, R: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -265,6 +278,58 @@ def overlap_errors(vertices: np.ndarray, faces: np.ndarray, cameras: list[Camera
     return rows, rendered
 
 
+def disagreeing_cameras(relative: dict[str, float], floor: float = 0.1, factor: float = 3.0) -> list[str]:
+    """Cameras whose relative overlap error stands out, worst first: above ``floor`` and
+    ``factor`` times the median of the cameras."""
+    med = float(np.median(list(relative.values())))
+    return sorted((c for c, e in relative.items() if e > max(floor, factor * med)), key=lambda c: -relative[c])
+
+
+def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
+                see: str = "align/overlay/{camera}.png", log=None) -> dict:
+    """What an alignment's overlap errors (:func:`overlap_errors`) say about its inputs.
+
+    Returns {"disagreeing_cameras": the cameras that stand out, worst first, "warnings": one
+    line each, "poor_fit": the poor-fit line or None}. The fit is poor when the overall E_ov
+    exceeds ``max_overlap_error``; the line names the cameras that disagree most (or says
+    that all disagree alike) and a file to look at, ``see`` with the camera's name. With ``poor_fit: error`` (the default) a poor fit raises
+    MeshtrackError with that line; with ``warn`` it is logged.
+    """
+    p = params_with_defaults(params)
+    rel = {n: float(errors[n]["relative"]) for n in names}
+    med = float(np.median(list(rel.values())))
+    odd = disagreeing_cameras(rel)
+    warnings = [f"camera {n}: the aligned scan disagrees with its silhouette (overlap error {rel[n]:.3f}, the "
+                f"cameras' median {med:.3f}): its calibration or its silhouettes are likely wrong; see "
+                f"{see.format(camera=n)}" for n in odd]
+    if log is not None:
+        for w in warnings:
+            log.warning("%s", w)
+    out = {"disagreeing_cameras": odd, "warnings": warnings, "poor_fit": None}
+    total, bound = float(errors["total"]), float(p["max_overlap_error"])
+    if total <= bound:
+        return out
+    ranked = sorted(rel, key=lambda c: -rel[c])
+    if odd:
+        others = [rel[c] for c in names if c not in odd]
+        cause = (f"camera(s) {', '.join(f'{c} ({rel[c]:.3f})' for c in odd)} disagree most (the others' "
+                 f"median {float(np.median(others)) if others else med:.3f}): their silhouettes (frames stored "
+                 f"lossily, in greyscale, or a wrong plate?) or their calibration are likely wrong; see "
+                 f"{see.format(camera=odd[0])}")
+    else:
+        cause = (f"every camera disagrees alike ({rel[ranked[-1]]:.3f} {ranked[-1]} .. {rel[ranked[0]]:.3f} "
+                 f"{ranked[0]}): the scan is likely not the subject of frame 0, or the silhouettes fail in "
+                 f"every camera (plates, thresholds); see {see.format(camera=ranked[0])}")
+    out["poor_fit"] = (f"the best fit of the scan leaves an overlap error of {total:.3f} over all cameras "
+                       f"(align.max_overlap_error {bound:g}): {cause}. Fix them, or set align.poor_fit: warn "
+                       f"to go on with this fit")
+    if p["poor_fit"] == "error":
+        raise MeshtrackError(f"align: {out['poor_fit']}")
+    if log is not None:
+        log.warning("align: %s", out["poor_fit"])
+    return out
+
+
 # ------------------------------------------------------------------ the alignment
 @dataclass
 class Alignment:
@@ -335,26 +400,48 @@ def align_scan(scan_vertices: np.ndarray, scan_faces: np.ndarray, hull_vertices:
                  "resolution", cands[0][0], cands[-1][0], d_coarse)
 
     # 2. full ICP with scale from the best few candidates
-    best = None
-    for e0, T in cands[:3]:
+    finalists = []
+    for e0, T in cands[:int(p["finalists"])]:
         T, rmse = icp_similarity(P_scan, P_hull, T, dists, iters)
         s, R, t = split_similarity(T)
-        e = obj(s, R, t, d_coarse)
-        if best is None or e < best[0]:
-            best = (e, s, R, t, rmse)
-    e_icp, s, R, t, rmse = best
+        finalists.append({"icp_error": obj(s, R, t, d_coarse), "icp_scale": s, "s": s, "R": R, "t": t,
+                          "rmse": rmse})
+    # ICP fits the hull, which is fatter than the subject wherever a camera's silhouettes are (a
+    # JPEG-blurred camera's grow by 60 %): two orientations a half turn apart can end ICP within
+    # a percent of each other with the wrong one ahead. So every finalist is refined against the
+    # silhouettes at the first level and the best refined fit wins (``finalists: 1``: ICP decides).
+    if p["refine"] and len(finalists) > 1:
+        first = {**p, "refine_levels": list(p["refine_levels"])[:1]}
+        for c in finalists:
+            c["s"], c["R"], c["t"], c["info"] = refine_silhouette(obj, c["s"], c["R"], c["t"], Vs, first)
+            c["refined_error"] = c["info"][-1]["error_after"]
+        finalists.sort(key=lambda c: c["refined_error"])
+    else:
+        finalists.sort(key=lambda c: c["icp_error"])
+    best = finalists[0]
+    e_icp, s, R, t, rmse = best["icp_error"], best["s"], best["R"], best["t"], best["rmse"]
     if log is not None:
-        log.info("ICP with scale: scale %.4f, inlier RMSE %.4f m, overlap error %.4f", s, rmse, e_icp)
+        log.info("ICP with scale: scale %.4f, inlier RMSE %.4f m, overlap error %.4f", best["icp_scale"], rmse,
+                 e_icp)
+        for k, c in enumerate(finalists):
+            log.info("orientation %d: %.1f degrees from the chosen one, overlap error %.4f after ICP%s", k,
+                     rotation_angle(c["R"], R), c["icp_error"],
+                     f", {c['refined_error']:.4f} refined" if "refined_error" in c else "")
     stats = {
         "scan_rms_radius": rho_s, "hull_rms_radius_m": rho_h, "initial_scale": s0,
-        "coarse_overlap_error": cands[0][0], "icp_scale": s, "icp_rmse_m": rmse,
+        "coarse_overlap_error": cands[0][0], "icp_scale": best["icp_scale"], "icp_rmse_m": rmse,
         "icp_overlap_error": e_icp,
+        "finalists": [{"degrees_from_chosen": rotation_angle(c["R"], R), "icp_overlap_error": c["icp_error"],
+                       **({"refined_overlap_error": c["refined_error"]} if "refined_error" in c else {})}
+                      for c in finalists],
     }
 
     # 3. silhouette refinement over the 7 similarity parameters
     if p["refine"]:
-        s, R, t, info = refine_silhouette(obj, s, R, t, Vs, p, log)
-        stats["refinement"] = info
+        done = best.get("info", [])
+        rest = {**p, "refine_levels": list(p["refine_levels"])[len(done):]}
+        s, R, t, info = refine_silhouette(obj, s, R, t, Vs, rest, log)
+        stats["refinement"] = done + info
     V_world = apply(s, R, t, Vs)
     return Alignment(scale=s, rotation=R, translation=t, vertices=V_world, stats=stats)
 

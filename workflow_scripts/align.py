@@ -1,7 +1,8 @@
 """align: the similarity taking the scan onto the subject of frame 0 (meshtrack.align)."""
 import json
+from pathlib import Path
 
-from meshtrack.align import align_scan, overlap_errors
+from meshtrack.align import align_scan, fit_verdict, overlap_errors
 from meshtrack.dataset import Dataset, read_mask
 from meshtrack.hull import mesh_volume
 from meshtrack.io import write_json
@@ -22,17 +23,17 @@ with stage(snakemake.log[0], "align") as log:
     errors, _ = overlap_errors(a.vertices, F, cameras, masks)
     log.info("aligned: scale %.5f, overlap error (XOR / silhouette area, all cameras) %.4f", a.scale,
              errors["total"])
-    median = sorted(errors[n]["relative"] for n in names)[len(names) // 2]
     for n in names:
         log.info("camera %s: overlap error %.4f, IoU %.4f", n, errors[n]["relative"], errors[n]["iou"])
-        if errors[n]["relative"] > max(0.1, 3 * median):
-            log.warning("camera %s: the aligned scan disagrees with its silhouette (overlap error %.3f, the "
-                        "cameras' median %.3f): its calibration or its silhouettes are likely wrong; see "
-                        "align/overlay/%s.png", n, errors[n]["relative"], median, n)
+    # a poor fit stops before the overlays exist: point at the silhouette the stage read
+    see = str(Path(snakemake.input.masks[0]).parent.parent / "{camera}" / "000000.png")
+    verdict = fit_verdict(errors, names, snakemake.params.align, see, log)
     out = a.to_dict()
     out.update({
         "overlap_error": errors["total"],
         "per_camera": {n: errors[n] for n in names},
+        "poor_fit": verdict["poor_fit"],
+        "disagreeing_cameras": verdict["disagreeing_cameras"],
         "hull": {k: hull_stats[k] for k in ("volume_m3", "extent_m", "resolution", "faces")},
         # enclosed volume of the aligned scan (meaningful when the scan is closed)
         "scan_volume_m3": abs(mesh_volume(a.vertices, F)),
