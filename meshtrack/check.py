@@ -20,7 +20,7 @@ import logging
 import numpy as np
 
 from .cameras import mean_up, scene_center
-from .dataset import Dataset
+from .dataset import Dataset, model_camera_names
 from .errors import DatasetError
 from .laplacian import boundary_edges, connected_components
 from .mesh import edges
@@ -105,6 +105,12 @@ def check_scan_topology(path, V: np.ndarray, F: np.ndarray) -> tuple[dict, list[
     return t, warnings
 
 
+def unlisted_cameras(ds: Dataset) -> list[str]:
+    """Cameras of the calibration model that sequence.yaml does not list."""
+    listed = set(ds.camera_names)
+    return [c for c in model_camera_names(ds.root / "calibration") if c not in listed]
+
+
 def frame_warnings(ds: Dataset) -> list[str]:
     """What the reader handles but a user should know about the frames' storage."""
     out = []
@@ -133,6 +139,12 @@ def summarize(ds: Dataset, decode_all: bool = True, min_cameras: int = 2) -> dic
     V, F = ds.scan
     topology, warnings = check_scan_topology(ds.root / "scan.ply", V, F)
     warnings = frame_warnings(ds) + warnings
+    unlisted = unlisted_cameras(ds)
+    if unlisted:
+        warnings.append(f"{ds.root / 'sequence.yaml'} lists {len(ds.camera_names)} of the "
+                        f"{len(ds.camera_names) + len(unlisted)} cameras of calibration/: "
+                        f"{', '.join(unlisted)} not listed, so not used; add them to cameras: if they "
+                        "should be")
     for w in warnings:
         log.warning("%s", w)
     centre = scene_center(cams)
@@ -177,6 +189,7 @@ def summarize(ds: Dataset, decode_all: bool = True, min_cameras: int = 2) -> dic
             "topology": topology,
         },
         "warnings": warnings,
+        "unlisted_cameras": unlisted,
         "scene": {"center": centre.tolist(), "up": up.tolist(),
                   "camera_distance_mean": float(np.mean([r["distance_to_scene_center"] for r in cam_rows]))},
     }

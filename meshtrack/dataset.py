@@ -232,6 +232,20 @@ def _check_cameras_txt(path: Path) -> None:
                                      f"({want.params_info}), the line gives {len(parts) - 4}")
 
 
+def model_camera_names(folder: Path) -> list[str]:
+    """The camera names (first path component of each image name) of the COLMAP model in
+    ``folder``, in image-id order, without checking the cameras (read_calibration does)."""
+    import pycolmap
+
+    rec = pycolmap.Reconstruction()
+    try:
+        rec.read_text(str(folder)) if (folder / "images.txt").is_file() else rec.read_binary(str(folder))
+    except Exception as exc:
+        raise DatasetError(folder, f"the COLMAP model cannot be read ({exc})") from exc
+    return list(dict.fromkeys(image.name.replace("\\", "/").split("/")[0]
+                              for _, image in sorted(rec.images.items())))
+
+
 def read_calibration(folder: Path, names: list[str] | None = None) -> dict[str, Camera]:
     """Cameras ``names`` from the COLMAP model (text or binary) in ``folder``.
 
