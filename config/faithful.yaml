@@ -5,6 +5,7 @@
 track:
   predict: 0.0                # start each pair from X_t
   background: plate           # the rendering over the clean plate
+  coarse: {iterations: 0}     # no rigid silhouette step before the flow
   filter:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras

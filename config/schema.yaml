@@ -513,6 +513,34 @@ properties:
         items: {enum: [rawfl, step_a, step_b]}
         uniqueItems: true
         default: [step_b]
+      coarse:
+        description: >
+          The coarse step before a pair's flow iterations (an addition to the paper;
+          docs/METHOD.md 2): while E_ov is above tr_ov, up to `iterations` rigid
+          motions of the whole model, each the least-squares fit of its silhouette
+          rows in every camera (rim rows reaching max_px, pull rows), kept while E_ov
+          falls. A take-off, a landing or a model started off the subject moves by
+          more than the flow can bridge; the silhouettes see it at once.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          iterations:
+            description: Most rigid steps per frame pair (0 = none, the paper).
+            type: integer
+            minimum: 0
+            default: 3
+          max_px:
+            description: How far (pixels) the rim rows of the coarse step look for the video contour.
+            type: number
+            exclusiveMinimum: 0
+            default: 24.0
+          variants:
+            description: The variants that take the coarse step (RAWFL and Step A stay the paper's baselines).
+            type: array
+            items: {enum: [rawfl, step_a, step_b]}
+            uniqueItems: true
+            default: [step_b]
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering

@@ -166,3 +166,41 @@ def merge_constraints(first: LineConstraints, second: LineConstraints) -> LineCo
     return LineConstraints(weight=np.where(use, second.weight, first.weight),
                            normal=np.where(use[..., None], second.normal, first.normal),
                            target=np.where(use[..., None], second.target, first.target))
+
+
+def rigid_step(vertices: np.ndarray, cameras: Sequence[Camera], rows: LineConstraints,
+               damping: float = 1e-6) -> np.ndarray:
+    """The rigid motion that best satisfies the silhouette rows ``rows`` (rim and pull rows of
+    the mesh state ``vertices`` (V, 3)) in least squares; returns the moved vertices.
+
+    Each row n . J_k (w x (x - c) + tau) = n . (target - u) is linear in the small rotation w
+    and translation tau about the centroid c (a . (w x y) = w . (y x a) with a = J^T n), so
+    all rows of all cameras stack into one 6 x 6 system. The rotation is applied exactly
+    (Rodrigues), so the result is a rigid copy of ``vertices``.
+    """
+    from .align import rotation_from_vector
+
+    X = np.asarray(vertices, dtype=np.float64)
+    c = X.mean(axis=0)
+    A = np.zeros((6, 6))
+    b = np.zeros(6)
+    for k, cam in enumerate(cameras):
+        idx = np.flatnonzero(rows.weight[k] > 0)
+        if not len(idx):
+            continue
+        uv, _ = cam.project(X[idx])
+        J = cam.jacobian(X[idx])                                              # (n, 2, 3)
+        a = np.einsum("ni,nij->nj", rows.normal[k, idx], J)                   # (n, 3)
+        y = X[idx] - c
+        M = np.concatenate([np.cross(y, a), a], axis=1)                      # (n, 6)
+        r = np.einsum("ni,ni->n", rows.normal[k, idx], rows.target[k, idx] - uv)
+        ok = np.isfinite(M).all(axis=1) & np.isfinite(r)
+        w = rows.weight[k, idx][ok]
+        A += (M[ok] * w[:, None]).T @ M[ok]
+        b += (M[ok] * w[:, None]).T @ r[ok]
+    if not np.any(A):
+        return X.copy()
+    scale = np.trace(A) / 6.0
+    x = np.linalg.solve(A + damping * scale * np.eye(6), b)
+    R = rotation_from_vector(x[:3])
+    return (X - c) @ R.T + c + x[3:]

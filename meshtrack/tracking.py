@@ -42,7 +42,8 @@ from .metrics import overlap_error
 from .render import MeshScene, Render
 from .mesh import vertex_normals
 from .sceneflow import scene_flow
-from .silhouette_fit import merge_constraints, outside_constraints, rim_constraints, signed_distance
+from .silhouette_fit import (merge_constraints, outside_constraints, rigid_step, rim_constraints,
+                             signed_distance)
 from .texture import ProjectiveTexture
 
 log = logging.getLogger("meshtrack.tracking")
@@ -86,6 +87,9 @@ class TrackParams:
     silhouette_pull: float = 0.5
     silhouette_pull_min_px: float = 1.0
     filter_accept_closer: bool = True
+    coarse_iterations: int = 3
+    coarse_max_px: float = 24.0
+    coarse_variants: tuple = ("step_b",)
     nthreads: int = 0
 
     @classmethod
@@ -95,7 +99,7 @@ class TrackParams:
         on a displacement, invalid displacements zeroed, no silhouette rim rows."""
         base = dict(predict=0.0, predict_variants=(), background="plate", filter_tolerance_px=1.0, filter_camera_tolerance=0,
                     filter_max_step_m=0.0, filter_fill_invalid=False, silhouette_weight=0.0,
-                    silhouette_pull=0.0, filter_accept_closer=False)
+                    silhouette_pull=0.0, filter_accept_closer=False, coarse_iterations=0)
         return cls(**{**base, **overrides})
 
     @classmethod
@@ -108,8 +112,9 @@ class TrackParams:
             else:
                 flat[key] = value
         known = {f for f in cls.__dataclass_fields__}
-        if "predict_variants" in flat:
-            flat["predict_variants"] = tuple(flat["predict_variants"])
+        for key in ("predict_variants", "coarse_variants"):
+            if key in flat:
+                flat[key] = tuple(flat[key])
         return cls(**{k: v for k, v in flat.items() if k in known})
 
 
@@ -315,6 +320,31 @@ class Tracker:
             m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
         return m > 0
 
+    def _coarse(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n):
+        """The coarse step before the flow iterations (an addition to the paper): up to
+        ``coarse_iterations`` rigid motions of the whole model, each the least-squares fit of
+        its silhouette rows (rim rows reaching ``coarse_max_px``, pull rows) in every camera
+        (silhouette_fit.rigid_step), kept while E_ov falls. A take-off or a landing moves
+        the body by more than the flow can bridge; the silhouettes see it at once."""
+        p = self.p
+        for _ in range(int(p.coarse_iterations)):
+            t0 = time.perf_counter()
+            rows = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n, weight=1.0,
+                                   band_px=p.silhouette_band_px, max_px=p.coarse_max_px,
+                                   max_cos=p.silhouette_max_cos)
+            rows = merge_constraints(rows, outside_constraints(Y, self.cameras, sdf_n, weight=1.0,
+                                                               min_px=p.silhouette_pull_min_px,
+                                                               camera_tolerance=p.filter_camera_tolerance))
+            Y_new = rigid_step(Y, self.cameras, rows)
+            t0 = self._tick("deform", t0)
+            renders_new = self.render(Y_new)
+            self._tick("render", t0)
+            e_new = overlap_error([r.mask for r in renders_new], sil_n)
+            if not e_new < e:
+                break
+            Y, renders, e = Y_new, renders_new, e_new
+        return Y, renders, e
+
     def track_pair(self, t: int, X_t: np.ndarray, deformation: Deformation,
                    renders_t: list[Render] | None = None,
                    X_prev: np.ndarray | None = None) -> tuple[PairResult, list[Render]]:
@@ -338,7 +368,7 @@ class Tracker:
         if masked:
             images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
-        need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer
+        need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
         sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
         if renders_t is None:
             renders_t = self.render(X_t)
@@ -358,6 +388,11 @@ class Tracker:
             if e_pred < e_start:
                 Y, renders, e_start = Y_pred, renders_pred, e_pred
                 cached = None  # the model has left its pose of t
+        if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
+            Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
+            if e_c < e_start:
+                Y, renders, e_start = Yc, renders_c, e_c
+                cached = None
         best = (e_start, Y, renders, 0)
         history = [e_start]
         e_prev = e_start

@@ -50,14 +50,37 @@ def test_pull_rows_point_into_the_silhouette(ball):
     assert (s_t < 1.5).all(), s_t.max()            # measured: max 1.0 px
 
 
-def test_a_model_started_40_px_off_is_pulled_towards_the_silhouettes(ball):
+def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
+    """silhouette_fit.rigid_step on the rim and pull rows of a ball moved 0.12 m and turned
+    10 degrees off its silhouettes: a few steps bring it back (a ball's turn about its own
+    centre is invisible, so only the centre is checked)."""
+    from meshtrack.align import rotation_from_vector
+    from meshtrack.silhouette_fit import merge_constraints, rigid_step, rim_constraints
+
+    ds, cams, V, F, gt = ball
+    sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
+    R = rotation_from_vector(np.radians(10.0) * np.array([0.3, 0.4, 0.87]))
+    c = gt[0].mean(axis=0)
+    X = (gt[0] - c) @ R.T + c + np.array([0.08, -0.06, 0.07])
+    for _ in range(6):
+        scene = MeshScene(X, F)
+        rows = rim_constraints(X, vertex_normals(X, F), cams, [scene.render(k) for k in cams], sdf,
+                               weight=1.0, max_px=24.0)
+        rows = merge_constraints(rows, outside_constraints(X, cams, sdf, weight=1.0))
+        X = rigid_step(X, cams, rows)
+    off = np.linalg.norm(X.mean(axis=0) - c) * 1000
+    assert off < 6.0, off                           # measured: ... mm (from 123 mm)
+    # rigid: the shape is untouched
+    assert np.allclose(np.linalg.norm(X - X.mean(axis=0), axis=1), np.linalg.norm(gt[0] - c, axis=1), atol=1e-9)
+
+
+def test_a_model_started_40_px_off_is_pulled_back(ball):
     """The issue's test: the model starts 40 px off in every camera (0.77 m beside the
     ball, which is 60 px across; the two still overlap). Flow alone cannot recover it:
-    the texture it carries is partly the background's. With the pull rows (and the
-    filter's accept_closer) Step B moves the part outside the silhouettes back into them,
-    so E_ov falls to under a third within 3 frame pairs; the paper's loop stays off.
-    What the pull cannot do is move the part that is already inside: the model's centre
-    stays about 0.38 m off (a global re-alignment step would be needed for that)."""
+    the texture it carries is partly the background's. The coarse rigid step on the
+    silhouette rows brings it back within one frame pair; the pull rows alone (coarse
+    step off) move the part outside the silhouettes back into them but not the part
+    already inside (E_ov 0.39 after 5 pairs); the paper's loop stays off."""
     ds, cams, V, F, gt = ball
     shift = np.array([0.0, 0.57, 0.52])
     X0 = gt[0] + shift
@@ -65,16 +88,21 @@ def test_a_model_started_40_px_off_is_pulled_towards_the_silhouettes(ball):
     markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
     frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
     out = {}
-    for name, params in [("pull", TrackParams(cached_flow_first_iteration=False, predict=0.0)),
+    for name, params in [("default", TrackParams(cached_flow_first_iteration=False, predict=0.0)),
+                         ("pull only", TrackParams(cached_flow_first_iteration=False, predict=0.0,
+                                                   coarse_iterations=0)),
                          ("paper", TrackParams.paper(cached_flow_first_iteration=False))]:
         deform = StepB(LaplacianDeformer(V + shift, F, markers, dense_weight=0.1))
         res = Tracker(cams, F, frames, FlowProvider("dis"), params, rest_vertices=V + shift).run(
             X0, deform, ds.num_frames)
-        out[name] = res.overlap_error
-    e_pull, e_paper = out["pull"], out["paper"]
-    assert e_pull[0] > 1.5                          # measured: 1.62 at the start
-    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.47 after 3 pairs (0.65 over the plate)
-    assert e_pull[-1] <= e_pull[3] + 0.02, e_pull   # and it keeps what it gained (measured: 0.39 at pair 5)
+        out[name] = (res.overlap_error, _offset_px(cams, res.vertices[-1], gt[-1]))
+    print({k: (np.round(v[0], 3), round(v[1], 2)) for k, v in out.items()})
+    (e, off), (e_pull, _), (e_paper, _) = out["default"], out["pull only"], out["paper"]
+    assert e[0] > 1.5                               # measured: 1.62 at the start
+    assert e[1] < 0.08, e                           # measured: 0.04 after one pair
+    assert (e[2:] < 0.04).all(), e                  # measured: 0.021 .. 0.015
+    assert off < 3.0, off                           # measured: ... px at the last frame
+    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.47 after 3 pairs
     assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
 
 

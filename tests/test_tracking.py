@@ -115,6 +115,7 @@ def test_faithful_config_is_the_papers_loop():
     validate(cfg, str(repo / "config/schema.yaml"))
     got, want = TrackParams.from_config(cfg["track"]), TrackParams.paper()
     for name in ("predict", "background", "filter_tolerance_px", "filter_camera_tolerance", "filter_max_step_m",
-                 "filter_fill_invalid", "filter_accept_closer", "silhouette_weight", "silhouette_pull"):
+                 "filter_fill_invalid", "filter_accept_closer", "silhouette_weight", "silhouette_pull",
+                 "coarse_iterations"):
         assert getattr(got, name) == getattr(want, name), name
     assert cfg["step_b"]["dense_weight"] == 0 and cfg["markers"]["max_step_a_overlap"] is None
