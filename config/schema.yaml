@@ -535,6 +535,15 @@ properties:
             type: number
             exclusiveMinimum: 0
             default: 24.0
+          min_px:
+            description: >
+              Rows asking for less than this (pixels) are left out of the coarse step:
+              within the silhouettes' quantisation they say nothing about the pose, and
+              a model that fits has none left and does not move (without it, small E_ov
+              gains of rigid steps drove a well-tracked ball 55 mm off in 20 frames).
+            type: number
+            minimum: 0
+            default: 2.0
           variants:
             description: The variants that take the coarse step (RAWFL and Step A stay the paper's baselines).
             type: array

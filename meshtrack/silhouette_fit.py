@@ -169,14 +169,16 @@ def merge_constraints(first: LineConstraints, second: LineConstraints) -> LineCo
 
 
 def rigid_step(vertices: np.ndarray, cameras: Sequence[Camera], rows: LineConstraints,
-               damping: float = 1e-6) -> np.ndarray:
+               damping: float = 1e-6, min_px: float = 0.0) -> np.ndarray:
     """The rigid motion that best satisfies the silhouette rows ``rows`` (rim and pull rows of
     the mesh state ``vertices`` (V, 3)) in least squares; returns the moved vertices.
 
     Each row n . J_k (w x (x - c) + tau) = n . (target - u) is linear in the small rotation w
     and translation tau about the centroid c (a . (w x y) = w . (y x a) with a = J^T n), so
     all rows of all cameras stack into one 6 x 6 system. The rotation is applied exactly
-    (Rodrigues), so the result is a rigid copy of ``vertices``.
+    (Rodrigues), so the result is a rigid copy of ``vertices``. Rows that ask for less than
+    ``min_px`` pixels are left out: within the silhouettes' quantisation they carry no
+    information about the pose, and a model that fits has no row left and does not move.
     """
     from .align import rotation_from_vector
 
@@ -194,7 +196,7 @@ def rigid_step(vertices: np.ndarray, cameras: Sequence[Camera], rows: LineConstr
         y = X[idx] - c
         M = np.concatenate([np.cross(y, a), a], axis=1)                      # (n, 6)
         r = np.einsum("ni,ni->n", rows.normal[k, idx], rows.target[k, idx] - uv)
-        ok = np.isfinite(M).all(axis=1) & np.isfinite(r)
+        ok = np.isfinite(M).all(axis=1) & np.isfinite(r) & (np.abs(r) > min_px)
         w = rows.weight[k, idx][ok]
         A += (M[ok] * w[:, None]).T @ M[ok]
         b += (M[ok] * w[:, None]).T @ r[ok]

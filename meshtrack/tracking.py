@@ -89,6 +89,7 @@ class TrackParams:
     filter_accept_closer: bool = True
     coarse_iterations: int = 3
     coarse_max_px: float = 24.0
+    coarse_min_px: float = 2.0
     coarse_variants: tuple = ("step_b",)
     nthreads: int = 0
 
@@ -323,7 +324,8 @@ class Tracker:
     def _coarse(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n):
         """The coarse step before the flow iterations (an addition to the paper): up to
         ``coarse_iterations`` rigid motions of the whole model, each the least-squares fit of
-        its silhouette rows (rim rows reaching ``coarse_max_px``, pull rows) in every camera
+        its silhouette rows (rim rows reaching ``coarse_max_px``, pull rows; those asking for
+        less than ``coarse_min_px`` left out) in every camera
         (silhouette_fit.rigid_step), kept while E_ov falls. A take-off or a landing moves
         the body by more than the flow can bridge; the silhouettes see it at once."""
         p = self.p
@@ -335,7 +337,7 @@ class Tracker:
             rows = merge_constraints(rows, outside_constraints(Y, self.cameras, sdf_n, weight=1.0,
                                                                min_px=p.silhouette_pull_min_px,
                                                                camera_tolerance=p.filter_camera_tolerance))
-            Y_new = rigid_step(Y, self.cameras, rows)
+            Y_new = rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
             t0 = self._tick("deform", t0)
             renders_new = self.render(Y_new)
             self._tick("render", t0)

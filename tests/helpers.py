@@ -98,6 +98,16 @@ def make_ball_dataset(root: Path, n_cams=4, frames=3, width=160, height=120, mod
     return cams, V, F, gt
 
 
+def ball_case(root: Path, frames: int, step=(0.03, 0.0, 0.0)):
+    """A 4-camera 200x160 ball dataset (make_ball_dataset) read back: (Dataset, cameras, V, F, gt (F, V, 3))."""
+    from meshtrack.dataset import Dataset
+
+    make_ball_dataset(root, n_cams=4, frames=frames, width=200, height=160, step=step)
+    ds = Dataset(root)
+    V, F = ds.scan
+    return ds, [ds.cameras[c] for c in ds.camera_names], V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+
+
 # ---------------------------------------------------------------------------------------------
 # An asymmetric, person-sized subject for silhouettes, visual hull and alignment tests.
 

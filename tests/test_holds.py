@@ -1,10 +1,9 @@
-"""The tracker's hold on the subject (meshtrack.silhouette_fit.outside_constraints and the
-filter's accept_closer): a model that has left the silhouettes is pulled back into them,
-on a small textured ball seen by 4 cameras."""
+"""The tracker's hold on the subject (issue 13): the silhouette pull rows and the coarse rigid
+step (meshtrack.silhouette_fit), and the filter's fill of unseen vertices, on a small textured
+ball seen by 4 cameras."""
 import numpy as np
 import pytest
 
-from meshtrack.dataset import Dataset
 from meshtrack.deform import LaplacianDeformer
 from meshtrack.filter import outside_excess
 from meshtrack.mesh import vertex_normals
@@ -16,14 +15,9 @@ from meshtrack.tracking import DatasetFrames, FlowProvider, StepB, Tracker, Trac
 
 @pytest.fixture(scope="module")
 def ball(tmp_path_factory):
-    from helpers import make_ball_dataset
+    from helpers import ball_case
 
-    root = tmp_path_factory.mktemp("holds") / "ball"
-    make_ball_dataset(root, n_cams=4, frames=6, width=200, height=160)
-    ds = Dataset(root)
-    cams = [ds.cameras[c] for c in ds.camera_names]
-    V, F = ds.scan
-    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+    return ball_case(tmp_path_factory.mktemp("track") / "ball", frames=6)
 
 
 def _offset_px(cams, points, other):
@@ -69,7 +63,7 @@ def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
         rows = merge_constraints(rows, outside_constraints(X, cams, sdf, weight=1.0))
         X = rigid_step(X, cams, rows)
     off = np.linalg.norm(X.mean(axis=0) - c) * 1000
-    assert off < 6.0, off                           # measured: ... mm (from 123 mm)
+    assert off < 6.0, off                           # measured: 2.0 mm (from 123 mm)
     # rigid: the shape is untouched
     assert np.allclose(np.linalg.norm(X - X.mean(axis=0), axis=1), np.linalg.norm(gt[0] - c, axis=1), atol=1e-9)
 
@@ -99,23 +93,18 @@ def test_a_model_started_40_px_off_is_pulled_back(ball):
     print({k: (np.round(v[0], 3), round(v[1], 2)) for k, v in out.items()})
     (e, off), (e_pull, _), (e_paper, _) = out["default"], out["pull only"], out["paper"]
     assert e[0] > 1.5                               # measured: 1.62 at the start
-    assert e[1] < 0.08, e                           # measured: 0.04 after one pair
-    assert (e[2:] < 0.04).all(), e                  # measured: 0.021 .. 0.015
-    assert off < 3.0, off                           # measured: ... px at the last frame
+    assert e[1] < 0.08, e                           # measured: 0.037 after one pair
+    assert (e[2:] < 0.04).all(), e                  # measured: 0.019 .. 0.017
+    assert off < 3.0, off                           # measured: 1.7 px at the last frame
     assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.47 after 3 pairs
     assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
 
 
 @pytest.fixture(scope="module")
 def ball21(tmp_path_factory):
-    from helpers import make_ball_dataset
+    from helpers import ball_case
 
-    root = tmp_path_factory.mktemp("holds") / "ball21"
-    make_ball_dataset(root, n_cams=4, frames=21, width=200, height=160, step=(0.02, 0.01, 0.0))
-    ds = Dataset(root)
-    cams = [ds.cameras[c] for c in ds.camera_names]
-    V, F = ds.scan
-    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+    return ball_case(tmp_path_factory.mktemp("track") / "ball21", frames=21, step=(0.02, 0.01, 0.0))
 
 
 def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbours(ball21):

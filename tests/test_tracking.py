@@ -2,7 +2,6 @@
 import numpy as np
 import pytest
 
-from meshtrack.dataset import Dataset
 from meshtrack.metrics import overlap_error
 from meshtrack.render import MeshScene
 from meshtrack.tracking import (DatasetFrames, FlowProvider, OracleFlow, RawFlow, StepA, Tracker, TrackParams)
@@ -10,14 +9,9 @@ from meshtrack.tracking import (DatasetFrames, FlowProvider, OracleFlow, RawFlow
 
 @pytest.fixture(scope="module")
 def ball6(tmp_path_factory):
-    from helpers import make_ball_dataset
+    from helpers import ball_case
 
-    root = tmp_path_factory.mktemp("track") / "ball6"
-    make_ball_dataset(root, n_cams=4, frames=5, width=200, height=160)
-    ds = Dataset(root)
-    cams = [ds.cameras[c] for c in ds.camera_names]
-    V, F = ds.scan
-    return ds, cams, V, F, np.asarray(ds.gt_vertices, dtype=np.float64)
+    return ball_case(tmp_path_factory.mktemp("track") / "ball6", frames=5)
 
 
 def errors_mm(motion, gt):
