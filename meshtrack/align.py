@@ -61,7 +61,7 @@ DEFAULTS = {
     "refine_max_evaluations": 400,
     "finalists": 3,
     "max_overlap_error": 0.15,
-    "poor_fit": "error",
+    "poor_fit": "warn",
     "seed": 0,
 }
 
@@ -292,7 +292,7 @@ def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
     Returns {"disagreeing_cameras": the cameras that stand out, worst first, "warnings": one
     line each, "poor_fit": the poor-fit line or None}. The fit is poor when the overall E_ov
     exceeds ``max_overlap_error``; the line names the cameras that disagree most (or says
-    that all disagree alike) and a file to look at, ``see`` with the camera's name. With ``poor_fit: error`` (the default) a poor fit raises
+    that all disagree alike) and a file to look at, ``see`` with the camera's name. With ``poor_fit: error`` a poor fit raises
     MeshtrackError with that line; with ``warn`` it is logged.
     """
     p = params_with_defaults(params)

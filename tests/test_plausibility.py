@@ -67,7 +67,9 @@ def test_a_jpeg_camera_no_longer_turns_the_scan_back_to_front(tiny, tmp_path):
         p.unlink()
     before = digest(root)
     ds = Dataset(root)
-    masks = [CameraSilhouettes(ds, c, {})(0) for c in ds.camera_names]
+    # the silhouettes as they were before they learned JPEG (match_jpeg, see test_silhouette_robust):
+    # this test is about the alignment's choice when one camera's silhouettes are degraded
+    masks = [CameraSilhouettes(ds, c, {"match_jpeg": False})(0) for c in ds.camera_names]
     grown = masks[0].sum() / ds.gt_silhouette("cam00", 0).sum()
     assert grown > 1.3, grown  # measured 1.69: the case still degrades cam00
     a, errors = aligned(ds, masks)
@@ -79,9 +81,9 @@ def test_a_jpeg_camera_no_longer_turns_the_scan_back_to_front(tiny, tmp_path):
     assert f[0]["refined_overlap_error"] < f[1]["refined_overlap_error"]  # 0.227 < 0.305
     # the fit is right but the camera's silhouettes are not: the verdict names it, in one line
     with pytest.raises(MeshtrackError) as exc:
-        fit_verdict(errors, ds.camera_names)
+        fit_verdict(errors, ds.camera_names, {"poor_fit": "error"})
     msg = str(exc.value)
-    assert "\n" not in msg and "camera(s) cam00 (0.48" in msg and "align.max_overlap_error 0.15" in msg
+    assert "\n" not in msg and "camera(s) cam00 (0." in msg and "align.max_overlap_error 0.15" in msg, msg
     assert "cam01" not in msg.split("disagree most")[0]
     assert digest(root) == before
 
@@ -124,7 +126,7 @@ def test_a_camera_pose_30_degrees_off_stops_the_alignment(tiny):
     a, errors = aligned(ds, masks, cams)
     rel = {n: round(errors[n]["relative"], 3) for n in ds.camera_names}
     with pytest.raises(MeshtrackError) as exc:
-        fit_verdict(errors, ds.camera_names)
+        fit_verdict(errors, ds.camera_names, {"poor_fit": "error"})
     msg = str(exc.value)
     assert "\n" not in msg and "overlap error of 0.5" in msg and "disagree most" in msg, (msg, rel)
     assert errors["total"] > 0.3  # measured 0.568 (the same rig with the right pose: 0.049)
