@@ -95,12 +95,14 @@ class TrackParams:
 
     @classmethod
     def paper(cls, **overrides) -> "TrackParams":
-        """The paper's loop, without meshtrack's additions (config/faithful.yaml):
-        no prediction, the rendering over the clean plate, the silhouette test in all cameras with 1 px of slack, no bound
-        on a displacement, invalid displacements zeroed, no silhouette rim rows."""
-        base = dict(predict=0.0, predict_variants=(), background="plate", filter_tolerance_px=1.0, filter_camera_tolerance=0,
-                    filter_max_step_m=0.0, filter_fill_invalid=False, silhouette_weight=0.0,
-                    silhouette_pull=0.0, filter_accept_closer=False, coarse_iterations=0)
+        """The paper's loop, without meshtrack's additions (config/faithful.yaml): no
+        prediction, the rendering over the clean plate, the silhouette test in all cameras
+        with 1 px of slack, no bound on a displacement, invalid displacements zeroed, no
+        silhouette rim or pull rows, no coarse step."""
+        base = dict(predict=0.0, predict_variants=(), background="plate", filter_tolerance_px=1.0,
+                    filter_camera_tolerance=0, filter_max_step_m=0.0, filter_fill_invalid=False,
+                    filter_accept_closer=False, silhouette_weight=0.0, silhouette_pull=0.0,
+                    coarse_iterations=0)
         return cls(**{**base, **overrides})
 
     @classmethod
@@ -321,6 +323,23 @@ class Tracker:
             m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
         return m > 0
 
+    def _silhouette_rows(self, Y: np.ndarray, renders: list[Render], sdf_n, rim_weight: float,
+                         pull_weight: float, max_px: float):
+        """The silhouette rows of the state Y (meshtrack.silhouette_fit): rim rows of weight
+        ``rim_weight`` reaching ``max_px``, and pull rows of weight ``pull_weight``, which take
+        precedence where a vertex has both; a weight of 0 leaves that kind out (None: none)."""
+        p = self.p
+        rows = None
+        if rim_weight > 0:
+            rows = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n,
+                                   weight=rim_weight, band_px=p.silhouette_band_px, max_px=max_px,
+                                   max_cos=p.silhouette_max_cos)
+        if pull_weight > 0:
+            pull = outside_constraints(Y, self.cameras, sdf_n, weight=pull_weight, min_px=p.silhouette_pull_min_px,
+                                       camera_tolerance=p.filter_camera_tolerance)
+            rows = pull if rows is None else merge_constraints(rows, pull)
+        return rows
+
     def _coarse(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n):
         """The coarse step before the flow iterations (an addition to the paper): up to
         ``coarse_iterations`` rigid motions of the whole model, each the least-squares fit of
@@ -331,12 +350,7 @@ class Tracker:
         p = self.p
         for _ in range(int(p.coarse_iterations)):
             t0 = time.perf_counter()
-            rows = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n, weight=1.0,
-                                   band_px=p.silhouette_band_px, max_px=p.coarse_max_px,
-                                   max_cos=p.silhouette_max_cos)
-            rows = merge_constraints(rows, outside_constraints(Y, self.cameras, sdf_n, weight=1.0,
-                                                               min_px=p.silhouette_pull_min_px,
-                                                               camera_tolerance=p.filter_camera_tolerance))
+            rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
             Y_new = rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
             t0 = self._tick("deform", t0)
             renders_new = self.render(Y_new)
@@ -415,16 +429,8 @@ class Tracker:
                     self._tick("flow", t0)
             t0 = time.perf_counter()
             weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
-            lines = None
-            if p.silhouette_weight > 0:
-                lines = rim_constraints(Y, vertex_normals(Y, self.faces), self.cameras, renders, sdf_n,
-                                        weight=p.silhouette_weight, band_px=p.silhouette_band_px,
-                                        max_px=p.silhouette_max_px, max_cos=p.silhouette_max_cos)
-            if p.silhouette_pull > 0:
-                pull = outside_constraints(Y, self.cameras, sdf_n, weight=p.silhouette_pull,
-                                           min_px=p.silhouette_pull_min_px,
-                                           camera_tolerance=p.filter_camera_tolerance)
-                lines = pull if lines is None else merge_constraints(lines, pull)
+            lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull,
+                                          p.silhouette_max_px)
             sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
                             min_condition=p.min_condition, gauss_newton=p.gauss_newton,
                             renders=renders, nthreads=p.nthreads, lines=lines)
