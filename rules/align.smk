@@ -2,6 +2,7 @@ rule align:
     """Similarity registration of the scan to frame 0: coarse start, ICP with scale, silhouettes."""
     input:
         marker=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         hull="results/{seq}/hull/000000.ply",
         hull_stats="results/{seq}/hull/000000.json",
         masks=lambda w: [f"results/{w.seq}/silhouettes/{c}/000000.png" for c in WF.cameras(w.seq)],
@@ -28,6 +29,7 @@ rule align_overlay:
     """Frame 0 of one camera with the aligned scan's silhouette contour drawn over it."""
     input:
         marker=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         scan="results/{seq}/align/scan_aligned.ply",
         mask="results/{seq}/silhouettes/{cam}/000000.png",
     output:

@@ -33,6 +33,12 @@ def dataset_marker(seq):
     return WF.dataset_marker(seq)
 
 
+def checked(seq):
+    """The check stage's summary (rules/check.smk): an input of every rule that reads the
+    dataset, so that nothing (flow, silhouettes, ...) starts before the dataset passed the door."""
+    return f"results/{seq}/check.json"
+
+
 def stage_params(seq, stage):
     """A stage's parameters for a sequence: top-level section with its overrides."""
     return WF.stage_params(seq, stage)

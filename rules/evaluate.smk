@@ -48,6 +48,7 @@ rule evaluate:
     input:
         motion=lambda w: motion_file(w.seq, w.method, w.variant),
         dataset=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         silhouettes=lambda w: silhouette_files(w.seq),
     output:
         metrics="results/{seq}/{method}/{variant}/metrics.json",

@@ -64,6 +64,7 @@ for _seq in SEQS:
             _name
         input:
             lambda w: dataset_marker(w.seq),
+            check=lambda w: checked(w.seq),
         output:
             expand("results/{{seq}}/flow/{{method}}/{{cam}}/{frame}.exr", frame=flow_frames(_seq)),
         wildcard_constraints:
@@ -92,6 +93,7 @@ rule flow_epe:
     input:
         flows=lambda w: flow_files(w.seq, w.method),
         dataset=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
     output:
         "results/{seq}/flow/{method}/epe.json",
     wildcard_constraints:

@@ -2,6 +2,7 @@ rule hull:
     """Visual hull of frame 0 by voxel carving, meshed with marching cubes."""
     input:
         marker=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         masks=lambda w: [f"results/{w.seq}/silhouettes/{c}/000000.png" for c in WF.cameras(w.seq)],
     output:
         mesh="results/{seq}/hull/000000.ply",

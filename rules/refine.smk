@@ -15,6 +15,7 @@ def rest_mesh(seq):
 rule refine:
     input:
         dataset=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         aligned="results/{seq}/align/scan_aligned.ply",
         silhouettes=lambda w: silhouette_paths(w.seq, frames=[WF.frames(w.seq)[0]]),
     output:

@@ -14,7 +14,8 @@ def report_inputs(w):
     v = report_variant(w.seq)
     base = f"results/{w.seq}/{w.method}/{v}"
     inputs = {"motion": motion_file(w.seq, w.method, v), "metrics": f"{base}/metrics.json",
-              "per_frame": f"{base}/per_frame.csv", "dataset": dataset_marker(w.seq)}
+              "per_frame": f"{base}/per_frame.csv", "dataset": dataset_marker(w.seq),
+              "check": checked(w.seq)}
     if report_params(w.seq)["silhouettes"]:
         inputs["silhouettes"] = silhouette_files(w.seq)
     return inputs
@@ -65,6 +66,7 @@ rule export:
     input:
         motion=lambda w: motion_file(w.seq, w.method, report_variant(w.seq)),
         dataset=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
     output:
         directory("results/{seq}/{method}/export"),
     wildcard_constraints:

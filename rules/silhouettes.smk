@@ -20,7 +20,7 @@ for _seq in SEQS:
         input:
             marker=dataset_marker(_seq),
             # the check stage validates the dataset first: a broken one stops there, clearly
-            check="results/" + _seq + "/check.json",
+            check=checked(_seq),
         output:
             masks=expand("results/" + _seq + "/silhouettes/{{cam}}/{frame}.png", frame=WF.frames(_seq)),
             stats="results/" + _seq + "/silhouettes/{cam}.json",

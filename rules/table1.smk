@@ -26,6 +26,7 @@ rule table1:
     """Table 1 (Markdown and CSV) and Figs. 5 and 6 from the evaluations of every alternative."""
     input:
         lambda w: [r[k] for r in table1_rows(w.seq) for k in ("metrics", "per_frame")],
+        check=lambda w: checked(w.seq),
     output:
         table="results/{seq}/table1.md",
         csv="results/{seq}/table1.csv",

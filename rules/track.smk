@@ -19,6 +19,7 @@ def track_flow_inputs(w):
 def track_inputs(w):
     return {
         "dataset": dataset_marker(w.seq),
+        "check": checked(w.seq),
         "aligned": rest_mesh(w.seq),
         "silhouettes": silhouette_paths(w.seq),
         "flows": track_flow_inputs(w),
@@ -60,6 +61,7 @@ rule markers:
     """Curvature-based candidates on the aligned scan, eqs. 1 and 2 on Step A's motion."""
     input:
         dataset=lambda w: dataset_marker(w.seq),
+        check=lambda w: checked(w.seq),
         aligned=lambda w: rest_mesh(w.seq),
         motion="results/{seq}/{method}/step_a/motion.npz",
         silhouettes=lambda w: silhouette_paths(w.seq),
