@@ -797,6 +797,16 @@ properties:
           the run goes on. error: stop with that message instead.
         enum: [best, error]
         default: best
+      early_overlap_error:
+        description: >
+          When Step A's E_ov exceeds this in each of its first 3 frames, or the selection
+          falls short of min_markers, the stage names the cameras that disagree (the
+          model's E_ov per camera, the candidates' misses per camera, leave-one-out
+          hulls of frame 0) in the log and markers.json (cameras), before any threshold
+          advice. null: only on a shortfall.
+        type: [number, "null"]
+        exclusiveMinimum: 0
+        default: 0.15
   step_b:
     description: The Laplacian deformation of Step B (paper 3.4; meshtrack.deform).
     type: object

@@ -259,23 +259,12 @@ def overlap_errors(vertices: np.ndarray, faces: np.ndarray, cameras: list[Camera
     Returns ({camera: {xor_pixels, silhouette_pixels, relative, iou}, "total": relative E_ov},
     rendered masks).
     """
+    from .metrics import overlap_by_camera
     from .render import MeshScene
 
     scene = MeshScene(vertices, faces)
-    rows, rendered = {}, []
-    tot_x = tot_s = 0
-    for cam, m in zip(cameras, masks):
-        r = scene.render(cam).mask
-        rendered.append(r)
-        x = int(np.count_nonzero(r ^ m))
-        sp = int(np.count_nonzero(m))
-        u = int(np.count_nonzero(r | m))
-        rows[cam.name] = {"xor_pixels": x, "silhouette_pixels": sp, "relative": x / max(sp, 1),
-                          "iou": (u - x) / max(u, 1)}
-        tot_x += x
-        tot_s += sp
-    rows["total"] = tot_x / max(tot_s, 1)
-    return rows, rendered
+    rendered = [scene.render(cam).mask for cam in cameras]
+    return overlap_by_camera(rendered, masks, [c.name for c in cameras]), rendered
 
 
 def disagreeing_cameras(relative: dict[str, float], floor: float = 0.1, factor: float = 3.0) -> list[str]:
@@ -286,7 +275,7 @@ def disagreeing_cameras(relative: dict[str, float], floor: float = 0.1, factor: 
 
 
 def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
-                see: str = "align/overlay/{camera}.png", log=None) -> dict:
+                see: str = "align/overlay/{camera}.png", log=None, outliers: dict | None = None) -> dict:
     """What an alignment's overlap errors (:func:`overlap_errors`) say about its inputs.
 
     Returns {"disagreeing_cameras": the cameras that stand out, worst first, "warnings": one
@@ -294,6 +283,10 @@ def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
     exceeds ``max_overlap_error``; the line names the cameras that disagree most (or says
     that all disagree alike) and a file to look at, ``see`` with the camera's name. With ``poor_fit: error`` a poor fit raises
     MeshtrackError with that line; with ``warn`` it is logged.
+
+    ``outliers``: meshtrack.hull.camera_outliers of the same silhouettes. The joint fit is
+    dragged by a bad camera (a good camera can end worst), so when it names a camera that one
+    is the cause, ahead of the cameras the fit's errors single out.
     """
     p = params_with_defaults(params)
     rel = {n: float(errors[n]["relative"]) for n in names}
@@ -305,12 +298,18 @@ def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
     if log is not None:
         for w in warnings:
             log.warning("%s", w)
-    out = {"disagreeing_cameras": odd, "warnings": warnings, "poor_fit": None}
+    named = list(outliers["outliers"]) if outliers else []
+    out = {"disagreeing_cameras": named + [c for c in odd if c not in named], "warnings": warnings,
+           "poor_fit": None}
     total, bound = float(errors["total"]), float(p["max_overlap_error"])
     if total <= bound:
         return out
     ranked = sorted(rel, key=lambda c: -rel[c])
-    if odd:
+    per_camera = ", ".join(f"{c} {rel[c]:.3f}" for c in names)
+    if named:
+        cause = (f"{outliers['line']} (the fit's overlap error per camera: {per_camera}); see "
+                 f"{see.format(camera=named[0])}")
+    elif odd:
         others = [rel[c] for c in names if c not in odd]
         cause = (f"camera(s) {', '.join(f'{c} ({rel[c]:.3f})' for c in odd)} disagree most (the others' "
                  f"median {float(np.median(others)) if others else med:.3f}): their silhouettes (frames stored "
@@ -320,6 +319,8 @@ def fit_verdict(errors: dict, names: list[str], params: dict | None = None,
         cause = (f"every camera disagrees alike ({rel[ranked[-1]]:.3f} {ranked[-1]} .. {rel[ranked[0]]:.3f} "
                  f"{ranked[0]}): the scan is likely not the subject of frame 0, or the silhouettes fail in "
                  f"every camera (plates, thresholds); see {see.format(camera=ranked[0])}")
+    if outliers and not named:
+        cause += f"; {outliers['line']}"
     out["poor_fit"] = (f"the best fit of the scan leaves an overlap error of {total:.3f} over all cameras "
                        f"(align.max_overlap_error {bound:g}): {cause}. Fix them, or set align.poor_fit: warn "
                        f"to go on with this fit")

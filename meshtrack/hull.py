@@ -397,3 +397,66 @@ def silhouette_consistency(hull: Hull, cameras: list[Camera], masks: list[np.nda
         out[cam.name] = {"coverage": inter / max(np.count_nonzero(m), 1),
                          "iou": inter / max(np.count_nonzero(r | m), 1)}
     return out
+
+
+CONSISTENT_UNCOVERED = 0.05  # silhouettes agree when at most this fraction of their area lies outside their hull
+
+
+def _uncovered(cameras: list[Camera], masks: list[np.ndarray], params: dict) -> tuple[dict, float]:
+    """Per camera the fraction of its silhouette outside the projection of the strict hull
+    (tolerance 0) of ``cameras``, and that fraction over all their silhouettes' area. 1 where
+    the silhouettes do not intersect at all."""
+    area = {c.name: int(np.count_nonzero(m)) for c, m in zip(cameras, masks)}
+    try:
+        cons = silhouette_consistency(visual_hull(cameras, masks, {**params, "tolerance": 0}), cameras, masks)
+        out = {n: 1.0 - float(cons[n]["coverage"]) for n in area}
+    except MeshtrackError:  # no voxel inside every silhouette (or a degenerate bounding volume)
+        out = {n: 1.0 for n in area}
+    total = sum(out[n] * area[n] for n in area) / max(sum(area.values()), 1)
+    return out, float(total)
+
+
+def camera_outliers(cameras: list[Camera], masks: list[np.ndarray], params: dict | None = None) -> dict:
+    """Which camera's silhouette disagrees with the others' (leave-one-out silhouette consistency).
+
+    The strict hull of silhouettes that agree projects back onto each of them (little of any
+    silhouette lies outside it); a camera with a wrong pose, or silhouettes grown or cut, makes
+    the others' silhouettes stick out of the hull and its own. For every camera the hull of the
+    others is carved: the camera whose removal leaves silhouettes that agree (at most
+    CONSISTENT_UNCOVERED outside, or half the all-camera figure) is the outlier; when several
+    removals do, the one with most of its own silhouette outside the all-camera hull. A joint
+    model fit cannot tell this apart: it is dragged by the bad camera, and a good camera opposite
+    can end worst (tests/test_plausibility.py). Costs one hull per camera: call it when a fit is
+    already poor.
+
+    Returns {"uncovered": {camera: fraction outside the hull of all}, "without": {camera:
+    fraction of the others' silhouettes outside their hull}, "total": that fraction for all,
+    "outliers": [the camera] or [], "line": one line saying so}.
+    """
+    p = params_with_defaults(params)
+    names = [c.name for c in cameras]
+    unc, total = _uncovered(cameras, masks, p)
+    without = {}
+    if len(cameras) >= 3 and total > CONSISTENT_UNCOVERED:
+        for j, n in enumerate(names):
+            keep = [k for k in range(len(cameras)) if k != j]
+            without[n] = _uncovered([cameras[k] for k in keep], [masks[k] for k in keep], p)[1]
+    bound = max(CONSISTENT_UNCOVERED, 0.5 * total)
+    explaining = [n for n in names if without.get(n, 1.0) <= bound]
+    outliers = [max(explaining, key=lambda n: unc[n])] if explaining else []
+    pct = lambda x: f"{100 * x:.0f}%"  # noqa: E731
+    if total <= CONSISTENT_UNCOVERED:
+        line = f"the cameras' silhouettes agree ({pct(total)} of their area outside their common hull)"
+    elif outliers:
+        o = outliers[0]
+        others = [unc[n] for n in names if n != o]
+        line = (f"camera {o} disagrees with the others: {pct(unc[o])} of its silhouette lies outside the hull "
+                f"of all cameras (the others {pct(min(others))}..{pct(max(others))}), and without it the others' "
+                f"silhouettes agree ({pct(without[o])} outside their hull, against {pct(total)} with it): its "
+                f"pose (calibration) or its silhouettes are wrong")
+    else:
+        line = (f"no single camera explains the disagreement: {pct(total)} of the silhouettes lie outside "
+                f"their common hull, and leaving out any one camera leaves at least "
+                f"{pct(min(without.values())) if without else pct(total)}: several poses (swapped cameras?), "
+                "the calibration's units, or every camera's silhouettes are wrong")
+    return {"uncovered": unc, "without": without, "total": total, "outliers": outliers, "line": line}

@@ -34,12 +34,19 @@ def tsc(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn, n_cameras:
     k < n_cameras. The fraction of (frame, camera) pairs where the candidate projects
     outside the silhouette.
     """
+    misses = tsc_misses(motion, candidates, inside, n_cameras)
+    return misses.sum(axis=0) / (len(motion) * n_cameras)
+
+
+def tsc_misses(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn, n_cameras: int) -> np.ndarray:
+    """(K, L) int64: in how many frames each candidate projects outside camera k's silhouette
+    (eq. 1 camera by camera: which cameras reject the candidates)."""
     motion = np.asarray(motion)
     cand = np.asarray(candidates, dtype=np.int64)
     nf = motion.shape[0]
     if n_cameras < 1:
         raise MeshtrackError("marker selection needs at least one camera")
-    miss = np.zeros(len(cand))
+    miss = np.zeros((n_cameras, len(cand)), dtype=np.int64)
     for t in range(nf):
         pts = np.asarray(motion[t, cand], dtype=np.float64)
         for k in range(n_cameras):
@@ -47,8 +54,8 @@ def tsc(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn, n_cameras:
             if ok.shape != (len(cand),):
                 raise MeshtrackError(f"the silhouette test returned shape {ok.shape} for "
                                      f"{len(cand)} points (camera {k}, frame {t})")
-            miss += ~ok
-    return miss / (nf * n_cameras)
+            miss[k] += ~ok
+    return miss
 
 
 def mov(motion: np.ndarray, candidates: np.ndarray) -> np.ndarray:
@@ -85,6 +92,7 @@ class MarkerSelection:
     markers: np.ndarray
     thresholds: dict = field(default_factory=dict)
     shortfall: str | None = None   # why too few passed and how to fix it, when the selection was topped up
+    outside_by_camera: np.ndarray | None = None  # (K,) share of the candidates' projections outside camera k's silhouette
 
     def as_records(self) -> list[dict]:
         """One JSON-ready dict per candidate (vertex, tsc, mov, verdict)."""
@@ -116,7 +124,8 @@ def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn,
     if too_few not in ("best", "error"):
         raise MeshtrackError(f"{param_prefix}too_few must be best or error, got {too_few!r}")
     cand = np.asarray(candidates, dtype=np.int64)
-    t = tsc(motion, cand, inside, n_cameras)
+    misses = tsc_misses(motion, cand, inside, n_cameras)
+    t = misses.sum(axis=0) / (len(motion) * n_cameras)
     m = mov(motion, cand)
     bad_t = ~(t < tr_tsc)
     bad_m = ~(m < tr_mov)
@@ -146,7 +155,8 @@ def select_markers(motion: np.ndarray, candidates: np.ndarray, inside: InsideFn,
             verdict[i] = "marker: best of the rest"
     return MarkerSelection(candidates=cand, tsc=t, mov=m, verdict=verdict, accepted=ok,
                            markers=cand[ok], thresholds={"tr_tsc": tr_tsc, "tr_mov": tr_mov},
-                           shortfall=shortfall)
+                           shortfall=shortfall,
+                           outside_by_camera=misses.sum(axis=1) / max(misses.shape[1] * len(motion), 1))
 
 
 def _shortfall(t, m, bad_t, bad_m, n: int, min_markers: int, tr_tsc: float, tr_mov: float,

@@ -214,6 +214,25 @@ def overlap_error(model: Sequence[np.ndarray], video: Sequence[np.ndarray]) -> f
     return xor / ref
 
 
+def overlap_by_camera(model: Sequence[np.ndarray], video: Sequence[np.ndarray], names: Sequence[str]) -> dict:
+    """E_ov camera by camera: {name: {xor_pixels, silhouette_pixels, relative (|S_mod xor S_vid| /
+    |S_vid|), iou}, "total": E_ov over all cameras (:func:`overlap_error`)}.
+
+    Which cameras disagree with a model: one whose relative error stands out has a wrong
+    pose or wrong silhouettes (or drags the model, see meshtrack.hull.camera_outliers)."""
+    if not (len(model) == len(video) == len(names)):
+        raise MeshtrackError(f"{len(model)} model silhouettes, {len(video)} video silhouettes, {len(names)} cameras")
+    rows = {}
+    for name, a, b in zip(names, model, video):
+        x, sp = overlap_counts([a], [b])
+        u = int(np.count_nonzero(np.asarray(a, dtype=bool) | np.asarray(b, dtype=bool)))
+        rows[name] = {"xor_pixels": x, "silhouette_pixels": sp, "relative": x / max(sp, 1),
+                      "iou": (u - x) / max(u, 1)}
+    rows["total"] = sum(r["xor_pixels"] for r in rows.values()) / max(sum(r["silhouette_pixels"]
+                                                                          for r in rows.values()), 1)
+    return rows
+
+
 # ----------------------------------------------------------------------------- summary
 
 def motion_metrics(motion: np.ndarray, faces: np.ndarray, truth: np.ndarray | None = None) -> dict:

@@ -94,11 +94,26 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
                   seed=int(params["seed"]))
     log.info("segmentation: %d patches, sizes %d..%d (imbalance %.1f %%), %d Lloyd iterations",
              len(seg.candidates), seg.sizes.min(), seg.sizes.max(), 100 * seg.imbalance, seg.iterations)
-    inside = silhouette_inside(ds, silhouette_reader(silhouettes_dir))
+    silhouette = silhouette_reader(silhouettes_dir)
+    inside = silhouette_inside(ds, silhouette)
+    # topped up whatever too_few says: a shortfall is explained (cameras first) before it stops the stage
     sel = select_markers(motion, seg.candidates, inside, len(ds.camera_names), tr_tsc=float(params["tr_tsc"]),
                          tr_mov=float(params["tr_mov"]), min_markers=int(params["min_markers"]),
-                         components=connected_components(F, len(V))[1], too_few=str(params["too_few"]))
+                         components=connected_components(F, len(V))[1], too_few="best")
+    early = eov[:min(3, len(eov))] if eov is not None else None
+    bound = params.get("early_overlap_error")
+    high_early = early is not None and bound is not None and len(early) and float(early.min()) > float(bound)
+    cameras = None
+    if sel.shortfall or high_early:
+        cameras = camera_report(ds, motion, F, silhouette, sel.outside_by_camera)
+        why = (f"the selection falls short of markers.min_markers {int(params['min_markers'])}" if sel.shortfall else
+               f"Step A's E_ov is above markers.early_overlap_error {float(bound):g} from frame 0 on "
+               f"({', '.join(f'{e:.3f}' for e in early)})")
+        cameras["line"] = f"markers: {why}; {cameras['line']}"
+        log.warning("%s", cameras["line"])
     if sel.shortfall:
+        if params.get("too_few", "best") == "error":
+            raise MeshtrackError(f"{cameras['line']}. Then: {sel.shortfall}")
         log.warning("markers: %s Kept the best-scoring rejected candidates instead (markers.too_few: best; "
                     "markers.json lists them as 'marker: best of the rest').", sel.shortfall)
     log.info("markers: %d of %d candidates (tsc median %.3f, mov median %.3f m)", len(sel.markers),
@@ -115,12 +130,54 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
         "kept_for_component": int(np.sum([v == "marker: best of its component" for v in sel.verdict])),
         "kept_best_of_rest": int(np.sum([v == "marker: best of the rest" for v in sel.verdict])),
         "shortfall": sel.shortfall,
+        "cameras": cameras,
         "segmentation": {"patches": int(len(seg.candidates)), "imbalance": float(seg.imbalance),
                          "sizes_min": int(seg.sizes.min()), "sizes_max": int(seg.sizes.max()),
                          "iterations": int(seg.iterations)},
         "candidates": sel.as_records(),
     }
     return {"json": doc, "labels": seg.labels.astype(np.int32)}
+
+
+def camera_report(ds: Dataset, motion: np.ndarray, faces: np.ndarray, silhouette: Callable[[str, int], np.ndarray],
+                  outside_by_camera: np.ndarray | None = None, hull_params: dict | None = None) -> dict:
+    """Which cameras disagree with a tracked model, for a failure message: the model's overlap
+    error camera by camera over the first (up to 3) frames (meshtrack.metrics.overlap_by_camera),
+    the share of the marker candidates' projections outside each camera's silhouette, and the
+    leave-one-out hulls of frame 0 (meshtrack.hull.camera_outliers), which name the culprit
+    where a joint fit is dragged by it. Returns a JSON-ready dict with ``named`` (the cameras
+    that disagree, the hulls' first) and ``line`` (one line, cameras before thresholds)."""
+    from .align import disagreeing_cameras
+    from .hull import camera_outliers
+    from .metrics import overlap_by_camera
+    from .render import MeshScene
+
+    names = ds.camera_names
+    cams = [ds.cameras[n] for n in names]
+    frames = range(min(3, len(motion)))
+    video = {t: [silhouette(n, t) for n in names] for t in frames}
+    rel = np.zeros(len(names))
+    for t in frames:
+        scene = MeshScene(np.asarray(motion[t], dtype=np.float64), faces)
+        rows = overlap_by_camera([scene.render(c).mask for c in cams], video[t], names)
+        rel += [rows[n]["relative"] / len(frames) for n in names]
+    e_ov = {n: float(e) for n, e in zip(names, rel)}
+    outliers = camera_outliers(cams, video[0], hull_params)
+    named = list(outliers["outliers"])
+    named += [n for n in disagreeing_cameras(e_ov) if n not in named]
+    outside = ({n: float(x) for n, x in zip(names, outside_by_camera)} if outside_by_camera is not None else None)
+    per_cam = ", ".join(f"{n} {e_ov[n]:.3f}" for n in names)
+    text = (f"{outliers['line']}" if outliers["outliers"] else
+            f"camera(s) {', '.join(named)} disagree most" if named else outliers["line"])
+    text += f" (the model's overlap error per camera, frames 0..{len(frames) - 1}: {per_cam}"
+    if outside is not None:
+        text += ("; candidates' projections outside each camera's silhouette: "
+                 + ", ".join(f"{n} {100 * outside[n]:.0f}%" for n in names))
+    text += ")"
+    if named:
+        text += f". Fix camera {named[0]}'s calibration or silhouettes before changing thresholds"
+    return {"overlap_error": e_ov, "outside_silhouette": outside, "hull": outliers, "named": named,
+            "line": text}
 
 
 def judged_frames(overlap_error, max_overlap, n_frames: int) -> int:

@@ -13,6 +13,7 @@ rule align:
         dataset=lambda w: dataset_dir(w.seq),
         cameras=lambda w: WF.cameras(w.seq),
         align=lambda w: stage_params(w.seq, "align"),
+        hull=lambda w: stage_params(w.seq, "hull"),
     log:
         "logs/{seq}/align.log",
     benchmark:

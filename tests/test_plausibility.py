@@ -18,7 +18,7 @@ from meshtrack.cameras import Camera, scene_center
 from meshtrack.check import summarize
 from meshtrack.dataset import Dataset
 from meshtrack.errors import MeshtrackError
-from meshtrack.hull import visual_hull
+from meshtrack.hull import camera_outliers, visual_hull
 
 
 def digest(root: Path) -> dict:
@@ -112,11 +112,13 @@ def turned(cam: Camera, degrees: float, about: np.ndarray, up: np.ndarray) -> Ca
                   cam.t + cam.R @ (about - Rw.T @ about))
 
 
-def test_a_camera_pose_30_degrees_off_stops_the_alignment(tiny):
+def test_a_camera_pose_30_degrees_off_stops_the_alignment_naming_it(tiny):
     """cam01's pose turned 30 degrees about the vertical through the scene centre: the fit is
     poor and the stage says so in one line (overall 0.568; per camera cam00 0.192, cam01 0.513,
-    cam02 0.191, cam03 1.084). With 4 cameras the joint fit is dragged by the bad one, so the
-    camera named first (cam03) is not yet the culprit: naming it needs a leave-one-out fit."""
+    cam02 0.191, cam03 1.084). The joint fit is dragged by the bad camera, so its worst camera
+    (cam03, opposite) is not the culprit; the leave-one-out hulls name cam01: 42 % of its
+    silhouette lies outside the hull of all (the others 17..19 %), and without it the others
+    agree (0 % outside their hull, against 26 % with it; without cam03: 2 %)."""
     ds = Dataset(tiny)
     cams = [ds.cameras[c] for c in ds.camera_names]
     c = scene_center(cams)
@@ -125,11 +127,46 @@ def test_a_camera_pose_30_degrees_off_stops_the_alignment(tiny):
     masks = [ds.gt_silhouette(n, 0) for n in ds.camera_names]
     a, errors = aligned(ds, masks, cams)
     rel = {n: round(errors[n]["relative"], 3) for n in ds.camera_names}
+    assert max(rel, key=rel.get) != "cam01"  # the joint fit alone would blame another camera
+    out = camera_outliers(cams, masks)
+    assert out["outliers"] == ["cam01"], out
+    assert out["without"]["cam01"] < 0.01 and out["total"] > 0.2  # measured 0.000, 0.26
+    assert out["uncovered"]["cam01"] > 2 * max(v for n, v in out["uncovered"].items() if n != "cam01")  # 0.42, 0.19
     with pytest.raises(MeshtrackError) as exc:
-        fit_verdict(errors, ds.camera_names, {"poor_fit": "error"})
+        fit_verdict(errors, ds.camera_names, {"poor_fit": "error"}, outliers=out)
     msg = str(exc.value)
-    assert "\n" not in msg and "overlap error of 0.5" in msg and "disagree most" in msg, (msg, rel)
+    assert "\n" not in msg and "overlap error of 0.5" in msg, (msg, rel)
+    assert msg.index("camera cam01 disagrees with the others") < msg.index("align.poor_fit"), msg
+    assert "see align/overlay/cam01.png" in msg, msg
     assert errors["total"] > 0.3  # measured 0.568 (the same rig with the right pose: 0.049)
+
+
+def test_consistent_silhouettes_and_swapped_poses_name_no_single_camera(tiny):
+    """The right rig: nothing outside the common hull (measured 0 %). Two poses swapped
+    (cam01 <-> cam02): 99 % outside, and no single camera's removal helps (at least 95 %)."""
+    ds = Dataset(tiny)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    masks = [ds.gt_silhouette(n, 0) for n in ds.camera_names]
+    good = camera_outliers(cams, masks)
+    assert good["outliers"] == [] and good["total"] < 0.01 and good["without"] == {}  # measured 0.0
+    a, b = cams[1], cams[2]
+    cams[1] = Camera(a.name, a.model, a.width, a.height, a.params, b.R, b.t)
+    cams[2] = Camera(b.name, b.model, b.width, b.height, b.params, a.R, a.t)
+    bad = camera_outliers(cams, masks)
+    assert bad["outliers"] == [] and bad["total"] > 0.5, bad  # measured 0.99
+    assert "no single camera explains" in bad["line"] and "swapped" in bad["line"]
+
+
+def test_a_grown_camera_is_named_by_the_hulls(tiny):
+    """One camera's silhouette grown by a 3 px dilation (as JPEG chroma blur does): 18 % of it
+    lies outside the hull of all (the others 0 %); without it, 0 % against 6 %."""
+    ds = Dataset(tiny)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    masks = [ds.gt_silhouette(n, 0) for n in ds.camera_names]
+    masks[2] = cv2.dilate(masks[2].astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7))) > 0
+    out = camera_outliers(cams, masks)
+    assert out["outliers"] == ["cam02"], out
+    assert out["uncovered"]["cam02"] > 0.1 and out["without"]["cam02"] < 0.01, out
 
 
 def test_a_sequence_listing_fewer_cameras_than_its_calibration_is_named(tiny, tmp_path):
@@ -145,3 +182,53 @@ def test_a_sequence_listing_fewer_cameras_than_its_calibration_is_named(tiny, tm
     w = [w for w in s["warnings"] if "calibration/" in w]
     assert len(w) == 1 and "\n" not in w[0] and "lists 3 of the 4 cameras" in w[0] and "cam02 not listed" in w[0]
     assert digest(root) == before
+
+
+def test_a_marker_shortfall_names_the_camera_30_degrees_off(tiny, tmp_path):
+    """The marker stage on the true motion of the tiny sequence, with cam01's pose turned 30
+    degrees in calibration/: the candidates fall outside cam01's silhouette, tsc rejects 115 of
+    150 (35 pass, short of a min_markers of 60), and the message names cam01 (leave-one-out
+    hulls) before the thresholds' advice."""
+    from snakemake.utils import validate
+
+    from meshtrack.dataset import write_calibration
+    from meshtrack.io import write_mask
+    from meshtrack.mesh import write_ply
+    from meshtrack.pipeline import run_markers
+
+    root = tmp_path / "turned"
+    shutil.copytree(tiny, root)
+    ds = Dataset(root)
+    cams = ds.cameras
+    allc = [cams[n] for n in ds.camera_names]
+    cams["cam01"] = turned(cams["cam01"], 30.0, scene_center(allc), -np.mean([k.R[1] for k in allc], axis=0))
+    shutil.rmtree(root / "calibration")
+    write_calibration(root / "calibration", cams)
+    ds = Dataset(root)
+    V, F = ds.scan
+    write_ply(tmp_path / "aligned.ply", ds.gt_vertices[0], F)
+    np.savez(tmp_path / "motion.npz", vertices=ds.gt_vertices)
+    for n in ds.camera_names:
+        for t in range(ds.num_frames):
+            write_mask(tmp_path / "sil" / n / f"{t:06d}.png", ds.gt_silhouette(n, t))
+    cfg = {"sequences": {"s": {"path": str(root)}}}
+    validate(cfg, str(Path(__file__).parents[1] / "config" / "schema.yaml"))
+    params = {**cfg["markers"], "min_markers": 60}
+    with pytest.raises(MeshtrackError) as exc:
+        run_markers(root, tmp_path / "aligned.ply", tmp_path / "motion.npz", tmp_path / "sil",
+                    {**params, "too_few": "error"})
+    msg = str(exc.value)
+    assert "\n" not in msg, msg
+    assert msg.startswith("markers: the selection falls short of markers.min_markers 60; camera cam01 "
+                          "disagrees with the others"), msg
+    assert msg.index("cam01") < msg.index("raise markers.tr_tsc"), msg
+    assert "Fix camera cam01's calibration or silhouettes before changing thresholds" in msg
+    # with too_few: best the run goes on, markers.json says the same
+    out = run_markers(root, tmp_path / "aligned.ply", tmp_path / "motion.npz", tmp_path / "sil", params)["json"]
+    c = out["cameras"]
+    assert c["named"][0] == "cam01" and c["hull"]["outliers"] == ["cam01"], c
+    others = [c["outside_silhouette"][n] for n in ds.camera_names if n != "cam01"]
+    # measured 0.61 against 0.06..0.15 (vertices on the outline fall on either side of it)
+    assert c["outside_silhouette"]["cam01"] > 3 * max(others), c
+    assert c["overlap_error"]["cam01"] > 1.0 and max(c["overlap_error"][n] for n in ds.camera_names
+                                                     if n != "cam01") < 0.01, c  # measured 1.12, 0.0

@@ -2,9 +2,9 @@
 import json
 from pathlib import Path
 
-from meshtrack.align import align_scan, fit_verdict, overlap_errors
+from meshtrack.align import align_scan, disagreeing_cameras, fit_verdict, overlap_errors, params_with_defaults
 from meshtrack.dataset import Dataset, read_mask
-from meshtrack.hull import mesh_volume
+from meshtrack.hull import camera_outliers, mesh_volume
 from meshtrack.io import write_json
 from meshtrack.mesh import read_mesh, write_ply
 from meshtrack.runtime import stage
@@ -27,13 +27,20 @@ with stage(snakemake.log[0], "align") as log:
         log.info("camera %s: overlap error %.4f, IoU %.4f", n, errors[n]["relative"], errors[n]["iou"])
     # a poor fit stops before the overlays exist: point at the silhouette the stage read
     see = str(Path(snakemake.input.masks[0]).parent.parent / "{camera}" / "000000.png")
-    verdict = fit_verdict(errors, names, snakemake.params.align, see, log)
+    outliers = None
+    if errors["total"] > params_with_defaults(snakemake.params.align)["max_overlap_error"] or \
+            disagreeing_cameras({n: errors[n]["relative"] for n in names}):
+        # the joint fit is dragged by a bad camera: the leave-one-out hulls say which one it is
+        outliers = camera_outliers(cameras, masks, snakemake.params.hull)
+        log.info("silhouette consistency: %s", outliers["line"])
+    verdict = fit_verdict(errors, names, snakemake.params.align, see, log, outliers)
     out = a.to_dict()
     out.update({
         "overlap_error": errors["total"],
         "per_camera": {n: errors[n] for n in names},
         "poor_fit": verdict["poor_fit"],
         "disagreeing_cameras": verdict["disagreeing_cameras"],
+        "silhouette_consistency": outliers,
         "hull": {k: hull_stats[k] for k in ("volume_m3", "extent_m", "resolution", "faces")},
         # enclosed volume of the aligned scan (meaningful when the scan is closed)
         "scan_volume_m3": abs(mesh_volume(a.vertices, F)),
