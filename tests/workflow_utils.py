@@ -17,13 +17,20 @@ def write_config(path: Path, config: dict) -> Path:
     return path
 
 
+def snakemake_command(workdir: Path, configfile: Path, *args: str, cores: int = 2, lock: bool = False) -> list[str]:
+    """The command line of :func:`run_snakemake` (``lock``: without --nolock, as a user runs it)."""
+    return [*SNAKEMAKE, "-s", str(REPO / "Snakefile"), "--directory", str(workdir), "--configfile",
+            str(configfile), "--cores", str(cores), *([] if lock else ["--nolock"]), *args]
+
+
+SNAKEMAKE_ENV = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+
+
 def run_snakemake(workdir: Path, configfile: Path, *args: str, check: bool = True, cores: int = 2,
-                  timeout: float = 1800) -> subprocess.CompletedProcess:
+                  timeout: float = 1800, lock: bool = False) -> subprocess.CompletedProcess:
     """snakemake -s <repo>/Snakefile --directory workdir --configfile configfile ARGS."""
-    cmd = [*SNAKEMAKE, "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
-           "--configfile", str(configfile), "--cores", str(cores), "--nolock", *args]
-    env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=env)
+    cmd = snakemake_command(workdir, configfile, *args, cores=cores, lock=lock)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, env=SNAKEMAKE_ENV)
     if check and proc.returncode != 0:
         raise AssertionError(f"snakemake failed ({proc.returncode}):\n{proc.stdout[-4000:]}\n{proc.stderr[-6000:]}")
     return proc
