@@ -1211,6 +1211,29 @@ properties:
         description: A folder of clean plates <camera>.png|jpg at the frames' size; null estimates them (plate_estimate).
         type: [string, "null"]
         default: null
+      masks:
+        description: >
+          Masks from another tool instead of plates: a folder of one mask folder per camera (named
+          like videos), or a mapping {camera: folder}; one mask per source frame (the same offsets
+          and frame selection apply), names in natural order; png/jpg/tif/bmp/webp, 8- or 16-bit or
+          float 0-1, grey, colour (any channel) or with alpha (used when it varies). Written to the
+          dataset's silhouettes/, which silhouettes.source auto then uses. Without plates, no plate
+          is written or estimated. Null: no masks.
+        type: [string, object, "null"]
+        additionalProperties: {type: string}
+        default: null
+      mask_threshold:
+        description: >
+          Subject where a mask exceeds this fraction of its full scale (255, 65535, 1 for float;
+          a camera whose first non-empty mask peaks at 1 holds 0/1 masks). Resizing averages first.
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.5
+      mask_invert:
+        description: The masks mark the background (subject where a mask does not exceed the threshold).
+        type: boolean
+        default: false
       plate_estimate:
         description: Clean plates estimated from the sequence when plates is null.
         type: object

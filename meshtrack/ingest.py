@@ -13,6 +13,11 @@ The ``capture`` section of a sequence (config/schema.yaml, ``DEFAULTS`` here) na
   the sequence's frame k), a ``resize`` factor (the calibration scaled with the frames);
 - clean ``plates`` (a folder of ``<camera>.png|jpg``) or, without them, plates estimated
   from the sequence (:func:`estimate_plate`);
+- or ``masks`` from another tool (a folder holding one mask folder per camera, or ``{camera:
+  folder}``; one mask per source frame, in natural order, any bit depth, alpha used when it
+  varies), thresholded at ``mask_threshold`` of their full scale into the dataset's
+  silhouettes/, which the silhouettes stage then takes (``silhouettes.source: auto``); without
+  ``plates`` no plate is written or estimated;
 - the ``scan`` (PLY, OBJ, GLB in ``scan_units``) or, without one, a template made from the
   visual hull of frame 0 (:func:`template_from_hull`; coarser than a scan).
 
@@ -53,6 +58,7 @@ log = logging.getLogger(__name__)
 
 VIDEO_EXTS = (".mp4", ".mov", ".avi", ".mkv", ".m4v", ".webm")
 IMAGE_EXTS = (".png", ".jpg", ".jpeg")
+MASK_EXTS = (".png", ".jpg", ".jpeg", ".tif", ".tiff", ".bmp", ".webp")
 # Frame rates of two cameras agreeing to this fraction are the same rate (29.97 vs 30 is not).
 FPS_TOL = 1e-3
 # A frame interval further than this fraction from 1/fps marks variable frame rate.
@@ -69,6 +75,9 @@ DEFAULTS = {
     "resize": 1.0,
     "fps": None,
     "plates": None,
+    "masks": None,
+    "mask_threshold": 0.5,
+    "mask_invert": False,
     "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.5},
     "scan": None,
     "scan_units": "m",
@@ -94,6 +103,9 @@ def resolve(params: dict | None) -> dict:
         raise MeshtrackError(f"capture.frames: need start >= 0, step >= 1 and stop > start, got {fr}")
     if not float(p["resize"]) > 0:
         raise MeshtrackError(f"capture.resize must be positive, got {p['resize']}")
+    if not 0 < float(p["mask_threshold"]) < 1:
+        raise MeshtrackError(f"capture.mask_threshold is a fraction of the masks' full scale, in (0, 1); got "
+                             f"{p['mask_threshold']}")
     if p["scan_units"] not in (*UNITS, "auto"):
         raise MeshtrackError(f"capture.scan_units must be one of {', '.join(UNITS)} or auto, got {p['scan_units']!r}")
     return p
@@ -243,6 +255,82 @@ class ImageSource:
             yield i, read_rgb(self.files[i])
 
 
+class MaskSource:
+    """One camera's masks from another tool: a folder of one image per source frame, in natural
+    order of their names (png, jpg, tif, bmp, webp; 8- or 16-bit or float; grey, colour or with
+    alpha). :meth:`read` turns them into subject masks (docs/CAPTURE.md, "Masks")."""
+
+    kind = "masks"
+
+    def __init__(self, camera: str, path: Path):
+        self.camera, self.path = camera, Path(path)
+        if not self.path.is_dir():
+            raise DatasetError(self.path, f"camera {self.camera}: mask folder is missing")
+        self.files = sorted((p for p in self.path.iterdir() if p.suffix.lower() in MASK_EXTS and p.is_file()),
+                            key=lambda p: natural_key(p.name))
+        if not self.files:
+            raise DatasetError(self.path, f"camera {self.camera}: holds no mask image ({', '.join(MASK_EXTS)})")
+        self.scale: float | None = None  # the masks' full scale, fixed by the first mask holding a subject
+        self.first: Path | None = None
+        self.alpha = False
+
+    def check(self, probe: Probe, source) -> None:
+        """One mask per source frame, each of the frames' size (from the PNG/JPEG headers)."""
+        from .dataset import image_size
+
+        if len(self.files) != probe.frames:
+            raise DatasetError(self.path, f"camera {self.camera}: {len(self.files)} masks, but its "
+                                          f"{'video' if source.kind == 'video' else 'image folder'} "
+                                          f"{source.path} has {probe.frames} frames "
+                                          f"({len(self.files) - probe.frames:+d}); give one mask per frame")
+        for q in self.files:
+            if q.suffix.lower() in IMAGE_EXTS:
+                self._check_size(q, image_size(q), probe)
+
+    def _check_size(self, q: Path, wh: tuple[int, int], probe: Probe) -> None:
+        if tuple(wh) != (probe.width, probe.height):
+            raise DatasetError(q, f"camera {self.camera}: the mask is {wh[0]}x{wh[1]} but the camera's frames are "
+                                  f"{probe.width}x{probe.height} ({wh[0] - probe.width:+d} px wide, "
+                                  f"{wh[1] - probe.height:+d} px high)")
+
+    def _fraction(self, q: Path, m: np.ndarray) -> np.ndarray:
+        """A decoded mask as the subject's fraction of full scale, (H, W) float32 in [0, 1]."""
+        if m.ndim == 3:
+            if m.shape[2] in (2, 4) and m[..., -1].min() != m[..., -1].max():
+                m, self.alpha = m[..., -1], True  # a cut-out or matte: the alpha channel is the mask
+            else:
+                m = m[..., :3].max(axis=-1) if m.shape[2] >= 3 else m[..., 0]  # any channel marks subject
+        top = float(m.max())
+        if np.issubdtype(m.dtype, np.floating):
+            if top > 1:
+                raise DatasetError(q, f"camera {self.camera}: a floating-point mask must lie in 0-1, this one "
+                                      f"reaches {top:g}")
+            return m.astype(np.float32)
+        if self.scale is None and top > 0:  # the first mask holding a subject fixes the camera's scale
+            self.scale = 1.0 if top == 1 else float(np.iinfo(m.dtype).max)  # 0/1 masks, else the bit depth's
+            self.first = q
+        full = self.scale or float(np.iinfo(m.dtype).max)
+        if top > full:
+            raise DatasetError(q, f"camera {self.camera}: mask values reach {top:g}, but {self.first.name} holds "
+                                  f"0/1 masks; store every mask of a camera alike")
+        return m.astype(np.float32) / np.float32(full)
+
+    def read(self, indices, probe: Probe, size: tuple[int, int], threshold: float, invert: bool):
+        """Yield (index, (H, W) bool mask at ``size``) for the sorted source ``indices``: subject where
+        the mask exceeds ``threshold`` of its full scale (``invert``: where it does not). Resizing
+        averages the fractions (INTER_AREA) before the threshold."""
+        import cv2
+
+        for i in sorted(set(int(i) for i in indices)):
+            q = self.files[i]
+            m = cv2.imread(str(q), cv2.IMREAD_UNCHANGED)
+            if m is None:
+                raise DatasetError(q, f"camera {self.camera}: cannot be decoded as a mask image")
+            self._check_size(q, (m.shape[1], m.shape[0]), probe)
+            subject = _resize(self._fraction(q, m), size) > threshold
+            yield i, ~subject if invert else subject
+
+
 def _stem_match(names: list[str], entries: dict[str, Path], where: Path, what: str) -> dict[str, Path]:
     """Entries (file stem -> path) matched to camera names: the stem equal to the name, else the
     one stem ending in the name after a separator (``take1_cam00`` for ``cam00``)."""
@@ -263,7 +351,7 @@ def _stem_match(names: list[str], entries: dict[str, Path], where: Path, what: s
 
 
 def _entries(folder: Path, kind: str) -> tuple[Path, dict[str, Path]]:
-    """A capture folder's videos (by file stem) or image folders (by name)."""
+    """A capture folder's videos (by file stem) or image or mask folders (by name)."""
     if not folder.is_dir():
         raise DatasetError(folder, f"capture.{kind}: folder does not exist")
     if kind == "videos":
@@ -271,12 +359,16 @@ def _entries(folder: Path, kind: str) -> tuple[Path, dict[str, Path]]:
     return folder, {q.name: q for q in folder.iterdir() if q.is_dir() and not q.name.startswith(".")}
 
 
-def _sources(p: dict, calibrated: list[str], selected: list[str], calib_path: Path) -> dict:
-    """camera -> VideoSource | ImageSource for the selected cameras, or a clear error."""
-    kind = "videos" if p["videos"] is not None else "images"
+_SOURCES = {"videos": ("video", VideoSource), "images": ("image folder", ImageSource),
+            "masks": ("mask folder", MaskSource)}
+
+
+def _sources(p: dict, calibrated: list[str], selected: list[str], calib_path: Path, kind: str | None = None) -> dict:
+    """camera -> VideoSource | ImageSource (the frames) or MaskSource (``kind="masks"``) for the
+    selected cameras, or a clear error."""
+    kind = kind or ("videos" if p["videos"] is not None else "images")
     spec = p[kind]
-    Source = VideoSource if kind == "videos" else ImageSource
-    what = "video" if kind == "videos" else "image folder"
+    what, Source = _SOURCES[kind]
     if isinstance(spec, dict):
         unknown = [c for c in spec if c not in calibrated]
         if unknown:
@@ -290,8 +382,9 @@ def _sources(p: dict, calibrated: list[str], selected: list[str], calib_path: Pa
         return {c: Source(c, Path(spec[c])) for c in selected}
     folder, entries = _entries(Path(spec), kind)
     if not entries:
-        raise DatasetError(folder, f"holds no {what} (videos: {', '.join(VIDEO_EXTS)}; images: one folder "
-                                   "per camera)")
+        raise DatasetError(folder, f"holds no {what} (capture.{kind}: " + (
+            f"one video per camera, {', '.join(VIDEO_EXTS)})" if kind == "videos" else
+            "one folder per camera, named after it)"))
     matched = _stem_match(calibrated, entries, folder, what)
     stray = sorted(set(entries.values()) - set(matched.values()), key=lambda q: natural_key(q.name))
     if stray:
@@ -333,6 +426,7 @@ class Plan:
     indices: dict[str, list[int]]    # camera -> source frame of each sequence frame
     fps: float
     warnings: list[str] = field(default_factory=list)
+    masks: dict = field(default_factory=dict)  # camera -> MaskSource, when capture.masks is given
 
     @property
     def frames(self) -> int:
@@ -416,6 +510,11 @@ def plan(params: dict | None) -> Plan:
             warnings.append(f"camera {c}: {src.path}'s header says {pr.header_frames} frames, "
                             f"{pr.frames} decode (the decoded count is used)")
 
+    # masks from another tool: one per source frame, each of the frames' size
+    masks = _sources(p, names, selected, calib_path, "masks") if p["masks"] is not None else {}
+    for c, m in masks.items():
+        m.check(probes[c], sources[c])
+
     # frame rates
     rates = {c: probes[c].fps for c in selected if probes[c].fps}
     if rates:
@@ -482,7 +581,7 @@ def plan(params: dict | None) -> Plan:
         except ValueError as exc:
             raise DatasetError(calib_path, f"capture.resize {f:g}: {exc}") from None
     return Plan(params=p, calibration=calib_path, cameras=cams, out_cameras=out, sources=sources,
-                probes=probes, indices=indices, fps=fps, warnings=warnings)
+                probes=probes, indices=indices, fps=fps, warnings=warnings, masks=masks)
 
 
 # ------------------------------------------------------------------ plates
@@ -581,20 +680,22 @@ def read_scan(path, units: str = "m", scene_cameras: list[Camera] | None = None)
 
 def template_from_hull(cameras: list[Camera], images: list[np.ndarray], plates: list[np.ndarray],
                        samples: list[list[np.ndarray]], faces: int, silhouettes: dict | None = None,
-                       hull: dict | None = None) -> tuple[np.ndarray, np.ndarray, dict]:
-    """A template without a scan: frame 0's silhouettes (background subtraction against the
-    plates, meshtrack.silhouette), their visual hull (meshtrack.hull), remeshed isotropically to
+                       hull: dict | None = None, masks: list[np.ndarray] | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, dict]:
+    """A template without a scan: frame 0's silhouettes (``masks`` when given, else background
+    subtraction against the plates, meshtrack.silhouette), their visual hull (meshtrack.hull), remeshed isotropically to
     about ``faces`` triangles (pymeshlab), one closed oriented manifold. It is as coarse as the
     hull: concavities no camera sees (between the legs, the armpits) stay filled."""
     from .hull import visual_hull
     from .silhouette import check_plate, estimate_thresholds, silhouette
     from .synthetic.body import _check_closed, _decimate, _isotropic
 
-    masks = []
-    for cam, img, plate, smp in zip(cameras, images, plates, samples):
-        thr = estimate_thresholds(smp, plate, silhouettes)
-        check_plate(thr, cam.name, silhouettes)
-        masks.append(silhouette(img, plate, thr, silhouettes))
+    if masks is None:
+        masks = []
+        for cam, img, plate, smp in zip(cameras, images, plates, samples):
+            thr = estimate_thresholds(smp, plate, silhouettes)
+            check_plate(thr, cam.name, silhouettes)
+            masks.append(silhouette(img, plate, thr, silhouettes))
     h = visual_hull(cameras, masks, hull, log)
     # as the synthetic bodies are meshed: the dense marching-cubes surface first decimated to
     # 4x the target (so remeshing has less to do), then remeshed isotropically to the target
@@ -611,7 +712,7 @@ def template_from_hull(cameras: list[Camera], images: list[np.ndarray], plates: 
 # ------------------------------------------------------------------ signature (DAG-time cache)
 def _stat_paths(p: dict) -> list[Path]:
     out = []
-    for key in ("videos", "images", "plates", "scan"):
+    for key in ("videos", "images", "plates", "masks", "scan"):
         v = p.get(key)
         if isinstance(v, dict):
             out.extend(Path(x) for x in v.values())
@@ -700,7 +801,7 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
     need_hull = p["scan"] is None
     subject = p["subject"] or f"capture: {p['videos'] or p['images']}"
     rep_cams = {}
-    frame0, plates, thr_samples = [], [], []
+    frame0, plates, thr_samples, mask0 = [], [], [], []
     with DatasetWriter(root, pl.out_cameras, fps=pl.fps, frames=F, subject=str(subject)) as w:
         for c in pl.names:
             src, out = pl.sources[c], pl.out_cameras[c]
@@ -718,10 +819,27 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
                     frame0.append(img)
                 if k % 50 == 49 or k == F - 1:
                     progress.step(n=k + 1 - progress.done)
+            if c in pl.masks:
+                ms, area = pl.masks[c], []
+                for s, m in ms.read(pl.indices[c], pl.probes[c], size, float(p["mask_threshold"]),
+                                    bool(p["mask_invert"])):
+                    w.write_silhouette(c, k_of[s], m)
+                    area.append(float(m.mean()))
+                    if k_of[s] == 0:
+                        mask0.append(m)
             entry = {"source": str(src.path), "kind": src.kind, "probe": pl.probes[c].to_dict(),
                      "offset": int(p["offsets"].get(c, 0)), "first_source_frame": pl.indices[c][0],
                      "last_source_frame": pl.indices[c][-1],
                      "calibrated_size": [pl.cameras[c].width, pl.cameras[c].height], "size": list(size)}
+            if c in pl.masks:
+                entry["masks"] = {"source": str(ms.path), "files": len(ms.files), "alpha": ms.alpha,
+                                  "full_scale": ms.scale, "threshold": float(p["mask_threshold"]),
+                                  "inverted": bool(p["mask_invert"]), "mean_area": float(np.mean(area)),
+                                  "empty": int(sum(a == 0 for a in area))}
+            if p["plates"] is None and pl.masks:
+                entry["plate"] = {"none": "masks given"}  # DATASET.md: plates optional with silhouettes/
+                rep_cams[c] = entry
+                continue
             if p["plates"] is not None:
                 pf = _plate_file(Path(p["plates"]), c)
                 plate = read_rgb(pf)
@@ -746,7 +864,8 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
             rep_cams[c] = entry
         if need_hull:
             V, Fc, template = template_from_hull(list(pl.out_cameras.values()), frame0, plates, thr_samples,
-                                                 int(p["template"]["faces"]), silhouettes, hull)
+                                                 int(p["template"]["faces"]), silhouettes, hull,
+                                                 masks=mask0 if pl.masks else None)
             template["source"] = "visual hull of frame 0"
             log.info("template: the visual hull of frame 0, remeshed to %d vertices / %d faces (coarser "
                      "than a scan)", template["vertices"], template["faces"])
@@ -763,11 +882,19 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
     return report
 
 
+def _masks_cell(m: dict | None) -> str:
+    if not m:
+        return "-"
+    scale = {1.0: "0/1", 255.0: "8-bit", 65535.0: "16-bit"}.get(m["full_scale"], f"scale {m['full_scale']}")
+    return (f"{m['source']}, {scale}{', alpha' if m['alpha'] else ''}{', inverted' if m['inverted'] else ''}, "
+            f"> {m['threshold']:g}, mean area {100 * m['mean_area']:.1f} %, {m['empty']} empty")
+
+
 def report_markdown(r: dict) -> str:
     lines = [f"# Ingest report", "", f"{len(r['cameras'])} cameras, {r['frames']} frames at {r['fps']:g} fps, "
              f"calibration {r['calibration']}, resize {r['resize']:g}.", "",
              "| camera | source | decoded frames | header frames | fps | rotation | size in | size out | "
-             "frames used | plate | unreliable plate |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "frames used | plate | unreliable plate | masks |", "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for c, e in r["per_camera"].items():
         pr = e["probe"]
         pl = e["plate"]
@@ -775,7 +902,8 @@ def report_markdown(r: dict) -> str:
         lines.append(f"| {c} | {e['source']} | {pr['frames']} | {pr['header_frames'] if pr['header_frames'] is not None else '-'} "
                      f"| {pr['fps'] if pr['fps'] else '-'} | {pr['rotation']} | {pr['width']}x{pr['height']} | "
                      f"{e['size'][0]}x{e['size'][1]} | {e['first_source_frame']}-{e['last_source_frame']} | "
-                     f"{'given' if 'source' in pl else 'estimated'} | {unrel} |")
+                     f"{'given' if 'source' in pl else 'none' if 'none' in pl else 'estimated'} | {unrel} | "
+                     f"{_masks_cell(e.get('masks'))} |")
     t = r["template"]
     lines += ["", f"Template: {t['source']}, {t['vertices']} vertices, {t['faces']} faces."]
     if r["warnings"]:
@@ -800,6 +928,10 @@ def main(argv=None) -> int:
     ap.add_argument("--scan", type=Path, default=None)
     ap.add_argument("--scan-units", choices=(*UNITS, "auto"), default="m")
     ap.add_argument("--plates", type=Path, default=None)
+    ap.add_argument("--masks", type=Path, default=None, help="folder of one mask folder per camera (another "
+                                                             "tool's masks, one per frame; replace the plates)")
+    ap.add_argument("--mask-threshold", type=float, default=0.5, help="fraction of the masks' full scale")
+    ap.add_argument("--mask-invert", action="store_true", help="the masks mark the background")
     ap.add_argument("--cameras", default=None, help="comma-separated subset")
     ap.add_argument("--frames", dest="range", default=None, help="A:B (B exclusive)")
     ap.add_argument("--step", type=int, default=1)
@@ -812,6 +944,8 @@ def main(argv=None) -> int:
               "calibration": {"file": str(a.calibration), "format": a.format, "units": a.units},
               "scan": str(a.scan) if a.scan else None, "scan_units": a.scan_units,
               "plates": str(a.plates) if a.plates else None, "resize": a.resize, "fps": a.fps,
+              "masks": str(a.masks) if a.masks else None, "mask_threshold": a.mask_threshold,
+              "mask_invert": a.mask_invert,
               "frames": {"start": 0, "stop": None, "step": a.step}}
     if a.cameras:
         params["cameras"] = a.cameras.split(",")

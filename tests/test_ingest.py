@@ -311,3 +311,100 @@ def test_ingest_and_check_through_snakemake(capture, tmp_path):
     # the DAG now takes cameras and frames from the ingest report: nothing to do, nothing decoded
     dry = run_snakemake(tmp_path, cfg, "-n", "results/take/check.json")
     assert "Nothing to be done" in dry.stdout + dry.stderr
+
+
+# ------------------------------------------------------------------ masks from other tools
+def write_masks(folder, ds, n=FRAMES):
+    """The true masks as other tools write them: cam00 8-bit 0/255 PNGs named mask_<t+1> (only
+    natural order is right), cam01 0/1 PNGs, cam02 16-bit RGBA cut-outs (the frame, alpha the
+    mask), cam03 inverted 8-bit JPEGs (255 = background)."""
+    for c in ds.camera_names:
+        (folder / c).mkdir(parents=True)
+    for t in range(n):
+        m = {c: ds.gt_silhouette(c, t) for c in ds.camera_names}
+        cv2.imwrite(str(folder / "cam00" / f"mask_{t + 1}.png"), np.where(m["cam00"], 255, 0).astype(np.uint8))
+        cv2.imwrite(str(folder / "cam01" / f"{t:04d}.png"), m["cam01"].astype(np.uint8))
+        rgba = np.dstack([cv2.cvtColor(ds.frame("cam02", t), cv2.COLOR_RGB2BGR).astype(np.uint16) * 257,
+                          np.where(m["cam02"], 65535, 0).astype(np.uint16)])
+        cv2.imwrite(str(folder / "cam02" / f"cut_{t}.png"), rgba)
+        cv2.imwrite(str(folder / "cam03" / f"bg_{t:03d}.jpg"), np.where(m["cam03"], 0, 255).astype(np.uint8))
+
+
+def test_masks_from_another_tool_become_the_silhouettes(capture, tmp_path):
+    from meshtrack.silhouette import use_dataset_silhouettes
+
+    root, ds, frames = capture
+    write_masks(tmp_path / "masks", ds)
+    p = params(root, videos=None, images=str(root / "images"), masks=str(tmp_path / "masks"))
+    r = ig.ingest(tmp_path / "ds", p)
+    out = Dataset(tmp_path / "ds")
+    assert use_dataset_silhouettes(out, {"source": "auto"})  # the silhouettes stage takes them
+    assert not (tmp_path / "ds" / "background").exists()  # masks instead of plates: none estimated
+    for c in ("cam00", "cam01", "cam02"):  # lossless masks: exactly the true ones, in natural order
+        for t in range(FRAMES):
+            assert np.array_equal(out.silhouette(c, t), ds.gt_silhouette(c, t)), (c, t)
+    # cam03's inverted JPEGs (mask_invert applies to every camera, so a per-camera run)
+    agree = np.mean([out.silhouette("cam03", t) == ds.gt_silhouette("cam03", t) for t in range(FRAMES)])
+    assert agree < 0.01  # read without mask_invert, every pixel flipped: measured 0 agree
+    m = r["per_camera"]
+    assert m["cam00"]["masks"]["full_scale"] == 255 and m["cam01"]["masks"]["full_scale"] == 1
+    assert m["cam02"]["masks"]["full_scale"] == 65535 and m["cam02"]["masks"]["alpha"]
+    assert m["cam00"]["plate"] == {"none": "masks given"}
+    assert "0/1" in (tmp_path / "ds" / "ingest" / "report.md").read_text()
+
+    r = ig.ingest(tmp_path / "inv", params(root, videos=None, images=str(root / "images"), cameras=["cam03"],
+                                           masks={"cam03": str(tmp_path / "masks" / "cam03")}, mask_invert=True))
+    out = Dataset(tmp_path / "inv")
+    for t in range(FRAMES):
+        a, b = out.silhouette("cam03", t), ds.gt_silhouette("cam03", t)
+        assert (a != b).mean() < 0.002  # JPEG ringing at the outline: measured 0 px wrong
+
+
+def test_masks_follow_offsets_steps_and_resize(capture, tmp_path):
+    root, ds, frames = capture
+    write_masks(tmp_path / "masks", ds)
+    p = params(root, cameras=["cam00", "cam02"], masks=str(tmp_path / "masks"),
+               frames={"start": 1, "stop": 14, "step": 3}, resize=0.5)
+    ig.ingest(tmp_path / "ds", p)
+    out = Dataset(tmp_path / "ds")
+    for c in out.camera_names:
+        for k, t in enumerate(range(1, 14, 3)):
+            ref = cv2.resize(ds.gt_silhouette(c, t).astype(np.float32), (80, 60), interpolation=cv2.INTER_AREA) > 0.5
+            assert np.array_equal(out.silhouette(c, k), ref), (c, k)
+
+
+def test_masks_make_the_hull_template(capture, tmp_path):
+    from meshtrack.hull import mesh_volume
+
+    root, ds, frames = capture
+    write_masks(tmp_path / "masks", ds)
+    shutil.rmtree(tmp_path / "masks" / "cam03")  # the same for every camera: cam03 not inverted here
+    (tmp_path / "masks" / "cam03").mkdir()
+    for t in range(FRAMES):
+        cv2.imwrite(str(tmp_path / "masks" / "cam03" / f"{t}.png"),
+                    np.where(ds.gt_silhouette("cam03", t), 255, 0).astype(np.uint8))
+    p = params(root, masks=str(tmp_path / "masks"), scan=None, template={"faces": 1500})
+    r = ig.ingest(tmp_path / "ds", p, hull={"resolution": 0.02})
+    V, F = Dataset(tmp_path / "ds").scan
+    ball = 4 / 3 * np.pi * 0.5 ** 3
+    # the true masks' hull: the rounded box of the plates' case (1.46 x against estimated plates)
+    assert 1.3 * ball < mesh_volume(V, F) < 1.6 * ball, mesh_volume(V, F) / ball  # measured 1.46
+    assert r["template"]["source"] == "visual hull of frame 0" and not (tmp_path / "ds" / "background").exists()
+
+
+def test_bad_masks(capture, tmp_path):
+    root, ds, frames = capture
+    write_masks(tmp_path / "masks", ds)
+    base = dict(videos=None, images=str(root / "images"), masks=str(tmp_path / "masks"))
+    shutil.rmtree(tmp_path / "masks" / "cam03")
+    _fails(tmp_path, params(root, **base), r"masks: camera cam03 of the calibration .*calibration\.toml has no "
+                                           r"mask folder here")
+    write_masks(tmp_path / "m2", ds, n=FRAMES - 1)
+    _fails(tmp_path, params(root, **{**base, "masks": str(tmp_path / "m2")}),
+           r"m2/cam00: camera cam00: 15 masks, but its image folder .*images/cam00 has 16 frames \(-1\)")
+    (tmp_path / "masks" / "cam03").mkdir()
+    for t in range(FRAMES):
+        cv2.imwrite(str(tmp_path / "masks" / "cam03" / f"{t}.png"), np.zeros((120 if t != 7 else 100, 160), np.uint8))
+    _fails(tmp_path, params(root, **base), r"masks/cam03/7\.png: camera cam03: the mask is 160x100 but the "
+                                           r"camera's frames are 160x120 \(\+0 px wide, -20 px high\)")
+    _fails(tmp_path, params(root, **{**base, "mask_threshold": 1.0}), r"mask_threshold .* in \(0, 1\)")
