@@ -1269,6 +1269,15 @@ properties:
             minimum: 0
             maximum: 1
             default: 0.5
+          frames:
+            description: >
+              all: sample the camera's whole take (every source frame, whatever frames selects), so
+              a short tracked range still gets a plate from everything the subject uncovered; decodes
+              the video once more. sequence: only the sequence's frames (a background that changes
+              over the take). On the tiny walk, 6 tracked frames of a 24-frame take: frame 0's
+              silhouettes at IoU 0.75-0.92 with all, 0.28-0.65 with sequence.
+            enum: [all, sequence]
+            default: all
       scan:
         description: >
           The subject's template mesh (PLY, OBJ or GLB; vertex order kept, degenerate faces and

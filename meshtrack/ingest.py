@@ -78,7 +78,8 @@ DEFAULTS = {
     "masks": None,
     "mask_threshold": 0.5,
     "mask_invert": False,
-    "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.5},
+    "plate_estimate": {"method": "mode", "samples": 30, "tolerance": 12.0, "min_confidence": 0.5,
+                       "frames": "all"},
     "scan": None,
     "scan_units": "m",
     "template": {"faces": 5000},
@@ -103,6 +104,9 @@ def resolve(params: dict | None) -> dict:
         raise MeshtrackError(f"capture.frames: need start >= 0, step >= 1 and stop > start, got {fr}")
     if not float(p["resize"]) > 0:
         raise MeshtrackError(f"capture.resize must be positive, got {p['resize']}")
+    if p["plate_estimate"]["frames"] not in ("all", "sequence"):
+        raise MeshtrackError(f"capture.plate_estimate.frames must be all or sequence, got "
+                             f"{p['plate_estimate']['frames']!r}")
     if not 0 < float(p["mask_threshold"]) < 1:
         raise MeshtrackError(f"capture.mask_threshold is a fraction of the masks' full scale, in (0, 1); got "
                              f"{p['mask_threshold']}")
@@ -849,15 +853,23 @@ def ingest(root: str | Path, params: dict | None, silhouettes: dict | None = Non
                 plate = _resize(plate, size)
                 entry["plate"] = {"source": str(pf)}
             else:
-                plate, conf = estimate_plate(np.stack(samples), float(est["tolerance"]), est["method"])
+                src_frames = pl.probes[c].frames
+                if est["frames"] == "all" and src_frames > F:  # the whole take, not only the frames used
+                    idx = sample_frames(src_frames, int(est["samples"]))
+                    pool = [_resize(img, size) for _, img in src.read(idx)]
+                else:
+                    pool = samples
+                plate, conf = estimate_plate(np.stack(pool), float(est["tolerance"]), est["method"])
                 unreliable = conf < float(est["min_confidence"])
                 write_image(w.tmp / "ingest" / "plate_confidence" / f"{c}.png",
                             np.round(conf * 255).astype(np.uint8))
-                entry["plate"] = {"estimated_from_frames": len(samples),
+                entry["plate"] = {"estimated_from_frames": len(pool),
+                                  "from": "all" if pool is not samples else "sequence",
                                   "unreliable_fraction": float(unreliable.mean()),
                                   "mean_confidence": float(conf.mean())}
-                log.info("camera %s: plate estimated from %d frames; %.1f%% of it unreliable (confidence "
-                         "< %g)", c, len(samples), 100 * unreliable.mean(), est["min_confidence"])
+                log.info("camera %s: plate estimated from %d frames of the %s; %.1f%% of it unreliable "
+                         "(confidence < %g)", c, len(pool), "whole take" if pool is not samples else "sequence",
+                         100 * unreliable.mean(), est["min_confidence"])
             w.write_background(c, plate)
             plates.append(plate)
             thr_samples.append(samples[:max(1, int((silhouettes or {}).get("estimate_frames", 5)))])

@@ -12,55 +12,13 @@ import pytest
 import yaml
 
 from helpers import make_ball_dataset
-from test_calibration_formats import easymocap_write, write_toml
+from capture_utils import write_anipose, write_easymocap_no_size, write_video
 from meshtrack import ingest as ig
 from meshtrack.dataset import Dataset, read_mask
 from meshtrack.errors import MeshtrackError
 
 FRAMES = 16
 TOL_PX = 0.01  # the issue's bound on calibration projection differences
-
-
-def opencv_of(cam):
-    """K (OpenCV pixel frame: top-left pixel centre at 0, 0), Rodrigues vector, translation."""
-    K = cam.K.copy()
-    K[0, 2] -= 0.5
-    K[1, 2] -= 0.5
-    return K, cv2.Rodrigues(cam.R)[0].ravel(), cam.t
-
-
-def write_anipose(path, cams, sizes=None):
-    tables = {}
-    for i, (n, cam) in enumerate(cams.items()):
-        K, r, t = opencv_of(cam)
-        tables[f"cam_{i}"] = {"name": n, "size": list((sizes or {}).get(n, (cam.width, cam.height))),
-                              "matrix": K.tolist(), "distortions": [0.0] * 4, "rotation": r.tolist(),
-                              "translation": (t * 1000).tolist()}  # Anipose: board units, here mm
-    write_toml(path, tables)
-    return path
-
-
-def write_easymocap_no_size(folder, cams):
-    folder.mkdir(parents=True, exist_ok=True)
-    intri, extri = {"names": ("list", list(cams))}, {"names": ("list", list(cams))}
-    for n, cam in cams.items():
-        K, r, t = opencv_of(cam)
-        intri[f"K_{n}"] = ("mat", K)
-        intri[f"dist_{n}"] = ("mat", np.zeros((1, 5)))
-        extri[f"R_{n}"] = ("mat", r[:, None])
-        extri[f"T_{n}"] = ("mat", t[:, None])
-    easymocap_write(folder / "intri.yml", intri)
-    easymocap_write(folder / "extri.yml", extri)
-    return folder
-
-
-def write_video(path, frames, fps=25.0):
-    h, w = frames[0].shape[:2]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
-    assert vw.isOpened()
-    for f in frames:
-        vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
-    vw.release()
 
 
 @pytest.fixture(scope="module")

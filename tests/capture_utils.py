@@ -1,0 +1,96 @@
+"""A dataset written out as a real capture would arrive (meshtrack.ingest's input): one mp4 per
+camera, the calibration as another tool writes it (an Anipose TOML in mm, or EasyMocap's
+intri/extri.yml without image sizes), optionally the clean plates and the scan. Used by
+tests/test_ingest.py, tests/test_capture_workflow.py and bench/bench_capture.py."""
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from test_calibration_formats import easymocap_write, write_toml
+
+
+def opencv_of(cam):
+    """K (OpenCV pixel frame: top-left pixel centre at 0, 0), Rodrigues vector, translation."""
+    K = cam.K.copy()
+    K[0, 2] -= 0.5
+    K[1, 2] -= 0.5
+    return K, cv2.Rodrigues(cam.R)[0].ravel(), cam.t
+
+
+def write_anipose(path, cams, sizes=None):
+    tables = {}
+    for i, (n, cam) in enumerate(cams.items()):
+        K, r, t = opencv_of(cam)
+        tables[f"cam_{i}"] = {"name": n, "size": list((sizes or {}).get(n, (cam.width, cam.height))),
+                              "matrix": K.tolist(), "distortions": [0.0] * 4, "rotation": r.tolist(),
+                              "translation": (t * 1000).tolist()}  # Anipose: board units, here mm
+    write_toml(path, tables)
+    return path
+
+
+def write_easymocap_no_size(folder, cams):
+    folder.mkdir(parents=True, exist_ok=True)
+    intri, extri = {"names": ("list", list(cams))}, {"names": ("list", list(cams))}
+    for n, cam in cams.items():
+        K, r, t = opencv_of(cam)
+        intri[f"K_{n}"] = ("mat", K)
+        intri[f"dist_{n}"] = ("mat", np.zeros((1, 5)))
+        extri[f"R_{n}"] = ("mat", r[:, None])
+        extri[f"T_{n}"] = ("mat", t[:, None])
+    easymocap_write(folder / "intri.yml", intri)
+    easymocap_write(folder / "extri.yml", extri)
+    return folder
+
+
+def write_video(path, frames, fps=25.0):
+    """mp4v at OpenCV's default bitrate (lossy)."""
+    h, w = frames[0].shape[:2]
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    assert vw.isOpened()
+    for f in frames:
+        vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
+    vw.release()
+
+
+def write_capture(ds, out: Path) -> Path:
+    """``out``/videos/<cam>.mp4 (at the dataset's fps), calibration.toml (Anipose, mm),
+    easymocap/ (intri/extri.yml, no sizes), plates/<cam>.png and scan.ply, from Dataset ``ds``."""
+    out = Path(out)
+    (out / "videos").mkdir(parents=True)
+    (out / "plates").mkdir()
+    for c in ds.camera_names:
+        write_video(out / "videos" / f"{c}.mp4", [ds.frame(c, t) for t in range(ds.num_frames)], ds.info.fps)
+        shutil.copy(ds.background_path(c), out / "plates" / f"{c}.png")
+    write_anipose(out / "calibration.toml", ds.cameras)
+    write_easymocap_no_size(out / "easymocap", ds.cameras)
+    shutil.copy(ds.root / "scan.ply", out / "scan.ply")
+    return out
+
+
+def tree_state(root: Path) -> dict:
+    """Every file under ``root``: (size, mtime_ns, sha of its bytes), to show a folder unchanged."""
+    import hashlib
+
+    return {str(q.relative_to(root)): (q.stat().st_size, q.stat().st_mtime_ns,
+                                       hashlib.sha256(q.read_bytes()).hexdigest())
+            for q in sorted(Path(root).rglob("*")) if q.is_file()}
+
+
+def first_frames(ds, out: Path, n: int) -> Path:
+    """A dataset folder of ``ds``'s first ``n`` frames (frames, plates, calibration, scan, true
+    vertices and silhouettes; no flow), written with meshtrack.dataset.DatasetWriter."""
+    from meshtrack.dataset import DatasetWriter
+
+    with DatasetWriter(out, ds.cameras, fps=ds.info.fps, frames=n, subject=ds.info.subject) as w:
+        w.write_scan(*ds.scan)
+        for c in ds.camera_names:
+            w.write_background(c, ds.background(c))
+            for t in range(n):
+                w.write_frame(c, t, ds.frame(c, t))
+                w.write_gt_silhouette(c, t, ds.gt_silhouette(c, t))
+        w.write_gt_vertices(np.asarray(ds.gt_vertices[:n]))
+    return Path(out)
