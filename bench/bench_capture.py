@@ -1,6 +1,6 @@
 """The three ways in on one sequence: a dataset folder, a capture with plates, a capture without.
 
-    PYTHONPATH=. .venv/bin/python bench/bench_capture.py [--frames 6] [--take 24] [--work DIR] [--no-hull]
+    PYTHONPATH=. .venv/bin/python bench/bench_capture.py [--frames 6] [--take 24] [--codec mp4v|FFV1] [--work DIR] [--no-hull]
 
 Synthesizes config/tiny.yaml's walk (4 cameras of 160x160, ``--take`` frames at 10 fps) and
 writes it out as a capture (tests/capture_utils.py), of which the first ``--frames`` are
@@ -78,6 +78,7 @@ def main(argv=None) -> int:
     ap.add_argument("--frames", type=int, default=6, help="frames tracked")
     ap.add_argument("--take", type=int, default=24, help="frames of the capture (the plates' source)")
     ap.add_argument("--work", type=Path, default=None, help="working folder (default: a temporary one)")
+    ap.add_argument("--codec", default="mp4v", choices=("mp4v", "FFV1"), help="FFV1: lossless .mkv")
     ap.add_argument("--no-hull", action="store_true", help="leave out the capture without a scan")
     a = ap.parse_args(argv)
     work = a.work or Path(tempfile.mkdtemp(prefix="bench_capture_"))
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
     take = Dataset(take_root)
     cap = work / "capture"
     if not cap.exists():
-        write_capture(take, cap)
+        write_capture(take, cap, a.codec)
     if not (truth_root / "sequence.yaml").is_file():
         first_frames(take, truth_root, a.frames)
     truth = Dataset(truth_root)

@@ -46,24 +46,25 @@ def write_easymocap_no_size(folder, cams):
     return folder
 
 
-def write_video(path, frames, fps=25.0):
-    """mp4v at OpenCV's default bitrate (lossy)."""
+def write_video(path, frames, fps=25.0, fourcc="mp4v"):
+    """mp4v at OpenCV's default bitrate (lossy), or FFV1 (lossless; in .mkv)."""
     h, w = frames[0].shape[:2]
-    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), fps, (w, h))
+    vw = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), fps, (w, h))
     assert vw.isOpened()
     for f in frames:
         vw.write(cv2.cvtColor(f, cv2.COLOR_RGB2BGR))
     vw.release()
 
 
-def write_capture(ds, out: Path) -> Path:
-    """``out``/videos/<cam>.mp4 (at the dataset's fps), calibration.toml (Anipose, mm),
+def write_capture(ds, out: Path, codec: str = "mp4v") -> Path:
+    """``out``/videos/<cam>.mp4 (at the dataset's fps; .mkv for codec FFV1), calibration.toml (Anipose, mm),
     easymocap/ (intri/extri.yml, no sizes), plates/<cam>.png and scan.ply, from Dataset ``ds``."""
     out = Path(out)
     (out / "videos").mkdir(parents=True)
     (out / "plates").mkdir()
     for c in ds.camera_names:
-        write_video(out / "videos" / f"{c}.mp4", [ds.frame(c, t) for t in range(ds.num_frames)], ds.info.fps)
+        write_video(out / "videos" / f"{c}.{'mkv' if codec == 'FFV1' else 'mp4'}",
+                    [ds.frame(c, t) for t in range(ds.num_frames)], ds.info.fps, codec)
         shutil.copy(ds.background_path(c), out / "plates" / f"{c}.png")
     write_anipose(out / "calibration.toml", ds.cameras)
     write_easymocap_no_size(out / "easymocap", ds.cameras)
