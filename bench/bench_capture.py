@@ -40,34 +40,8 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.logical_and(a, b).sum() / u) if u else 1.0
 
 
-def surface_samples(V: np.ndarray, F: np.ndarray, n: int, rng) -> np.ndarray:
-    """``n`` points spread over the triangles by area."""
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    area = np.linalg.norm(np.cross(b - a, c - a), axis=1)
-    tri = rng.choice(len(F), n, p=area / area.sum())
-    u, v = rng.random(n), rng.random(n)
-    flip = u + v > 1
-    u[flip], v[flip] = 1 - u[flip], 1 - v[flip]
-    return a[tri] + u[:, None] * (b[tri] - a[tri]) + v[:, None] * (c[tri] - a[tri])
-
-
-def surface_distances_mm(motion: np.ndarray, faces: np.ndarray, truth: np.ndarray, truth_faces: np.ndarray):
-    """Per frame: mean distance of the tracked surface to the true one and of the true to the
-    tracked (both from 20000 area-weighted samples), mm."""
-    from scipy.spatial import cKDTree
-
-    rng = np.random.default_rng(0)
-    acc, comp = [], []
-    for Vt, Gt in zip(motion, truth):
-        g = surface_samples(np.asarray(Gt, float), truth_faces, 20000, rng)
-        m = surface_samples(np.asarray(Vt, float), faces, 20000, rng)
-        acc.append(cKDTree(g).query(m)[0].mean() * 1000)
-        comp.append(cKDTree(m).query(g)[0].mean() * 1000)
-    return np.asarray(acc), np.asarray(comp)
-
-
 def main(argv=None) -> int:
-    from capture_utils import first_frames, write_capture
+    from capture_utils import first_frames, surface_distances_mm, write_capture
     from meshtrack.dataset import Dataset, read_mask
     from meshtrack.mesh import read_mesh
     from meshtrack.synthetic import synthesize

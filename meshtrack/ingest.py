@@ -704,13 +704,51 @@ def template_from_hull(cameras: list[Camera], images: list[np.ndarray], plates: 
     # as the synthetic bodies are meshed: the dense marching-cubes surface first decimated to
     # 4x the target (so remeshing has less to do), then remeshed isotropically to the target
     V, F = _isotropic(*_decimate(h.vertices, h.faces, 4 * int(faces)), int(faces))
+    V, F, pieces = largest_piece(V, F)
+    if pieces["dropped"]:
+        log.warning("the hull template: kept the largest of %d pieces, dropped %d holding %.1f %% of the "
+                    "volume (ghosts where few cameras' cones meet beside the subject, or crumbs of noisy "
+                    "silhouettes; a scan or more cameras avoid this)", pieces["pieces"], pieces["dropped"],
+                    100 * pieces["dropped_volume_share"])
     try:
-        _check_closed(V, F, "the hull template")
+        _check_closed(V, F, "the largest piece of the hull template")
     except RuntimeError as exc:
-        raise MeshtrackError(f"{exc}: the visual hull of frame 0 did not remesh into one closed surface; "
-                             "give capture.scan, or a finer hull.resolution") from None
-    return V, F, {"hull": h.stats, "vertices": int(len(V)), "faces": int(len(F)),
+        raise MeshtrackError(f"{exc}: the visual hull of frame 0 did not remesh into a closed manifold "
+                             "surface; give capture.scan, or larger frames (capture.resize, a finer "
+                             "hull.resolution)") from None
+    return V, F, {"hull": h.stats, "vertices": int(len(V)), "faces": int(len(F)), "pieces": pieces,
                   "silhouette_area": [float(m.mean()) for m in masks]}
+
+
+def largest_piece(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
+    """The connected piece of mesh (V, F) of largest enclosed volume (by area where every piece
+    encloses none), its vertices in their order, oriented outwards, and what was dropped:
+    ``{"pieces", "dropped", "volume_m3"`` (the kept piece's), ``"dropped_volume_share"}`` (of the
+    pieces' total volume)."""
+    from .laplacian import connected_components
+
+    F = np.asarray(F, np.int64)
+    _, vlab = connected_components(F, len(V))
+    flab = vlab[F[:, 0]]
+    labels, flab = np.unique(flab, return_inverse=True)
+    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
+    signed = np.bincount(flab, np.einsum("ij,ij->i", a, np.cross(b, c)) / 6.0, len(labels))
+    vol = np.abs(signed)
+    area = np.bincount(flab, np.linalg.norm(np.cross(b - a, c - a), axis=1) / 2.0, len(labels))
+    size = vol if vol.max() > 0 else area
+    keep = int(np.argmax(size))
+    info = {"pieces": int(len(labels)), "dropped": int(len(labels) - 1), "volume_m3": float(vol[keep]),
+            "dropped_volume_share": float(1.0 - vol[keep] / vol.sum()) if vol.sum() > 0 else 0.0}
+    if len(labels) == 1:
+        return V, np.ascontiguousarray(F if signed[keep] >= 0 else F[:, ::-1], dtype=np.int32), info
+    Fk = F[flab == keep]
+    used = np.zeros(len(V), bool)
+    used[Fk.ravel()] = True
+    remap = np.cumsum(used) - 1
+    Vk, Fk = V[used], remap[Fk]
+    if signed[keep] < 0:
+        Fk = Fk[:, ::-1]
+    return Vk, np.ascontiguousarray(Fk, dtype=np.int32), info
 
 
 # ------------------------------------------------------------------ signature (DAG-time cache)

@@ -95,3 +95,20 @@ def first_frames(ds, out: Path, n: int) -> Path:
                 w.write_gt_silhouette(c, t, ds.gt_silhouette(c, t))
         w.write_gt_vertices(np.asarray(ds.gt_vertices[:n]))
     return Path(out)
+
+
+def surface_distances_mm(motion, faces, truth, truth_faces, n: int = 20000):
+    """Per frame: mean distance of the tracked surface to the true one and of the true to the
+    tracked (from ``n`` area-weighted samples of each, meshtrack.align.surface_samples), mm. For a
+    template whose vertices are not the scan's (the hull template)."""
+    from scipy.spatial import cKDTree
+    from meshtrack.align import surface_samples
+
+    rng = np.random.default_rng(0)
+    acc, comp = [], []
+    for Vt, Gt in zip(motion, truth):
+        g = surface_samples(np.asarray(Gt, float), truth_faces, n, rng)
+        m = surface_samples(np.asarray(Vt, float), faces, n, rng)
+        acc.append(cKDTree(g).query(m)[0].mean() * 1000)
+        comp.append(cKDTree(m).query(g)[0].mean() * 1000)
+    return np.asarray(acc), np.asarray(comp)

@@ -366,3 +366,35 @@ def test_bad_masks(capture, tmp_path):
     _fails(tmp_path, params(root, **base), r"masks/cam03/7\.png: camera cam03: the mask is 160x100 but the "
                                            r"camera's frames are 160x120 \(\+0 px wide, -20 px high\)")
     _fails(tmp_path, params(root, **{**base, "mask_threshold": 1.0}), r"mask_threshold .* in \(0, 1\)")
+
+
+def test_the_hull_template_keeps_its_largest_piece(caplog):
+    """Ghosts beside the subject (few cameras) come out of the hull as detached pieces: the
+    largest by volume is kept, its vertices in order and oriented outwards, the share dropped said."""
+    from geom_meshes import icosphere
+
+    Vs, Fs = icosphere(2, radius=0.5)
+    Vb, Fb = icosphere(2, radius=1.0)
+    V = np.vstack([Vs + 3.0, Vb])
+    F = np.vstack([Fs, Fb[:, ::-1] + len(Vs)])  # the big one inside out
+    Vk, Fk, info = ig.largest_piece(V, F)
+    assert np.array_equal(Vk, Vb) and np.array_equal(Fk, Fb)
+    assert info["pieces"] == 2 and info["dropped"] == 1
+    assert info["dropped_volume_share"] == pytest.approx(1 / 9, rel=1e-9)  # 0.5^3 / (1 + 0.5^3)
+
+
+def test_an_open_hull_template_says_so(monkeypatch):
+    """Where even the largest piece is not closed, one line says so and what to do."""
+    from geom_meshes import icosphere
+    from meshtrack import hull as hull_mod
+    from meshtrack.synthetic import body
+
+    V, F = icosphere(2)
+    open_ = F[V[F].mean(axis=1)[:, 2] > -0.5]  # a sphere with its bottom cut off
+    monkeypatch.setattr(hull_mod, "visual_hull", lambda *a, **k: hull_mod.Hull(V, open_, {}))
+    monkeypatch.setattr(body, "_isotropic", lambda V, F, faces: (V, F))
+    with pytest.raises(MeshtrackError, match=r"the largest piece of the hull template is not one closed oriented "
+                                             r"manifold: .*'boundary_edges': [1-9].*give capture\.scan, or larger "
+                                             r"frames") as exc:
+        ig.template_from_hull([], [], [], [], 1000, masks=[])
+    assert "\n" not in str(exc.value)
