@@ -246,6 +246,25 @@ def _field_at(points: np.ndarray, cameras, sdfs, tolerance: int, margin_px: floa
     return out
 
 
+def _open_cones(cameras: list[Camera], masks: list[np.ndarray]) -> str:
+    """Why viewing cones are wide, for an error: the silhouettes touching the image border
+    (cone_halfspaces opens a cone there) or in several pieces (the cone holds all of them)."""
+    said = []
+    for cam, m in zip(cameras, masks):
+        m = np.asarray(m, bool)
+        sides = [s for s, e in (("top", m[0]), ("bottom", m[-1]), ("left", m[:, 0]), ("right", m[:, -1]))
+                 if e.any()]
+        pieces = cv2.connectedComponents(m.astype(np.uint8), connectivity=8)[0] - 1
+        if sides or pieces > 1:
+            said.append(f"{cam.name}" + (f" touches the {'/'.join(sides)} border" if sides else "")
+                        + (" and" if sides and pieces > 1 else "") + (f" is in {pieces} pieces" if pieces > 1 else ""))
+    if not said:
+        return "the calibration is likely wrong (cameras that do not surround the subject) or hull.resolution too fine"
+    return ("the silhouettes of frame 0 are at fault: " + ", ".join(said) + " (speckle from a lossy video, "
+            "plates that do not match the frames, or the subject cut off by the view; look at "
+            "results/<seq>/silhouettes/)")
+
+
 def carve(cameras: list[Camera], masks: list[np.ndarray], box: np.ndarray, resolution: float,
           tolerance: int = 0, max_voxels: int = DEFAULTS["max_voxels"], margin_px: float = 0.0,
           coarse_factor: int = 4, log=None):
@@ -267,8 +286,8 @@ def carve(cameras: list[Camera], masks: list[np.ndarray], box: np.ndarray, resol
         ext = np.round(box[1] - box[0], 2).tolist()
         raise MeshtrackError(
             f"the hull's bounding volume {ext} m needs {n:,} voxels at hull.resolution = {r} m, over "
-            f"hull.max_voxels = {max_voxels:,}: the silhouettes' cones barely constrain it (calibration "
-            "or silhouettes wrong?) or the resolution is too fine")
+            f"hull.max_voxels = {max_voxels:,}: the silhouettes' cones barely constrain it; "
+            f"{_open_cones(cameras, masks)}")
     sdfs = [signed_distance_image(m) for m in masks]
 
     def grid_points(idx: np.ndarray) -> np.ndarray:

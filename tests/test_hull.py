@@ -162,3 +162,19 @@ def test_resolution_too_fine_for_the_volume_is_an_error(subject_setup):
     V, F, cams, masks = subject_setup
     with pytest.raises(MeshtrackError, match="max_voxels"):
         visual_hull(cams, masks, {"resolution": 0.002, "max_voxels": 1_000_000})
+
+
+def test_speckled_silhouettes_that_open_the_cones_are_named(sphere_setup):
+    """Speckle on the image border (a lossy video against its plates) opens a camera's cone on
+    that side: the oversized bounding volume's error names the cameras and what is wrong."""
+    cams, masks = sphere_setup
+    bad = [m.copy() for m in masks]
+    for m in bad:
+        m[0, :3] = True  # a speck on the top-left corner of every view
+    with pytest.raises(MeshtrackError, match=r"max_voxels = 1,000,000: the silhouettes' cones barely constrain "
+                                             r"it; the silhouettes of frame 0 are at fault: cam00 touches the "
+                                             r"top/left border and is in 2 pieces, cam01 ") as exc:
+        visual_hull(cams, bad, {"max_voxels": 1_000_000})
+    assert "\n" not in str(exc.value)
+    with pytest.raises(MeshtrackError, match=r"max_voxels = 10,000: .*it; the calibration is likely wrong"):
+        visual_hull(cams, masks, {"max_voxels": 10_000})  # clean silhouettes: the other causes
