@@ -1221,6 +1221,29 @@ properties:
         description: A folder of clean plates <camera>.png|jpg at the frames' size; null estimates them (plate_estimate).
         type: [string, "null"]
         default: null
+      masks:
+        description: >
+          Masks from another tool instead of plates: a folder of one mask folder per camera (named
+          like videos), or a mapping {camera: folder}; one mask per source frame (the same offsets
+          and frame selection apply), names in natural order; png/jpg/tif/bmp/webp, 8- or 16-bit or
+          float 0-1, grey, colour (any channel) or with alpha (used when it varies). Written to the
+          dataset's silhouettes/, which silhouettes.source auto then uses. Without plates, no plate
+          is written or estimated. Null: no masks.
+        type: [string, object, "null"]
+        additionalProperties: {type: string}
+        default: null
+      mask_threshold:
+        description: >
+          Subject where a mask exceeds this fraction of its full scale (255, 65535, 1 for float;
+          a camera whose first non-empty mask peaks at 1 holds 0/1 masks). Resizing averages first.
+        type: number
+        exclusiveMinimum: 0
+        exclusiveMaximum: 1
+        default: 0.5
+      mask_invert:
+        description: The masks mark the background (subject where a mask does not exceed the threshold).
+        type: boolean
+        default: false
       plate_estimate:
         description: Clean plates estimated from the sequence when plates is null.
         type: object
@@ -1256,6 +1279,15 @@ properties:
             minimum: 0
             maximum: 1
             default: 0.5
+          frames:
+            description: >
+              all: sample the camera's whole take (every source frame, whatever frames selects), so
+              a short tracked range still gets a plate from everything the subject uncovered; decodes
+              the video once more. sequence: only the sequence's frames (a background that changes
+              over the take). On the tiny walk, 6 tracked frames of a 24-frame take: frame 0's
+              silhouettes at IoU 0.75-0.92 with all, 0.28-0.65 with sequence.
+            enum: [all, sequence]
+            default: all
       scan:
         description: >
           The subject's template mesh (PLY, OBJ or GLB; vertex order kept, degenerate faces and
