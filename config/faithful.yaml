@@ -6,6 +6,7 @@ track:
   predict: 0.0                # start each pair from X_t
   background: plate           # the rendering over the clean plate
   coarse: {iterations: 0}     # no rigid silhouette step before the flow
+  reference: {every: 0}       # no pass with the texture of frame 0
   filter:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras

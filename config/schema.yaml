@@ -550,6 +550,51 @@ properties:
             items: {enum: [rawfl, step_a, step_b]}
             uniqueItems: true
             default: [step_b]
+      reference:
+        description: >
+          The reference pass (an addition to the paper; docs/METHOD.md 2): after a
+          pair's flow iterations, one more iteration whose flow is taken from the
+          model drawn with the texture of frame 0 (not of frame t) to the frame t+1.
+          Frame-to-frame flow only says how the surface moved since t, so an error
+          along the surface is never seen again and accumulates; the reference
+          texture says where each surface point is now. Surface that no camera saw
+          at frame 0 gives no flow in it. Costs one flow pass per camera on the
+          pairs it runs on.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          every:
+            description: Run the reference pass on every n-th frame pair (0 = never, the paper).
+            type: integer
+            minimum: 0
+            default: 1
+          max_rise:
+            description: >
+              The pass is kept unless it raises E_ov by more than this fraction of the
+              E_ov before it (appearance changes, such as a light, can mislead it).
+            type: number
+            minimum: 0
+            default: 0.1
+          gain_sigma_px:
+            description: >
+              The light on a surface point changes as the subject turns, so the texture
+              of frame 0 differs from frame t+1 by a smooth shading field, which biases
+              the reference flow. The rendering with the reference texture is first given
+              the low frequencies of the rendering with the texture of frame t: the ratio
+              of their Gaussian blurs of this sigma (pixels; 3 leaves 0.17 px of the 0.55 px
+              bias on the suite's walk). 0 = no correction, the default: on low-contrast
+              cloth the blur also carries part of the misplacement the pass is there to
+              see (docs/METHOD.md 2).
+            type: number
+            minimum: 0
+            default: 0.0
+          variants:
+            description: The variants that take the reference pass.
+            type: array
+            items: {enum: [rawfl, step_a, step_b]}
+            uniqueItems: true
+            default: [step_b]
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering

@@ -44,7 +44,7 @@ from .mesh import vertex_normals
 from .sceneflow import scene_flow
 from .silhouette_fit import (merge_constraints, outside_constraints, rigid_step, rim_constraints,
                              signed_distance)
-from .texture import ProjectiveTexture
+from .texture import ProjectiveTexture, TexturedRender
 
 log = logging.getLogger("meshtrack.tracking")
 
@@ -91,6 +91,10 @@ class TrackParams:
     coarse_max_px: float = 24.0
     coarse_min_px: float = 2.0
     coarse_variants: tuple = ("step_b",)
+    reference_every: int = 1
+    reference_variants: tuple = ("step_b",)
+    reference_max_rise: float = 0.1
+    reference_gain_sigma_px: float = 0.0
     nthreads: int = 0
 
     @classmethod
@@ -102,7 +106,7 @@ class TrackParams:
         base = dict(predict=0.0, predict_variants=(), background="plate", filter_tolerance_px=1.0,
                     filter_camera_tolerance=0, filter_max_step_m=0.0, filter_fill_invalid=False,
                     filter_accept_closer=False, silhouette_weight=0.0, silhouette_pull=0.0,
-                    coarse_iterations=0)
+                    coarse_iterations=0, reference_every=0)
         return cls(**{**base, **overrides})
 
     @classmethod
@@ -115,7 +119,7 @@ class TrackParams:
             else:
                 flat[key] = value
         known = {f for f in cls.__dataclass_fields__}
-        for key in ("predict_variants", "coarse_variants"):
+        for key in ("predict_variants", "coarse_variants", "reference_variants"):
             if key in flat:
                 flat[key] = tuple(flat[key])
         return cls(**{k: v for k, v in flat.items() if k in known})
@@ -267,6 +271,25 @@ class TrackResult:
         return out
 
 
+def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray, sigma_px: float) -> np.ndarray:
+    """(H, W, 3) per-pixel colour gain that gives the reference rendering ``reference`` the
+    low frequencies of ``current`` (both (H, W, 3), 0-255, the same mesh state drawn with two
+    textures) over ``mask`` (H, W) bool: the ratio of their Gaussian blurs (``sigma_px``)
+    normalised by the blurred mask, clipped to [0.5, 2]. The light on a surface point
+    changes as the body turns, so the texture of frame 0 differs from frame t+1 by a smooth
+    shading field (13.6 grey levels on the suite's walk after 30 frames, which biased the
+    reference flow by 0.55 px on the true pose; 0.17 px with the gain at 3 px). An error of a
+    pixel or two along the surface, what the reference pass is there to see, hardly changes
+    a blur that wide."""
+    import cv2
+
+    m = mask.astype(np.float32)
+    w = cv2.GaussianBlur(m, (0, 0), sigma_px) + 1e-6
+    a = cv2.GaussianBlur(np.asarray(current, np.float32) * m[..., None], (0, 0), sigma_px) / w[..., None]
+    b = cv2.GaussianBlur(np.asarray(reference, np.float32) * m[..., None], (0, 0), sigma_px) / w[..., None]
+    return np.clip((a + 1.0) / (b + 1.0), 0.5, 2.0)
+
+
 class Tracker:
     """The loop of the paper's Fig. 3 over a sequence (module docstring).
 
@@ -286,6 +309,7 @@ class Tracker:
         self.timing = {k: 0.0 for k in ("render", "texture", "flow", "sceneflow", "filter", "deform", "io")}
         self._gauss = None
         self._rest = np.asarray(rest_vertices, dtype=np.float64)
+        self._tex_ref = None
 
     @property
     def gauss(self) -> MeshGaussian:
@@ -361,6 +385,62 @@ class Tracker:
             Y, renders, e = Y_new, renders_new, e_new
         return Y, renders, e
 
+    def _flows(self, tex: ProjectiveTexture, renders: list[Render], images_n, sil_n, plates, t: int,
+               state: "IterationState", textured_only: bool = False,
+               shading: ProjectiveTexture | None = None) -> list[np.ndarray]:
+        """The flow of every camera from the textured rendering of the state (``tex`` drawn
+        on ``renders``) to the frame t+1; with ``textured_only`` NaN where no camera saw the
+        surface when ``tex`` was taken (its fill colour would be matched otherwise); with
+        ``shading`` (the texture of frame t) the rendering's low frequencies are matched to
+        that texture's first (reference_gain)."""
+        masked = self.p.background == "mask"
+        flows = []
+        for k in range(len(self.cameras)):
+            t0 = time.perf_counter()
+            T = tex.render(k, renders[k], background=plates[k])
+            if shading is not None:
+                S = shading.render(k, renders[k], background=plates[k])
+                both = T.textured & S.textured
+                image = np.where(T.mask[..., None], T.image * reference_gain(S.image, T.image, both,
+                                                                             self.p.reference_gain_sigma_px),
+                                 T.image).astype(np.float32)
+                T = TexturedRender(image=image, mask=T.mask, textured=T.textured, weight=None, render=T.render)
+            image = self._masked(T.image, T.mask) if masked else T.image
+            t0 = self._tick("texture", t0)
+            fl = self.flow(k, t, image, images_n[k], self._flow_mask(T.mask, sil_n[k]), state)
+            if textured_only:
+                fl = np.where((T.mask & ~T.textured)[..., None], np.float32(np.nan), fl)
+            flows.append(fl)
+            self._tick("flow", t0)
+        return flows
+
+    def _step(self, Y, renders, flows, deformation, sil_n, sdf_n, weights):
+        """One deformation iteration from the flows of the state Y: scene flow (with the
+        silhouette rows), the filter, the deformation and the renders of the result."""
+        p = self.p
+        t0 = time.perf_counter()
+        lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull,
+                                      p.silhouette_max_px)
+        sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
+                        min_condition=p.min_condition, gauss_newton=p.gauss_newton,
+                        renders=renders, nthreads=p.nthreads, lines=lines)
+        t0 = self._tick("sceneflow", t0)
+        if deformation.filtered:
+            fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
+                                      tolerance_px=p.filter_tolerance_px,
+                                      camera_tolerance=p.filter_camera_tolerance,
+                                      max_step_m=p.filter_max_step_m, fill_invalid=p.filter_fill_invalid,
+                                      closer_sdf=sdf_n if p.filter_accept_closer else None)
+            disp, valid = fr.displacement, fr.moved
+        else:
+            disp, valid = sf.displacement, sf.valid
+        t0 = self._tick("filter", t0)
+        Y_new = deformation.apply(Y, disp, valid)
+        t0 = self._tick("deform", t0)
+        renders_new = self.render(Y_new)
+        self._tick("render", t0)
+        return Y_new, renders_new, overlap_error([r.mask for r in renders_new], sil_n)
+
     def track_pair(self, t: int, X_t: np.ndarray, deformation: Deformation,
                    renders_t: list[Render] | None = None,
                    X_prev: np.ndarray | None = None) -> tuple[PairResult, list[Render]]:
@@ -413,43 +493,14 @@ class Tracker:
         history = [e_start]
         e_prev = e_start
         it = 0
+        weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
         for it in range(1, p.max_iterations + 1):
             state = IterationState(t=t, iteration=it, vertices=Y, renders=renders)
             if it == 1 and cached is not None:
                 flows = cached
             else:
-                flows = []
-                for k, cam in enumerate(self.cameras):
-                    t0 = time.perf_counter()
-                    T = tex.render(k, renders[k], background=plates[k])
-                    image = self._masked(T.image, T.mask) if masked else T.image
-                    t0 = self._tick("texture", t0)
-                    mask = self._flow_mask(T.mask, sil_n[k])
-                    flows.append(self.flow(k, t, image, images_n[k], mask, state))
-                    self._tick("flow", t0)
-            t0 = time.perf_counter()
-            weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
-            lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull,
-                                          p.silhouette_max_px)
-            sf = scene_flow(Y, self.faces, self.cameras, flows, weights=weights, min_views=p.min_views,
-                            min_condition=p.min_condition, gauss_newton=p.gauss_newton,
-                            renders=renders, nthreads=p.nthreads, lines=lines)
-            t0 = self._tick("sceneflow", t0)
-            if deformation.filtered:
-                fr = filter_displacements(Y, sf.displacement, sf.valid, self.cameras, sil_n, self.gauss,
-                                          tolerance_px=p.filter_tolerance_px,
-                                          camera_tolerance=p.filter_camera_tolerance,
-                                          max_step_m=p.filter_max_step_m, fill_invalid=p.filter_fill_invalid,
-                                          closer_sdf=sdf_n if p.filter_accept_closer else None)
-                disp, valid = fr.displacement, fr.moved
-            else:
-                disp, valid = sf.displacement, sf.valid
-            t0 = self._tick("filter", t0)
-            Y_new = deformation.apply(Y, disp, valid)
-            t0 = self._tick("deform", t0)
-            renders_new = self.render(Y_new)
-            t0 = self._tick("render", t0)
-            e = overlap_error([r.mask for r in renders_new], sil_n)
+                flows = self._flows(tex, renders, images_n, sil_n, plates, t, state)
+            Y_new, renders_new, e = self._step(Y, renders, flows, deformation, sil_n, sdf_n, weights)
             history.append(e)
             if e < best[0] or not p.keep_best:
                 best = (e, Y_new, renders_new, it)
@@ -459,6 +510,22 @@ class Tracker:
             if e_prev - e < p.min_improvement * e_prev:
                 break
             e_prev = e
+        if (self._tex_ref is not None and p.reference_every > 0 and (t + 1) % p.reference_every == 0
+                and deformation.name in p.reference_variants):
+            # the reference pass (an addition to the paper): the flow from the model drawn with
+            # the texture of frame 0 to frame t+1 measures where each surface point is now,
+            # not only how it moved since t, so drift along the surface does not accumulate
+            e_b, Y_b, renders_b, it_b = best
+            state = IterationState(t=t, iteration=it + 1, vertices=Y_b, renders=renders_b)
+            flows = self._flows(self._tex_ref, renders_b, images_n, sil_n, plates, t, state, textured_only=True,
+                                shading=tex if p.reference_gain_sigma_px > 0 else None)
+            Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
+            history.append(e_r)
+            kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
+            log.debug("pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s", t, e_b, e_r,
+                      1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(), "kept" if kept else "dropped")
+            if kept:
+                best = (e_r, Y_r, renders_r, it + 1)
         e_best, Y_best, renders_best, _ = best
         res = PairResult(vertices=Y_best, overlap_error=e_best, overlap_start=e_start, iterations=it,
                          seconds=time.perf_counter() - start, history=history)
@@ -476,6 +543,10 @@ class Tracker:
         secs = np.zeros(F)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
+        if self.p.reference_every > 0 and deformation.name in self.p.reference_variants:
+            self._tex_ref = ProjectiveTexture(X0, self.faces, self.cameras, self.frames.images(0), renders=renders,
+                                              alpha=self.p.texture_alpha, band_px=self.p.texture_band_px,
+                                              nthreads=self.p.nthreads)
         X, X_prev = X0, None
         for t in range(F - 1):
             res, renders = self.track_pair(t, X, deformation, renders, X_prev)
