@@ -42,9 +42,20 @@ def vertex_errors(motion: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def position_error(motion: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and max vertex error per frame: ((F,), (F,)) float64, in motion units."""
-    e = np.atleast_2d(vertex_errors(motion, truth))
-    return e.mean(axis=1), e.max(axis=1)
+    """Mean and max vertex error per frame: ((F,), (F,)) float64, in motion units.
+
+    One frame at a time (memory (V,), not (F, V)): ``truth`` may be a memory-mapped
+    ground truth of any length of sequence."""
+    if np.ndim(motion) == 2:
+        e = vertex_errors(motion, truth)
+        return np.array([e.mean()]), np.array([e.max()])
+    if np.shape(motion) != np.shape(truth):
+        raise MeshtrackError(f"motion {np.shape(motion)} and ground truth {np.shape(truth)} differ in shape")
+    mean, mx = np.zeros(len(motion)), np.zeros(len(motion))
+    for t in range(len(motion)):
+        e = vertex_errors(motion[t], truth[t])
+        mean[t], mx[t] = e.mean(), e.max()
+    return mean, mx
 
 
 # ----------------------------------------------------------------------------- volume
@@ -112,11 +123,12 @@ class CappedVolume:
         self._all = np.concatenate([F, self.cap_faces])
 
     def __call__(self, vertices: np.ndarray) -> np.ndarray | float:
-        """Signed volume of vertices (V, 3) -> float, or of a motion (F, V, 3) -> (F,)."""
-        X = np.asarray(vertices, dtype=np.float64)
+        """Signed volume of vertices (V, 3) -> float, or of a motion (F, V, 3) -> (F,)
+        (converted to float64 one frame at a time)."""
+        X = np.asarray(vertices)
         if X.ndim == 2:
-            return self._one(X)
-        return np.array([self._one(x) for x in X])
+            return self._one(np.asarray(X, dtype=np.float64))
+        return np.array([self._one(np.asarray(x, dtype=np.float64)) for x in X])
 
     def _one(self, X: np.ndarray) -> float:
         if X.shape != (self.n_vertices, 3):
@@ -134,7 +146,7 @@ def volume_change(motion: np.ndarray, faces: np.ndarray) -> dict:
     ``change_pct`` (F,) = |V(t) - V(0)| / |V(0)| * 100, ``volchg`` = mean of change_pct over
     the frames (the paper's VOLCHG, frame 0 included), ``holes`` = number of capped loops.
     """
-    M = np.asarray(motion, dtype=np.float64)
+    M = np.asarray(motion)  # any dtype: CappedVolume takes one frame at a time in float64
     if M.ndim != 3 or M.shape[2] != 3:
         raise MeshtrackError(f"motion must be (F, V, 3), got {M.shape}")
     cv = CappedVolume(faces, M.shape[1])
@@ -173,7 +185,7 @@ def mesh_quality(motion: np.ndarray, faces: np.ndarray, q_max: float = Q_MAX) ->
     """MQLT per frame (docs/METHOD.md 7): ``mqlt`` (F,) mean q_T, ``median`` (F,) median q_T,
     ``mean`` (the paper's MQLT: mean over frames), ``baseline`` = MQLT of frame 0 and
     ``delta`` = mean - baseline."""
-    M = np.asarray(motion, dtype=np.float64)
+    M = np.asarray(motion)  # triangle_quality converts each frame to float64
     if M.ndim == 2:
         M = M[None]
     per, med = np.zeros(len(M)), np.zeros(len(M))
@@ -225,7 +237,7 @@ def motion_metrics(motion: np.ndarray, faces: np.ndarray, truth: np.ndarray | No
     mean error), ``error_max`` (max vertex error anywhere), ``volchg`` (%), ``mqlt_mean``,
     ``mqlt_baseline``, ``mqlt_delta``, ``holes``, ``volume_flipped``.
     """
-    M = np.asarray(motion, dtype=np.float64)
+    M = np.asarray(motion)  # each measure converts one frame at a time to float64
     vc = volume_change(M, faces)
     mq = mesh_quality(M, faces)
     out = {"volume": vc["volume"], "volume_change_pct": vc["change_pct"], "volchg": vc["volchg"],
