@@ -423,20 +423,20 @@ class ProjectiveTexture:
         tri = render.tri.ravel()[pix]
         bary = render.bary.reshape(-1, 3)[pix]
         N, K = len(pix), len(self.cameras)
-        color = np.zeros((N, 3), dtype=np.float32)
-        textured = np.zeros(N, dtype=bool)
-        w_all = np.empty((N, K), dtype=np.float32) if return_weights else None
+        # Weights and texture coordinates per block of fragments (cache-sized temporaries),
+        # then one bilinear lookup per camera over every fragment it textures.
+        w_all = np.empty((N, K), dtype=np.float32)
+        uv = np.empty((K, N, 2), dtype=np.float32)
         for s in range(0, N, _FRAGMENT_BLOCK):
             e = min(s + _FRAGMENT_BLOCK, N)
-            w, u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
-            block = color[s:e]
-            for j in range(K):
-                sel = np.flatnonzero(w[:, j] > 0)
-                if len(sel):
-                    block[sel] += w[sel, j, None] * sample_image(self.images[j], np.stack([u[sel, j], v[sel, j]], 1))
-            textured[s:e] = w.sum(axis=1) > 0
-            if return_weights:
-                w_all[s:e] = w
+            w_all[s:e], u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
+            uv[:, s:e, 0], uv[:, s:e, 1] = u.T, v.T
+        color = np.zeros((N, 3), dtype=np.float32)
+        for j in range(K):
+            sel = np.flatnonzero(w_all[:, j] > 0)
+            if len(sel):
+                color[sel] += w_all[sel, j, None] * sample_image(self.images[j], uv[j, sel])
+        textured = w_all.sum(axis=1) > 0
         color[~textured] = np.asarray(fill, dtype=np.float32)
         flat = image.reshape(-1, 3)
         flat[pix] = color

@@ -147,6 +147,55 @@ def test_rigid_motion_matches_next_frame(setup):
         assert np.array_equal(o.image[~o.mask], img1[~o.mask])  # background = I_{t+1}'s
 
 
+def _render_per_block(tex, k, render, background, leave_out, fill=(128.0, 128.0, 128.0)):
+    """T_k as ProjectiveTexture.render computed it before its lookups were batched: one
+    bilinear lookup per camera and per block of fragments (the reference of the next test)."""
+    from meshtrack.texture import _FRAGMENT_BLOCK
+
+    image = np.array(background, dtype=np.float32)
+    pix = np.flatnonzero(render.mask.ravel())
+    tri, bary = render.tri.ravel()[pix], render.bary.reshape(-1, 3)[pix]
+    N, K = len(pix), len(tex.cameras)
+    color = np.zeros((N, 3), np.float32)
+    textured = np.zeros(N, bool)
+    for s in range(0, N, _FRAGMENT_BLOCK):
+        e = min(s + _FRAGMENT_BLOCK, N)
+        w, u, v = tex._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
+        block = color[s:e]
+        for j in range(K):
+            sel = np.flatnonzero(w[:, j] > 0)
+            if len(sel):
+                block[sel] += w[sel, j, None] * sample_image(tex.images[j], np.stack([u[sel, j], v[sel, j]], 1))
+        textured[s:e] = w.sum(axis=1) > 0
+    color[~textured] = fill
+    image.reshape(-1, 3)[pix] = color
+    return image
+
+
+@pytest.mark.parametrize("leave_out", [False, True])
+def test_batched_lookups_match_per_block(setup, leave_out):
+    """One lookup per camera over all fragments gives T_k bit for bit as one per camera and
+    block did (the same samples, summed over the cameras in the same order)."""
+    import meshtrack.texture as T
+
+    cams, V, F, bgs, imgs = setup
+    tex = ProjectiveTexture(V, F, cams, imgs)
+    V1 = rigid(V, 8.0, [0.04, -0.02, 0.03])
+    scene = MeshScene(V1, F)
+    old_block = T._FRAGMENT_BLOCK
+    try:
+        T._FRAGMENT_BLOCK = 500  # several blocks per camera at this size (2,700 fragments or more)
+        for k, cam in enumerate(cams):
+            r = scene.render(cam)
+            assert r.mask.sum() > 4 * T._FRAGMENT_BLOCK
+            out = tex.render(k, r, background=bgs[k], leave_out=leave_out, return_weights=True)
+            ref = _render_per_block(tex, k, r, bgs[k], leave_out)
+            assert np.array_equal(out.image, ref)  # measured: identical (max difference 0)
+            assert np.allclose(out.weight.sum(axis=2)[out.textured], 1.0, atol=1e-5)
+    finally:
+        T._FRAGMENT_BLOCK = old_block
+
+
 def test_weights_sum_to_one(setup):
     cams, V, F, bgs, imgs = setup
     tex = ProjectiveTexture(V, F, cams, imgs)
