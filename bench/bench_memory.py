@@ -2,7 +2,7 @@
 
 For each frame count (default 100 and 1000) a synthetic walk is generated in a temp
 folder (default 4 cameras of 160x160, a template of about 2,000 triangles), then a
-fresh Python process tracks it with Step A and DIS (meshtrack.pipeline.run_track, the
+fresh Python process tracks it with Step A and DIS (or --flow oracle; meshtrack.pipeline.run_track, the
 track stage's code; the ground-truth silhouettes stand in for the silhouettes stage's,
 no cached flows) and evaluates the motion (meshtrack.evaluate.evaluate_motion, the
 evaluate stage's code, with ground truth). A sampler thread reads VmRSS from
@@ -25,58 +25,10 @@ import os
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
-from common import REPO, merged_config  # bench/ is the script's folder
-
-
-class RssSampler:
-    """Peak VmRSS (MB) of this process, sampled by a thread, per named phase."""
-
-    def __init__(self, interval: float = 0.02):
-        self.interval = interval
-        self.phase = "start"
-        self.peak: dict[str, float] = {}
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-
-    @staticmethod
-    def rss_mb() -> float:
-        with open("/proc/self/status") as f:
-            for line in f:
-                if line.startswith("VmRSS:"):
-                    return int(line.split()[1]) / 1024
-        return float("nan")
-
-    def _run(self):
-        while not self._stop.is_set():
-            self.sample()
-            time.sleep(self.interval)
-
-    def sample(self):
-        r = self.rss_mb()
-        self.peak[self.phase] = max(self.peak.get(self.phase, 0.0), r)
-
-    def start(self):
-        self._thread.start()
-        return self
-
-    def enter(self, phase: str):
-        self.sample()
-        self.phase = phase
-        self.sample()
-
-    def stop(self):
-        self.sample()
-        self._stop.set()
-        self._thread.join()
-
-
-def synth_params(frames: int, size: int, cameras: int, faces: int) -> dict:
-    return {"motion": "walk", "frames": frames, "fps": 25, "seed": 3, "template": {"faces": faces},
-            "cameras": {"count": cameras, "resolution": [size, size]}}
+from common import REPO, RssSampler, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
 
 
 def child(args) -> None:
@@ -84,12 +36,10 @@ def child(args) -> None:
     import resource
 
     sampler = RssSampler().start()
-    import numpy as np
 
     from meshtrack.dataset import Dataset
     from meshtrack.evaluate import evaluate_motion, load_motion, silhouette_reader
     from meshtrack.io import write_npz
-    from meshtrack.mesh import write_ply
     from meshtrack.pipeline import run_track
 
     cfg = merged_config([str(REPO / "config/config.yaml")])
@@ -97,12 +47,11 @@ def child(args) -> None:
     work = Path(args.out)
     ds = Dataset(data, check_frames=False)
     V, F = ds.scan
-    aligned = work / "aligned.ply"
-    write_ply(aligned, np.asarray(ds.gt_vertices[0], dtype=np.float64), F)  # the perfect alignment
-    sil = data / "ground_truth" / "silhouettes"
+    aligned, sil = synthetic_inputs(data, work)
     sampler.enter("track")
     t0 = time.perf_counter()
-    res = run_track(data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"])
+    res = run_track(data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"],
+                    oracle=args.flow == "oracle")
     seconds = time.perf_counter() - t0
     write_npz(work / "motion.npz", **res.to_npz_dict(F))
     sampler.enter("track_end")
@@ -113,7 +62,7 @@ def child(args) -> None:
     sampler.enter("evaluate")
     summary, _ = evaluate_motion(motion, cams, silhouette_reader(sil, ds.cameras), gt=ds.gt_vertices)
     sampler.stop()
-    print(json.dumps({"frames": ds.num_frames, "vertices": len(V), "faces": len(F),
+    print(json.dumps({"frames": ds.num_frames, "flow": args.flow, "vertices": len(V), "faces": len(F),
                       "cameras": len(cams), "size": cams[0].width,
                       "baseline_mb": sampler.peak["start"], "track_mb": sampler.peak["track"],
                       "track_maxrss_mb": track_maxrss, "evaluate_mb": sampler.peak["evaluate"],
@@ -128,6 +77,8 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=160, help="image width = height (px)")
     ap.add_argument("--cameras", type=int, default=4)
     ap.add_argument("--faces", type=int, default=2000, help="template triangles")
+    ap.add_argument("--flow", choices=["dis", "oracle"], default="dis",
+                    help="oracle: the exact flow from the ground truth (the tracking then stays on the subject)")
     ap.add_argument("--workdir", type=Path, help="keep the datasets here (default: a temp folder, removed)")
     ap.add_argument("--json", type=Path, help="also write the rows here")
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -151,12 +102,13 @@ def main() -> None:
             root = args.workdir / f"walk{n}"
             if not (root / "sequence.yaml").is_file():
                 t0 = time.perf_counter()
-                synthesize(root, synth_params(n, args.size, args.cameras, args.faces), threads=2, report=False)
+                synthesize(root, synth_params(n, args.size, args.cameras, args.faces, seed=3), threads=2, report=False)
                 print(f"{n} frames generated in {time.perf_counter() - t0:.0f} s", flush=True)
             out = args.workdir / f"run{n}"
             out.mkdir(exist_ok=True)
             env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
-            proc = subprocess.run([sys.executable, __file__, "--child", str(root), "--out", str(out)],
+            proc = subprocess.run([sys.executable, __file__, "--child", str(root), "--out", str(out),
+                                   "--flow", args.flow],
                                   check=True, capture_output=True, text=True, env=env)
             row = json.loads(proc.stdout.strip().splitlines()[-1])
             rows.append(row)
@@ -165,7 +117,7 @@ def main() -> None:
         if tmp is not None:
             tmp.cleanup()
     print(f"\n{rows[0]['cameras']} cameras of {rows[0]['size']}x{rows[0]['size']}, {rows[0]['vertices']} vertices, "
-          f"{rows[0]['faces']} triangles; Step A with DIS, then the evaluation (RSS in MB)")
+          f"{rows[0]['faces']} triangles; Step A with {args.flow}, then the evaluation (RSS in MB)")
     print(f"{'frames':>6s} {'base':>6s} {'track':>6s} {'eval':>6s} {'maxrss':>7s} {'growth':>7s} "
           f"{'motion':>7s} {'s/pair':>7s} {'err mm':>7s}")
     for r in rows:
@@ -176,8 +128,9 @@ def main() -> None:
               f"{r['error_mm'] if r['error_mm'] is not None else float('nan'):7.1f}")
     if len(rows) > 1:
         a, b = rows[0], rows[-1]
-        print(f"peak RSS {max(a['track_mb'], a['evaluate_mb']):.0f} MB at {a['frames']} frames, "
-              f"{max(b['track_mb'], b['evaluate_mb']):.0f} MB at {b['frames']} frames")
+        print(f"peak RSS (sampled every 20 ms / ru_maxrss): {max(a['track_mb'], a['evaluate_mb']):.0f} / "
+              f"{a['maxrss_mb']:.0f} MB at {a['frames']} frames, {max(b['track_mb'], b['evaluate_mb']):.0f} / "
+              f"{b['maxrss_mb']:.0f} MB at {b['frames']} frames")
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

@@ -1,6 +1,8 @@
 """What the benchmarks share: the repository root and a config as the workflow sees it."""
 from __future__ import annotations
 
+import threading
+import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
@@ -19,3 +21,69 @@ def merged_config(configfiles: list[str]) -> dict:
         cfg = deep_merge(cfg, yaml.safe_load(Path(c).read_text()) or {})
     validate(cfg, str(REPO / "config/schema.yaml"))  # fills in the defaults
     return cfg
+
+
+def synth_params(frames: int, size: int, cameras: int, faces: int, seed: int = 1) -> dict:
+    """The synthetic section of a walk of ``frames`` frames seen by ``cameras`` cameras of
+    ``size`` x ``size`` pixels, a template of about ``faces`` triangles (the paper's texture)."""
+    return {"motion": "walk", "frames": int(frames), "fps": 25, "seed": int(seed),
+            "template": {"faces": int(faces)}, "cameras": {"count": int(cameras), "resolution": [size, size]},
+            "texture": {"richness": 0.4}}
+
+
+def synthetic_inputs(data: Path, work: Path) -> tuple[Path, Path]:
+    """What the tracking stages need of a synthetic dataset ``data``, without running the
+    stages before them: the scan aligned perfectly (ground-truth frame 0, written to
+    ``work``/aligned.ply) and the silhouettes (the ground-truth ones)."""
+    import numpy as np
+
+    from meshtrack.dataset import Dataset
+    from meshtrack.mesh import write_ply
+
+    ds = Dataset(data, check_frames=False)
+    aligned = Path(work) / "aligned.ply"
+    write_ply(aligned, np.asarray(ds.gt_vertices[0], dtype=np.float64), ds.scan[1])
+    return aligned, Path(data) / "ground_truth" / "silhouettes"
+
+
+class RssSampler:
+    """Peak VmRSS (MB) of this process per named phase, sampled by a thread every
+    ``interval`` seconds (and at every phase change)."""
+
+    def __init__(self, interval: float = 0.02):
+        self.interval = interval
+        self.phase = "start"
+        self.peak: dict[str, float] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+
+    @staticmethod
+    def rss_mb() -> float:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmRSS:"):
+                    return int(line.split()[1]) / 1024
+        return float("nan")
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.sample()
+            time.sleep(self.interval)
+
+    def sample(self):
+        r = self.rss_mb()
+        self.peak[self.phase] = max(self.peak.get(self.phase, 0.0), r)
+
+    def start(self) -> "RssSampler":
+        self._thread.start()
+        return self
+
+    def enter(self, phase: str) -> None:
+        self.sample()
+        self.phase = phase
+        self.sample()
+
+    def stop(self) -> None:
+        self.sample()
+        self._stop.set()
+        self._thread.join()
