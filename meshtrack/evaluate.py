@@ -177,7 +177,7 @@ def silhouette_overlap(vertices: np.ndarray, faces: np.ndarray, cameras: list, m
     from . import metrics as M
 
     scene = MeshScene(vertices, faces, nthreads=nthreads)
-    rendered = [scene.render(cam).mask for cam in cameras]
+    rendered = [r.mask for r in scene.render_all(cameras)]
     for cam, m in zip(cameras, masks):
         if m.shape != (cam.height, cam.width):
             raise MeshtrackError(f"camera {cam.name}: silhouette is {m.shape[1]}x{m.shape[0]}, "

@@ -14,6 +14,7 @@ only pixels inside the projected bounding box of the mesh are cast.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 import open3d as o3d
@@ -107,19 +108,34 @@ class MeshScene:
 
     def render(self, camera: Camera) -> Render:
         """Triangle ids, barycentrics and depth of every pixel of ``camera``."""
-        H, W = camera.height, camera.width
-        tri = np.full((H, W), -1, dtype=np.int32)
-        bary = np.zeros((H, W, 3), dtype=np.float32)
-        depth = np.full((H, W), np.inf, dtype=np.float32)
-        x0, y0, x1, y1 = self.window(camera)
-        if x1 > x0 and y1 > y0:
-            d = camera.pixel_directions[y0:y1, x0:x1].reshape(-1, 3)
-            t_hit, t_id, b = self.cast(camera.center.astype(np.float32), d)
-            shape = (y1 - y0, x1 - x0)
-            tri[y0:y1, x0:x1] = t_id.reshape(shape)
-            bary[y0:y1, x0:x1] = b.reshape(shape + (3,))
-            depth[y0:y1, x0:x1] = t_hit.reshape(shape)
-        return Render(tri=tri, bary=bary, depth=depth)
+        return self.render_all([camera])[0]
+
+    def render_all(self, cameras: Sequence[Camera]) -> list[Render]:
+        """:meth:`render` of every camera, the rays of all of them cast in one batch."""
+        windows = [self.window(cam) for cam in cameras]
+        origins, dirs = [], []
+        for cam, (x0, y0, x1, y1) in zip(cameras, windows):
+            if x1 > x0 and y1 > y0:
+                d = cam.pixel_directions[y0:y1, x0:x1].reshape(-1, 3)
+                dirs.append(d)
+                origins.append(np.broadcast_to(cam.center.astype(np.float32), d.shape))
+        hits = self.cast(np.concatenate(origins), np.concatenate(dirs)) if dirs else None
+        out, start = [], 0
+        for cam, (x0, y0, x1, y1) in zip(cameras, windows):
+            H, W = cam.height, cam.width
+            tri = np.full((H, W), -1, dtype=np.int32)
+            bary = np.zeros((H, W, 3), dtype=np.float32)
+            depth = np.full((H, W), np.inf, dtype=np.float32)
+            if x1 > x0 and y1 > y0:
+                shape = (y1 - y0, x1 - x0)
+                end = start + shape[0] * shape[1]
+                t_hit, t_id, b = (h[start:end] for h in hits)
+                start = end
+                tri[y0:y1, x0:x1] = t_id.reshape(shape)
+                bary[y0:y1, x0:x1] = b.reshape(shape + (3,))
+                depth[y0:y1, x0:x1] = t_hit.reshape(shape)
+            out.append(Render(tri=tri, bary=bary, depth=depth))
+        return out
 
     def visible(self, camera: Camera, points: np.ndarray, normals: np.ndarray | None = None,
                 tol: float = 1e-3) -> np.ndarray:
@@ -130,29 +146,37 @@ class MeshScene:
         (a ray towards the point hits no surface more than ``tol`` metres before
         it), and, if ``normals`` are given, it faces the camera.
         """
+        return self.visible_all([camera], points, normals, tol)[0]
+
+    def visible_all(self, cameras: Sequence[Camera], points: np.ndarray, normals: np.ndarray | None = None,
+                    tol: float = 1e-3) -> np.ndarray:
+        """(K, N) bool: :meth:`visible` in every camera, the rays of all of them cast in one batch."""
         points = np.asarray(points, dtype=np.float64)
-        c = camera.center
-        d = points - c
-        dist = np.linalg.norm(d, axis=1)
-        uv, depth = camera.project(points)
-        ok = (depth > 0) & camera.in_image(uv)
-        if normals is not None:
-            ok &= np.einsum("ij,ij->i", normals, -d) > 0
-        idx = np.flatnonzero(ok)
-        if len(idx):
-            t_hit, _, _ = self.cast(c.astype(np.float32), d[idx].astype(np.float32))
-            ok[idx] = t_hit >= 1.0 - tol / dist[idx]
+        ok = np.zeros((len(cameras), len(points)), dtype=bool)
+        origins, dirs, dists = [], [], []
+        for k, cam in enumerate(cameras):
+            c = cam.center
+            d = points - c
+            uv, depth = cam.project(points)
+            ok[k] = (depth > 0) & cam.in_image(uv)
+            if normals is not None:
+                ok[k] &= np.einsum("ij,ij->i", normals, -d) > 0
+            idx = np.flatnonzero(ok[k])
+            dirs.append(d[idx].astype(np.float32))
+            origins.append(np.broadcast_to(c.astype(np.float32), (len(idx), 3)))
+            dists.append(np.linalg.norm(d[idx], axis=1))
+        if ok.any():
+            t_hit, _, _ = self.cast(np.concatenate(origins), np.concatenate(dirs))
+            ok[ok] = t_hit >= 1.0 - tol / np.concatenate(dists)
         return ok
 
     def vertex_visibility(self, cameras: list[Camera], tol: float = 1e-3) -> np.ndarray:
         """(K, V) bool visibility of every vertex of this state in every camera."""
-        n = vertex_normals(self.vertices, self.faces)
-        return np.stack([self.visible(cam, self.vertices, n, tol) for cam in cameras])
+        return self.visible_all(cameras, self.vertices, vertex_normals(self.vertices, self.faces), tol)
 
 
 def render_all(vertices: np.ndarray, faces: np.ndarray, cameras: list[Camera],
                nthreads: int = 0) -> list[Render]:
     """Render one mesh state into every camera."""
-    scene = MeshScene(vertices, faces, nthreads)
-    return [scene.render(cam) for cam in cameras]
+    return MeshScene(vertices, faces, nthreads).render_all(cameras)
 

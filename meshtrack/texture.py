@@ -263,7 +263,7 @@ class ProjectiveTexture:
         scene = None
         if renders is None:
             scene = MeshScene(self.vertices, self.faces, nthreads)
-            renders = [scene.render(cam) for cam in self.cameras]
+            renders = scene.render_all(self.cameras)
         elif len(renders) != K:
             raise ValueError(f"{K} cameras but {len(renders)} renders")
         self.depth_maps = [np.where(r.mask, r.depth, np.nan).astype(np.float32) for r in renders]
@@ -283,13 +283,14 @@ class ProjectiveTexture:
         self.visible = np.zeros((K, V), dtype=bool)
         if scene is None:
             scene = MeshScene(self.vertices, self.faces, nthreads)
+        visible = scene.visible_all(self.cameras, self.vertices, normals, tol=ray_tol)
         for k, cam in enumerate(self.cameras):
             uv, z = cam.project(self.vertices)
             self.uv[k] = uv
             self.depth[k] = z
             d = cam.center - self.vertices
             self.cos[k] = np.einsum("ij,ij->i", normals, d) / np.maximum(np.linalg.norm(d, axis=1), 1e-30)
-            vis = scene.visible(cam, self.vertices, normals, tol=ray_tol)
+            vis = visible[k]
             if self.band_px > 0:
                 idx = np.flatnonzero(vis)
                 px = np.floor(uv[idx]).astype(np.int64)
@@ -463,5 +464,5 @@ class ProjectiveTexture:
                       and not all(np.isscalar(b) for b in backgrounds))
         if not per_camera:
             backgrounds = [backgrounds] * K
-        return [self.render(k, scene.render(cam), background=backgrounds[k], fill=fill)
-                for k, cam in enumerate(self.cameras)]
+        return [self.render(k, r, background=backgrounds[k], fill=fill)
+                for k, r in enumerate(scene.render_all(self.cameras))]

@@ -133,3 +133,41 @@ def test_render_all_cameras(sphere):
     upper = (V[:, 2] > 0) & (V[:, 2] < 0.49)  # the top pole is seen edge-on: not front-facing
     assert (vis[:, upper].sum(0) >= 1).all()
     assert not vis[:, np.argmin(V[:, 2])].any()
+
+
+def test_batched_casts_match_one_camera_at_a_time(sphere):
+    """render_all and visible_all cast every camera's rays in one batch: the same hits as
+    casting camera by camera (what render and visible did before), bit for bit."""
+    V, F = sphere
+    V = V * [1.0, 0.6, 1.4] + [0.1, 0.0, 0.05]  # not symmetric: every camera sees another view
+    cams = [Camera.look_at(f"c{k}", [DIST * np.cos(a), DIST * np.sin(a), 0.4 * (k % 2)], [0, 0, 0], [0, 0, 1],
+                           160 + 40 * k, 120 + 20 * k, 200.0) for k, a in enumerate(np.linspace(0, 5, 4))]
+    cams.append(Camera.look_at("away", [0, -DIST, 0], [0, -2 * DIST, 0], [0, 0, 1], 100, 80, 200.0))
+    scene = MeshScene(V, F)
+    normals = vertex_normals(V, F)
+    renders = scene.render_all(cams)
+    vis = scene.visible_all(cams, V, normals)
+    assert vis.shape == (len(cams), len(V))
+    for k, cam in enumerate(cams):
+        x0, y0, x1, y1 = scene.window(cam)
+        tri = np.full((cam.height, cam.width), -1, np.int32)
+        depth = np.full((cam.height, cam.width), np.inf, np.float32)
+        if x1 > x0 and y1 > y0:
+            t_hit, t_id, _ = scene.cast(cam.center.astype(np.float32),
+                                        cam.pixel_directions[y0:y1, x0:x1].reshape(-1, 3))
+            tri[y0:y1, x0:x1] = t_id.reshape(y1 - y0, x1 - x0)
+            depth[y0:y1, x0:x1] = t_hit.reshape(y1 - y0, x1 - x0)
+        assert np.array_equal(renders[k].tri, tri)
+        assert np.array_equal(renders[k].depth, depth)
+        # per-camera visibility as MeshScene.visible computed it
+        d = V - cam.center
+        uv, z = cam.project(V)
+        ok = (z > 0) & cam.in_image(uv) & (np.einsum("ij,ij->i", normals, -d) > 0)
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            t_hit, _, _ = scene.cast(cam.center.astype(np.float32), d[idx].astype(np.float32))
+            ok[idx] = t_hit >= 1.0 - 1e-3 / np.linalg.norm(d[idx], axis=1)
+        assert np.array_equal(vis[k], ok)
+        assert np.array_equal(scene.visible(cam, V, normals), ok)
+    assert vis[:-1].sum(axis=1).min() > 0.3 * len(V)  # measured: 41 to 45 % of the vertices per camera
+    assert not vis[-1].any() and not renders[-1].mask.any()  # the camera looking away sees nothing
