@@ -40,14 +40,13 @@ import argparse
 import csv
 import json
 import math
-import os
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, RssSampler, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
+from common import REPO, RssSampler, child_env, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
 
 AXES = {"cameras": (4, 8, 12), "size": (480, 1004, 2048), "triangles": (8000, 26000, 100000),
         "frames": (30, 100, 300)}
@@ -123,7 +122,7 @@ def measure(p: dict, pairs: int, workdir: Path, log) -> dict:
         log(f"{point_name(p)}: generated in {time.perf_counter() - t0:.0f} s")
     out = workdir / f"run_{point_name(p)}"
     out.mkdir(exist_ok=True)
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(REPO), os.environ.get("PYTHONPATH", "")]))
+    env = child_env()
     proc = subprocess.run([sys.executable, __file__, "--child", str(root), "--out", str(out),
                            "--track-frames", str(pairs + 1)], capture_output=True, text=True, env=env)
     if proc.returncode != 0:

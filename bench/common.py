@@ -54,6 +54,7 @@ class RssSampler:
         self.interval = interval
         self.phase = "start"
         self.peak: dict[str, float] = {}
+        self.series: list[tuple[float, str, float]] = []  # (time, phase, MB) of every sample
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
@@ -73,6 +74,19 @@ class RssSampler:
     def sample(self):
         r = self.rss_mb()
         self.peak[self.phase] = max(self.peak.get(self.phase, 0.0), r)
+        self.series.append((time.perf_counter(), self.phase, r))
+
+    def at_fractions(self, phase: str, fractions=(0.1, 0.5, 0.9)) -> list[float]:
+        """RSS (MB) at these fractions of the duration of ``phase`` (e.g. how it grows over a run)."""
+        pts = [(t, r) for t, ph, r in self.series if ph == phase]
+        if not pts:
+            return [float("nan")] * len(fractions)
+        t0, t1 = pts[0][0], pts[-1][0]
+        out = []
+        for f in fractions:
+            when = t0 + f * (t1 - t0)
+            out.append(next(r for t, r in pts if t >= when))
+        return out
 
     def start(self) -> "RssSampler":
         self._thread.start()
@@ -87,3 +101,13 @@ class RssSampler:
         self.sample()
         self._stop.set()
         self._thread.join()
+
+
+def child_env() -> dict:
+    """The environment of a child process that imports the same meshtrack as this one."""
+    import os
+
+    import meshtrack
+
+    here = str(Path(meshtrack.__file__).resolve().parents[1])
+    return dict(os.environ, PYTHONPATH=os.pathsep.join([here, os.environ.get("PYTHONPATH", "")]))
