@@ -64,7 +64,7 @@ def child(args) -> None:
         motion = load_motion(work / "motion.npz", n_vertices=len(V))
         cams = [ds.cameras[c] for c in ds.camera_names]
         sampler.enter(args.stage)
-        summary, _ = evaluate_motion(motion, cams, silhouette_reader(sil, ds.cameras), gt=ds.gt_vertices)
+        summary, _ = evaluate_motion(motion, cams, silhouette_reader(sil, ds.cameras), gt=ds.gt_frames)
         out.update(error_mm=summary["error"]["mean_mm"], eov_pct=summary["eov"]["mean_pct"])
     sampler.stop()
     out.update(baseline_mb=sampler.peak["start"], peak_mb=sampler.peak[args.stage],

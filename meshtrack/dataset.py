@@ -474,6 +474,15 @@ class Dataset:
             raise DatasetError(p, f"has shape {arr.shape}, expected ({self.num_frames}, {V}, 3)")
         return arr
 
+    @cached_property
+    def gt_frames(self) -> "GroundTruthFrames":
+        """Ground-truth vertex positions read frame by frame (``gt_frames[t]`` -> (V, 3)
+        float32), never mapped: reading a whole sequence keeps one frame in memory, where
+        the pages of the memory-mapped :attr:`gt_vertices` stay resident once touched."""
+        arr = self.gt_vertices  # checks the shape
+        return GroundTruthFrames(self.root / "ground_truth" / "vertices.npy", arr.shape, arr.dtype,
+                                 arr.offset, arr.flags.c_contiguous)
+
     def gt_flow(self, camera: str, t: int) -> np.ndarray:
         from .exr import read_flow
 
@@ -519,6 +528,48 @@ class Dataset:
         if 0 < top <= 127:
             raise DatasetError(path, f"silhouette values stay at or below {top}: masks are 0 = "
                                      "background, 255 = subject (a 0/1 mask reads as empty; scale it by 255)")
+
+
+class GroundTruthFrames:
+    """The frames of a ground_truth/vertices.npy (F, V, 3), read one at a time from the file.
+
+    ``shape`` and ``len`` as the array's; ``frames[t]`` reads frame t (V, 3);
+    ``frames[:n]`` is the first n frames (also read lazily); ``np.asarray(frames)``
+    reads them all.
+    """
+
+    def __init__(self, path: Path, shape: tuple, dtype, offset: int, c_order: bool = True, frames: int | None = None):
+        if not c_order:
+            raise DatasetError(path, "is stored in Fortran order; save it C-ordered (np.save of a C array)")
+        self.path, self.dtype, self.offset = Path(path), np.dtype(dtype), int(offset)
+        self._full = tuple(shape)
+        self.shape = (self._full[0] if frames is None else int(frames),) + self._full[1:]
+
+    def __len__(self) -> int:
+        return self.shape[0]
+
+    def __getitem__(self, t):
+        if isinstance(t, slice):
+            start, stop, step = t.indices(len(self))
+            if start != 0 or step != 1:
+                raise IndexError("ground-truth frames slice only as [:n]")
+            return GroundTruthFrames(self.path, self._full, self.dtype, self.offset, True, stop)
+        t = int(t)
+        if t < 0:
+            t += len(self)
+        if not 0 <= t < len(self):
+            raise IndexError(f"frame {t} out of range 0..{len(self) - 1}")
+        count = int(np.prod(self._full[1:]))
+        with open(self.path, "rb") as f:
+            f.seek(self.offset + t * count * self.dtype.itemsize)
+            a = np.fromfile(f, dtype=self.dtype, count=count)
+        if len(a) != count:
+            raise DatasetError(self.path, f"ends inside frame {t}: the file is truncated")
+        return a.reshape(self._full[1:])
+
+    def __array__(self, dtype=None, copy=None):
+        out = np.stack([self[t] for t in range(len(self))]) if len(self) else np.zeros(self.shape, self.dtype)
+        return out if dtype is None else out.astype(dtype)
 
 
 # ------------------------------------------------------------------ the writer

@@ -166,7 +166,7 @@ def run_track(dataset_dir, aligned_ply, silhouettes_dir, method: str, flow_param
     if oracle:
         if not ds.has_ground_truth:
             raise MeshtrackError("the oracle flow needs ground truth (synthetic data)")
-        flow = OracleFlow(np.asarray(ds.gt_vertices), F, cams)
+        flow = OracleFlow(ds.gt_frames, F, cams)  # reads frame t + 1 when it needs it
         p.cached_flow_first_iteration = False
     else:
         flow = FlowProvider(method, flow_params)

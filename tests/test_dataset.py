@@ -191,3 +191,33 @@ def test_outputs_get_normal_permissions(tmp_path):
     mask = os.umask(0)
     os.umask(mask)
     assert (tmp_path / "a.json").stat().st_mode & 0o777 == 0o666 & ~mask
+
+
+def test_gt_frames_read_one_frame_at_a_time(ball_dataset, tmp_path):
+    """gt_frames[t] is gt_vertices[t] exactly, without mapping the file; [:n] is the first n
+    frames; a truncated file is named."""
+    ds = Dataset(ball_dataset)
+    gt, fr = ds.gt_vertices, ds.gt_frames
+    assert fr.shape == gt.shape and len(fr) == 3
+    for t in range(3):
+        a = fr[t]
+        assert not isinstance(a, np.memmap) and a.dtype == np.float32
+        assert np.array_equal(a, gt[t])
+    assert np.array_equal(fr[-1], gt[2])
+    head = fr[:2]
+    assert head.shape == (2,) + gt.shape[1:]
+    assert np.array_equal(np.asarray(head), gt[:2])
+    with pytest.raises(IndexError):
+        head[2]
+    with pytest.raises(IndexError):
+        fr[1:3]
+    copy = tmp_path / "ball"
+    shutil.copytree(ball_dataset, copy)
+    p = copy / "ground_truth" / "vertices.npy"
+    size = p.stat().st_size
+    ds2 = Dataset(copy)
+    fr2 = ds2.gt_frames  # opened (and checked) while the file is whole
+    with open(p, "r+b") as f:
+        f.truncate(size - 10)
+    with pytest.raises(DatasetError, match="truncated"):
+        fr2[2]

@@ -14,7 +14,7 @@ with stage(snakemake.log[0], "evaluate") as log:
     if F > ds.num_frames:
         raise MeshtrackError(f"{snakemake.input.motion}: {F} frames but the dataset has {ds.num_frames}")
     cams = [ds.cameras[c] for c in ds.camera_names]
-    gt = ds.gt_vertices[:F] if ds.has_ground_truth else None
+    gt = ds.gt_frames[:F] if ds.has_ground_truth else None  # read frame by frame
     log.info("%s/%s/%s: %d frames, %d vertices, %d cameras, ground truth: %s, silhouettes: %s", w.seq,
              w.method, w.variant, F, motion.vertices.shape[1], len(cams), "yes" if gt is not None else "no",
              p.evaluate["silhouettes"])
