@@ -189,7 +189,9 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
     for axis, f in fits.items():
         lines.append(f"| {axis} | {', '.join(str(v) for v in axes[axis])} | {f['time']:.2f} | {f['memory']:.2f} "
                      f"| {f['render']:.2f} | {f['texture']:.2f} | {f['flow']:.2f} | {f['sceneflow']:.2f} |")
-    lines.append("")
+    lines += ["", "size is the image side: the pixels grow as its square, so a size exponent of 2 is linear in "
+              f"the pixel count (here {fits['size']['time'] / 2:.2f} per pixel for the time, "
+              f"{fits['size']['memory'] / 2:.2f} for the memory).", ""]
     with atomic_path(out / "scaling.md") as tmp:
         Path(tmp).write_text("\n".join(lines))
 
