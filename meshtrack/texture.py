@@ -263,7 +263,7 @@ class ProjectiveTexture:
         scene = None
         if renders is None:
             scene = MeshScene(self.vertices, self.faces, nthreads)
-            renders = [scene.render(cam) for cam in self.cameras]
+            renders = scene.render_all(self.cameras)
         elif len(renders) != K:
             raise ValueError(f"{K} cameras but {len(renders)} renders")
         self.depth_maps = [np.where(r.mask, r.depth, np.nan).astype(np.float32) for r in renders]
@@ -283,13 +283,14 @@ class ProjectiveTexture:
         self.visible = np.zeros((K, V), dtype=bool)
         if scene is None:
             scene = MeshScene(self.vertices, self.faces, nthreads)
+        visible = scene.visible_all(self.cameras, self.vertices, normals, tol=ray_tol)
         for k, cam in enumerate(self.cameras):
             uv, z = cam.project(self.vertices)
             self.uv[k] = uv
             self.depth[k] = z
             d = cam.center - self.vertices
             self.cos[k] = np.einsum("ij,ij->i", normals, d) / np.maximum(np.linalg.norm(d, axis=1), 1e-30)
-            vis = scene.visible(cam, self.vertices, normals, tol=ray_tol)
+            vis = visible[k]
             if self.band_px > 0:
                 idx = np.flatnonzero(vis)
                 px = np.floor(uv[idx]).astype(np.int64)
@@ -423,20 +424,20 @@ class ProjectiveTexture:
         tri = render.tri.ravel()[pix]
         bary = render.bary.reshape(-1, 3)[pix]
         N, K = len(pix), len(self.cameras)
-        color = np.zeros((N, 3), dtype=np.float32)
-        textured = np.zeros(N, dtype=bool)
-        w_all = np.empty((N, K), dtype=np.float32) if return_weights else None
+        # Weights and texture coordinates per block of fragments (cache-sized temporaries),
+        # then one bilinear lookup per camera over every fragment it textures.
+        w_all = np.empty((N, K), dtype=np.float32)
+        uv = np.empty((K, N, 2), dtype=np.float32)
         for s in range(0, N, _FRAGMENT_BLOCK):
             e = min(s + _FRAGMENT_BLOCK, N)
-            w, u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
-            block = color[s:e]
-            for j in range(K):
-                sel = np.flatnonzero(w[:, j] > 0)
-                if len(sel):
-                    block[sel] += w[sel, j, None] * sample_image(self.images[j], np.stack([u[sel, j], v[sel, j]], 1))
-            textured[s:e] = w.sum(axis=1) > 0
-            if return_weights:
-                w_all[s:e] = w
+            w_all[s:e], u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
+            uv[:, s:e, 0], uv[:, s:e, 1] = u.T, v.T
+        color = np.zeros((N, 3), dtype=np.float32)
+        for j in range(K):
+            sel = np.flatnonzero(w_all[:, j] > 0)
+            if len(sel):
+                color[sel] += w_all[sel, j, None] * sample_image(self.images[j], uv[j, sel])
+        textured = w_all.sum(axis=1) > 0
         color[~textured] = np.asarray(fill, dtype=np.float32)
         flat = image.reshape(-1, 3)
         flat[pix] = color
@@ -463,5 +464,5 @@ class ProjectiveTexture:
                       and not all(np.isscalar(b) for b in backgrounds))
         if not per_camera:
             backgrounds = [backgrounds] * K
-        return [self.render(k, scene.render(cam), background=backgrounds[k], fill=fill)
-                for k, cam in enumerate(self.cameras)]
+        return [self.render(k, r, background=backgrounds[k], fill=fill)
+                for k, r in enumerate(scene.render_all(self.cameras))]
