@@ -56,6 +56,41 @@ def write_video(path, frames, fps=25.0, fourcc="mp4v"):
     vw.release()
 
 
+def write_video_av(path, frames, fps=25.0, rotation=0, times_ms=None):
+    """With PyAV, what OpenCV's writer cannot: rotation metadata and free frame timestamps.
+
+    ``frames`` (RGB) are as a player shows them; they are stored turned counter-clockwise by
+    ``rotation`` degrees (a multiple of 90) with a display matrix saying "turn clockwise by
+    ``rotation``", as a phone held upright writes its landscape sensor's frames. OpenCV reads that
+    back as CAP_PROP_ORIENTATION_META = ``rotation``. FFmpeg's display matrix angle is
+    counter-clockwise (av_display_rotation_get; PyAV's VideoStream.set_display_rotation takes
+    the same convention), hence ``-rotation``. ``times_ms``: each frame's timestamp in ms
+    (default k * 1000 / fps), on a 1/1000 s time base. Lossless: FFV1 (bgr0) in .mkv, x264 RGB at
+    qp 0 in .mp4."""
+    import fractions
+
+    import av
+
+    path = Path(path)
+    k = (int(rotation) // 90) % 4
+    stored = [np.ascontiguousarray(np.rot90(f, k)) for f in frames]
+    times = np.arange(len(frames)) * 1000.0 / fps if times_ms is None else np.asarray(times_ms)
+    codec, pix, opts = {".mkv": ("ffv1", "bgr0", {}), ".mp4": ("libx264rgb", "rgb24", {"qp": "0"})}[path.suffix]
+    tb = fractions.Fraction(1, 1000)
+    with av.open(str(path), "w") as out:
+        s = out.add_stream(codec, rate=fractions.Fraction(fps).limit_denominator(1001), options=opts)
+        s.height, s.width = stored[0].shape[:2]
+        s.pix_fmt = pix
+        s.time_base = s.codec_context.time_base = tb
+        if rotation:
+            s.set_display_rotation(-float(rotation))
+        for f, t in zip(stored, times):
+            vf = av.VideoFrame.from_ndarray(f, format="rgb24")
+            vf.pts, vf.time_base = int(round(t)), tb
+            out.mux(s.encode(vf))
+        out.mux(s.encode())
+
+
 def write_capture(ds, out: Path, codec: str = "mp4v") -> Path:
     """``out``/videos/<cam>.mp4 (at the dataset's fps; .mkv for codec FFV1), calibration.toml (Anipose, mm),
     easymocap/ (intri/extri.yml, no sizes), plates/<cam>.png and scan.ply, from Dataset ``ds``."""

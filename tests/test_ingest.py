@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 from helpers import make_ball_dataset
-from capture_utils import write_anipose, write_easymocap_no_size, write_video
+from capture_utils import write_anipose, write_easymocap_no_size, write_video, write_video_av
 from meshtrack import ingest as ig
 from meshtrack.dataset import Dataset, read_mask
 from meshtrack.errors import MeshtrackError
@@ -83,6 +83,88 @@ def test_videos_in(capture, tmp_path):
         assert projection_error(out.cameras[c], ds.cameras[c]) <= TOL_PX  # measured ~1e-13 px
     report = json.loads((tmp_path / "ds" / "ingest" / "report.json").read_text())
     assert report["frames"] == FRAMES and "unreliable plate" in (tmp_path / "ds/ingest/report.md").read_text()
+
+
+# ------------------------------------------------------------------ rotation metadata, variable frame rate
+# PyAV writes these (capture_utils.write_video_av); OpenCV's writer cannot.
+@pytest.mark.parametrize("ext, rotation", [("mp4", 90), ("mkv", 270)])
+def test_rotation_metadata_is_applied(capture, tmp_path, ext, rotation):
+    """Frames stored turned (120x160) with a display matrix come out upright (160x120), as the
+    calibration saw them, with a warning naming the file."""
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    for c, fr in frames.items():
+        write_video_av(vids / f"{c}.{ext}", fr, rotation=rotation)
+    stored = cv2.VideoCapture(str(vids / f"cam00.{ext}"), cv2.CAP_FFMPEG)
+    stored.set(cv2.CAP_PROP_ORIENTATION_AUTO, 0)
+    ok, raw = stored.read()
+    assert ok and raw.shape[:2] == (160, 120)  # stored turned: 120 wide, 160 high
+    assert stored.get(cv2.CAP_PROP_ORIENTATION_META) == rotation  # OpenCV's FFmpeg reads the display matrix
+    stored.release()
+    r = ig.ingest(tmp_path / "ds", params(root, videos=str(vids)))
+    out = Dataset(tmp_path / "ds")
+    for c in ds.camera_names:
+        assert r["per_camera"][c]["probe"]["rotation"] == rotation
+        a = np.stack(frames[c]).astype(int)
+        b = np.stack([out.frame(c, t) for t in range(FRAMES)]).astype(int)
+        assert b.shape == a.shape  # upright, 160x120
+        assert np.abs(a - b).max() == 0  # lossless (FFV1, x264 RGB qp 0): measured 0 (0-255)
+        assert any(f"{c}.{ext} carries rotation metadata of {rotation} degrees; its frames were rotated" in w
+                   for w in r["warnings"]), r["warnings"]
+
+
+def test_rotated_video_against_a_calibration_of_the_stored_frames(capture, tmp_path):
+    """A calibration made from the frames as stored (a tool that ignored the rotation) fails, and
+    the hint says the sizes are the same turned by 90 degrees."""
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    for c, fr in frames.items():
+        write_video_av(vids / f"{c}.mkv", fr, rotation=90)
+    calib = write_anipose(tmp_path / "calibration.toml", ds.cameras, sizes={"cam00": (120, 160)})
+    _fails(tmp_path, params(root, videos=str(vids), calibration={"file": str(calib), "units": "mm"}),
+           r"videos/cam00\.mkv: camera cam00: the frames are 160x120 but the calibration .*calibration\.toml says "
+           r"120x160 .*; the frames are the calibration's size turned by 90 degrees \(the video's rotation "
+           r"metadata says 90 degrees, applied when reading\)")
+
+
+STEP_MS = 40.0  # 25 fps
+VFR = {  # each frame's timestamp, ms
+    "a dropped frame": np.r_[np.arange(8), np.arange(9, 17)] * STEP_MS,  # one 80 ms interval
+    "jitter": np.arange(FRAMES) * STEP_MS + np.tile([0.0, 12.0], FRAMES // 2),  # 52/28 ms: 30 % off
+}
+CFR = {
+    "constant": np.arange(FRAMES) * STEP_MS,
+    "jitter within VFR_TOL": np.arange(FRAMES) * STEP_MS + np.tile([0.0, 4.0], FRAMES // 2),  # 10 % off
+}
+
+
+@pytest.mark.parametrize("ext", ["mp4", "mkv"])
+@pytest.mark.parametrize("case", [*VFR, *CFR])
+def test_variable_frame_rate_is_flagged(capture, tmp_path, ext, case):
+    """Frame intervals further than VFR_TOL from 1/fps: a warning naming each camera's file and the
+    intervals (ingest goes on: frames are taken in decoding order); a constant rate, or jitter
+    within VFR_TOL, is not flagged."""
+    root, ds, frames = capture
+    assert ig.VFR_TOL == 0.25  # the cases above are chosen against it
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    times = {**VFR, **CFR}[case]
+    for c, fr in frames.items():
+        write_video_av(vids / f"{c}.{ext}", fr, times_ms=times)
+    pl = ig.plan(params(root, videos=str(vids)))
+    d = np.diff(times)
+    for c in ds.camera_names:
+        pr = pl.probes[c]
+        assert pr.frames == FRAMES
+        assert pr.interval_ms == pytest.approx((d.min(), d.max()), abs=1e-6)  # the written intervals, exactly
+        flagged = [w for w in pl.warnings if f"{c}.{ext} has a variable frame rate" in w]
+        assert pr.vfr == (case in VFR) and len(flagged) == (case in VFR), (case, pr, pl.warnings)
+        if flagged:
+            assert f"(frame intervals {d.min():.1f}-{d.max():.1f} ms at a nominal {pr.fps:g} fps)" in flagged[0]
+    if case in CFR:
+        assert not pl.warnings, pl.warnings
 
 
 # ------------------------------------------------------------------ image folders and plates
