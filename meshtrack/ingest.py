@@ -31,8 +31,11 @@ camera. Nothing is written into the user's folders.
 Videos are read with OpenCV's bundled FFmpeg (cv2.VideoCapture), which applies the
 container's rotation metadata (CAP_PROP_ORIENTATION_AUTO): frames come out as a player
 shows them, as the calibration tools (which read with OpenCV too) saw them. The rotation,
-the container's frame rate and the spread of the frame timestamps (variable frame rate)
-are reported.
+the container's frame rate and the spread of the frame timestamps are reported; frame
+intervals further than VFR_TOL from 1/fps (variable frame rate) give a warning, not an error
+(frames are taken in decoding order). For such a video OpenCV gives the average rate (an mp4
+that skipped one frame in 17: 23.5 for 25 fps), so when the cameras' rates then disagree the
+error says which video is variable-rate.
 
 Command line (the same, and a summary printed)::
 
@@ -525,9 +528,13 @@ def plan(params: dict | None) -> Plan:
         ref = selected[0] if selected[0] in rates else next(iter(rates))
         for c, f in rates.items():
             if abs(f - rates[ref]) > FPS_TOL * rates[ref]:
+                # a variable-rate video's rate is its average (an mp4 that dropped a frame: 23.5 for 25)
+                vfr = "".join(f"; camera {x}'s video has a variable frame rate (frame intervals "
+                              f"{probes[x].interval_ms[0]:.1f}-{probes[x].interval_ms[1]:.1f} ms), its fps is "
+                              "an average" for x in dict.fromkeys((c, ref)) if probes[x].vfr)
                 raise DatasetError(sources[c].path, f"camera {c}: {f:g} fps, but camera {_describe(sources[ref])} "
                                                     f"has {rates[ref]:g} fps ({f - rates[ref]:+.3g} fps); the "
-                                                    "cameras must run at one rate")
+                                                    f"cameras must run at one rate{vfr}")
     if p["fps"] is not None:
         fps = float(p["fps"])
         if rates and abs(fps - rates[ref]) > FPS_TOL * rates[ref]:

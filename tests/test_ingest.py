@@ -167,6 +167,20 @@ def test_variable_frame_rate_is_flagged(capture, tmp_path, ext, case):
         assert not pl.warnings, pl.warnings
 
 
+def test_one_camera_with_a_dropped_frame(capture, tmp_path):
+    """An mp4 camera that skipped a timestamp among constant-rate ones: OpenCV gives its average
+    rate (23.5 fps for 25), so the rates disagree; the error says which video is variable-rate."""
+    root, ds, frames = capture
+    vids = tmp_path / "videos"
+    vids.mkdir()
+    for c, fr in frames.items():
+        write_video_av(vids / f"{c}.mp4", fr, times_ms=VFR["a dropped frame"] if c == "cam02" else CFR["constant"])
+    _fails(tmp_path, params(root, videos=str(vids)),
+           r"videos/cam02\.mp4: camera cam02: 23\.5294 fps, but camera cam00 \(.*cam00\.mp4\) has 25 fps "
+           r"\(-1\.47 fps\); the cameras must run at one rate; camera cam02's video has a variable frame rate "
+           r"\(frame intervals 40\.0-80\.0 ms\), its fps is an average$")
+
+
 # ------------------------------------------------------------------ image folders and plates
 def test_image_folders_and_estimated_plates(capture, tmp_path):
     root, ds, frames = capture
