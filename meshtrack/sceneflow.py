@@ -258,7 +258,7 @@ def scene_flow(vertices: np.ndarray, faces: np.ndarray, cameras: Sequence[Camera
     if visible is None:
         normals = vertex_normals(X, faces) if normals is None else normals
         scene = MeshScene(X, faces, nthreads)
-        visible = np.stack([scene.visible(cam, X, normals, vis_tol) for cam in cameras])
+        visible = scene.visible_all(cameras, X, normals, vis_tol)
     visible = np.asarray(visible, dtype=bool)
     if isinstance(weights, str):
         if weights != "cosine":

@@ -263,7 +263,7 @@ class TrackResult:
     timing: dict
 
     def to_npz_dict(self, faces: np.ndarray) -> dict:
-        out = {"vertices": self.vertices.astype(np.float32), "faces": np.asarray(faces, dtype=np.int32),
+        out = {"vertices": self.vertices.astype(np.float32, copy=False), "faces": np.asarray(faces, dtype=np.int32),
                "overlap_error": self.overlap_error.astype(np.float64),
                "iterations": self.iterations.astype(np.int32), "seconds": self.seconds.astype(np.float64)}
         for k, v in self.timing.items():
