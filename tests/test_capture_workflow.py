@@ -39,7 +39,9 @@ def run(tmp_path_factory):
                                          "calibration": {"file": str(cap / "easymocap")},
                                          "template": {"faces": 3000}}}}
     cfg = write_config(work / "capture.yaml", {"sequences": seqs, "check": {"decode_all": True}})
-    run_snakemake(work, cfg, *[f"results/{s}/dis/step_b/motion.npz" for s in seqs])
+    # the issue's "to a report": the capture with neither plates nor scan goes all the way
+    run_snakemake(work, cfg, *[f"results/{s}/dis/step_b/motion.npz" for s in seqs],
+                  "results/capture_hull/dis/report")
     return work, take, cap, before
 
 
@@ -96,4 +98,17 @@ def test_capture_without_scan_tracks(run):
     assert acc[-1] < 80.0 and comp[-1] < 65.0, (acc, comp)  # measured 54.6, 42.6
     still, _ = surface_distances_mm(np.repeat(V[:1], TRACKED, axis=0), F, gt, Ft)
     assert acc[-1] < 0.5 * still[-1], (acc, still)  # measured 54.6 vs 182.6 (tracked frame 0 held still)
+    assert tree_state(cap) == before
+
+
+@pytest.mark.slow
+def test_capture_without_plates_or_scan_reaches_a_report(run):
+    """The report of the capture with neither plates nor scan: its page, and a manifest that
+    lists the tracked motion's overlays (a capture has no ground truth: the report shows the
+    model over the videos)."""
+    work, take, cap, before = run
+    rep = work / "results/capture_hull/dis/report"
+    page = (rep / "index.html").read_text()
+    assert "step_b" in page.lower() or "st-ab" in page.lower()
+    assert len(list(rep.rglob("*.png"))) > 0
     assert tree_state(cap) == before
