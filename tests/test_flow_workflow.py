@@ -134,8 +134,9 @@ def test_undecodable_frame_fails_clearly_and_leaves_no_flow(repo, tmp_path):
     write_cfg(tmp_path, data, {"methods": ["dis"]})
     res = snakemake(repo, tmp_path, "results/ball/flow/dis/cam01/000001.exr", check=False)
     assert res.returncode != 0
-    log = (tmp_path / "logs/ball/flow/dis/cam01.log").read_text()
+    # the flow waits for the check stage, which decodes every frame and stops there
+    log = (tmp_path / "logs/ball/check.log").read_text()
     assert "000002.png: cannot be decoded" in log and "Traceback" not in log
-    # the job wrote frame 0's flow before failing: Snakemake removed it with the rest
-    assert not list((tmp_path / "results/ball/flow/dis").rglob("*.exr"))
+    assert not (tmp_path / "logs/ball/flow").exists()      # no flow job started
+    assert not list((tmp_path / "results/ball").rglob("*.exr"))
     shutil.rmtree(tmp_path / ".snakemake", ignore_errors=True)
