@@ -221,6 +221,18 @@ class VideoSource:
             cap.release()
 
 
+def _folder_images(camera: str, path: Path, exts, folder: str, what: str) -> list[Path]:
+    """The files of ``path`` whose suffix is in ``exts``, in natural order of their names; a
+    missing folder or one holding none is a DatasetError naming the camera."""
+    if not path.is_dir():
+        raise DatasetError(path, f"camera {camera}: {folder} is missing")
+    files = sorted((p for p in path.iterdir() if p.suffix.lower() in exts and p.is_file()),
+                   key=lambda p: natural_key(p.name))
+    if not files:
+        raise DatasetError(path, f"camera {camera}: holds no {what}")
+    return files
+
+
 class ImageSource:
     """One camera's folder of images (png/jpg), in natural order of their names."""
 
@@ -228,12 +240,7 @@ class ImageSource:
 
     def __init__(self, camera: str, path: Path):
         self.camera, self.path = camera, Path(path)
-        if not self.path.is_dir():
-            raise DatasetError(self.path, f"camera {self.camera}: image folder is missing")
-        self.files = sorted((p for p in self.path.iterdir() if p.suffix.lower() in IMAGE_EXTS and p.is_file()),
-                            key=lambda p: natural_key(p.name))
-        if not self.files:
-            raise DatasetError(self.path, f"camera {self.camera}: holds no png or jpg image")
+        self.files = _folder_images(camera, self.path, IMAGE_EXTS, "image folder", "png or jpg image")
         self._probe: Probe | None = None
 
     def size(self) -> tuple[int, int]:
@@ -271,12 +278,8 @@ class MaskSource:
 
     def __init__(self, camera: str, path: Path):
         self.camera, self.path = camera, Path(path)
-        if not self.path.is_dir():
-            raise DatasetError(self.path, f"camera {self.camera}: mask folder is missing")
-        self.files = sorted((p for p in self.path.iterdir() if p.suffix.lower() in MASK_EXTS and p.is_file()),
-                            key=lambda p: natural_key(p.name))
-        if not self.files:
-            raise DatasetError(self.path, f"camera {self.camera}: holds no mask image ({', '.join(MASK_EXTS)})")
+        self.files = _folder_images(camera, self.path, MASK_EXTS, "mask folder",
+                                    f"mask image ({', '.join(MASK_EXTS)})")
         self.scale: float | None = None  # the masks' full scale, fixed by the first mask holding a subject
         self.first: Path | None = None
         self.alpha = False

@@ -44,7 +44,7 @@ from .mesh import vertex_normals
 from .sceneflow import scene_flow
 from .silhouette_fit import (merge_constraints, outside_constraints, rigid_step, rim_constraints,
                              signed_distance)
-from .texture import ProjectiveTexture, TexturedRender
+from .texture import ProjectiveTexture
 
 log = logging.getLogger("meshtrack.tracking")
 
@@ -398,14 +398,12 @@ class Tracker:
         for k in range(len(self.cameras)):
             t0 = time.perf_counter()
             T = tex.render(k, renders[k], background=plates[k])
+            image = T.image
             if shading is not None:
                 S = shading.render(k, renders[k], background=plates[k])
-                both = T.textured & S.textured
-                image = np.where(T.mask[..., None], T.image * reference_gain(S.image, T.image, both,
-                                                                             self.p.reference_gain_sigma_px),
-                                 T.image).astype(np.float32)
-                T = TexturedRender(image=image, mask=T.mask, textured=T.textured, weight=None, render=T.render)
-            image = self._masked(T.image, T.mask) if masked else T.image
+                gain = reference_gain(S.image, T.image, T.textured & S.textured, self.p.reference_gain_sigma_px)
+                image = np.where(T.mask[..., None], T.image * gain, T.image).astype(np.float32)
+            image = self._masked(image, T.mask) if masked else image
             t0 = self._tick("texture", t0)
             fl = self.flow(k, t, image, images_n[k], self._flow_mask(T.mask, sil_n[k]), state)
             if textured_only:
@@ -510,20 +508,20 @@ class Tracker:
             if e_prev - e < p.min_improvement * e_prev:
                 break
             e_prev = e
-        if (self._tex_ref is not None and p.reference_every > 0 and (t + 1) % p.reference_every == 0
-                and deformation.name in p.reference_variants):
+        if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
             # the reference pass (an addition to the paper): the flow from the model drawn with
             # the texture of frame 0 to frame t+1 measures where each surface point is now,
             # not only how it moved since t, so drift along the surface does not accumulate
-            e_b, Y_b, renders_b, it_b = best
+            e_b, Y_b, renders_b, _ = best
             state = IterationState(t=t, iteration=it + 1, vertices=Y_b, renders=renders_b)
             flows = self._flows(self._tex_ref, renders_b, images_n, sil_n, plates, t, state, textured_only=True,
                                 shading=tex if p.reference_gain_sigma_px > 0 else None)
             Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
             history.append(e_r)
             kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
-            log.debug("pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s", t, e_b, e_r,
-                      1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(), "kept" if kept else "dropped")
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug("pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s", t, e_b, e_r,
+                          1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(), "kept" if kept else "dropped")
             if kept:
                 best = (e_r, Y_r, renders_r, it + 1)
         e_best, Y_best, renders_best, _ = best
@@ -543,6 +541,8 @@ class Tracker:
         secs = np.zeros(F)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
+        # the reference pass's texture: frame 0 of this run (none for the other variants)
+        self._tex_ref = None
         if self.p.reference_every > 0 and deformation.name in self.p.reference_variants:
             self._tex_ref = ProjectiveTexture(X0, self.faces, self.cameras, self.frames.images(0), renders=renders,
                                               alpha=self.p.texture_alpha, band_px=self.p.texture_band_px,
