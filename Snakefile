@@ -12,7 +12,7 @@ if not workflow.overwrite_configfiles:
 
 # A config error is one line naming the key (and the nearest valid key), not the schema.
 import sys
-from meshtrack.workflow_config import config_problem
+from meshtrack.workflow.config import config_problem
 
 if _problem := config_problem(config, workflow.source_path("config/schema.yaml")):
     sys.exit(f"meshtrack: {_problem}")

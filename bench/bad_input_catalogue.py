@@ -2,12 +2,13 @@
 its message. Runs each case of tests/test_bad_input.py (REFUSED, HANDLED) on a fresh copy of
 the tiny ball dataset through the same doors the tests use (stop_stage: the DAG's checks, the
 dataset reader, the check stage), so the table shows what the code says today, not a list kept
-by hand. Stages: dag (while Snakemake plans: nothing runs), reader (meshtrack.dataset.Dataset;
+by hand. Stages: dag (while Snakemake plans: nothing runs), reader (meshtrack.data.dataset.Dataset;
 in a run the check rule is the first job to open the dataset, so these stop there too), check
 (the check rule's decoding and scan topology); every other rule waits for the check. About 15 s.
 
     python bench/bad_input_catalogue.py [> catalogue.md]
 """
+
 from __future__ import annotations
 
 import sys
@@ -17,12 +18,12 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 
-from helpers import make_ball_dataset  # noqa: E402
-from test_bad_input import HANDLED, REFUSED, broken_copy, stop_stage  # noqa: E402
+from helpers import make_ball_dataset
+from test_bad_input import HANDLED, REFUSED, broken_copy, stop_stage
 
-from meshtrack.check import summarize  # noqa: E402
-from meshtrack.dataset import Dataset  # noqa: E402
-from meshtrack.errors import MeshtrackError  # noqa: E402
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset_check import summarize
+from meshtrack.errors import MeshtrackError
 
 
 def cell(text: str) -> str:

@@ -19,6 +19,7 @@ over every frame), the mean vertex error of the aligned frame 0 and of the track
 distance of its vertices to the true surface and of the true surface to it), and the
 snakemake wall time. Deterministic apart from the times.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -42,11 +43,12 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 
 def main(argv=None) -> int:
     from capture_utils import first_frames, surface_distances_mm, write_capture
-    from meshtrack.dataset import Dataset, read_mask
-    from meshtrack.mesh import read_mesh
-    from meshtrack.synthetic import synthesize
-    from meshtrack.workflow_config import deep_merge
     from workflow_utils import run_snakemake, write_config
+
+    from meshtrack.data.dataset import Dataset, read_mask
+    from meshtrack.data.mesh import read_mesh
+    from meshtrack.synthetic import synthesize
+    from meshtrack.workflow.config import deep_merge
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=6, help="frames tracked")
@@ -61,8 +63,11 @@ def main(argv=None) -> int:
     tiny = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
     take_root, truth_root = work / "take", work / "truth"
     if not (take_root / "sequence.yaml").is_file():
-        synthesize(take_root, deep_merge(deep_merge(tiny["synthetic"], tiny["sequences"]["tiny"]["synthetic"]),
-                                         {"frames": a.take}), report=False)
+        synthesize(
+            take_root,
+            deep_merge(deep_merge(tiny["synthetic"], tiny["sequences"]["tiny"]["synthetic"]), {"frames": a.take}),
+            report=False,
+        )
     take = Dataset(take_root)
     cap = work / "capture"
     if not cap.exists():
@@ -72,15 +77,35 @@ def main(argv=None) -> int:
     truth = Dataset(truth_root)
     toml = {"file": str(cap / "calibration.toml"), "units": "mm"}
     part = {"stop": a.frames}
-    seqs = {"dataset": {"path": str(truth_root)},
-            "capture_plates": {"capture": {"videos": str(cap / "videos"), "calibration": toml, "frames": part,
-                                           "plates": str(cap / "plates"), "scan": str(cap / "scan.ply")}},
-            "capture": {"capture": {"videos": str(cap / "videos"), "calibration": toml, "frames": part,
-                                    "scan": str(cap / "scan.ply")}}}
+    seqs = {
+        "dataset": {"path": str(truth_root)},
+        "capture_plates": {
+            "capture": {
+                "videos": str(cap / "videos"),
+                "calibration": toml,
+                "frames": part,
+                "plates": str(cap / "plates"),
+                "scan": str(cap / "scan.ply"),
+            }
+        },
+        "capture": {
+            "capture": {
+                "videos": str(cap / "videos"),
+                "calibration": toml,
+                "frames": part,
+                "scan": str(cap / "scan.ply"),
+            }
+        },
+    }
     if not a.no_hull:
-        seqs["capture_hull"] = {"capture": {"videos": str(cap / "videos"),
-                                            "calibration": {"file": str(cap / "easymocap")}, "frames": part,
-                                            "template": {"faces": 3000}}}
+        seqs["capture_hull"] = {
+            "capture": {
+                "videos": str(cap / "videos"),
+                "calibration": {"file": str(cap / "easymocap")},
+                "frames": part,
+                "template": {"faces": 3000},
+            }
+        }
     cfg = write_config(work / "bench.yaml", {"sequences": seqs, "check": {"decode_all": True}})
     targets = [f"results/{s}/dis/step_b/motion.npz" for s in seqs]
     t0 = time.perf_counter()
@@ -89,16 +114,27 @@ def main(argv=None) -> int:
 
     gt = np.asarray(truth.gt_vertices, float)
     _, gt_faces = truth.scan
-    print(f"tiny walk: {len(truth.camera_names)} cameras, {truth.num_frames} of {take.num_frames} frames, "
-          f"{truth.cameras[truth.camera_names[0]].width}x{truth.cameras[truth.camera_names[0]].height}; "
-          f"snakemake {wall:.0f} s for {len(seqs)} sequences")
-    print("| way in | silhouette IoU mean (worst camera) | aligned frame 0 (mm) | tracked mean (mm) | "
-          "tracked last frame (mm) |")
+    print(
+        f"tiny walk: {len(truth.camera_names)} cameras, {truth.num_frames} of {take.num_frames} frames, "
+        f"{truth.cameras[truth.camera_names[0]].width}x{truth.cameras[truth.camera_names[0]].height}; "
+        f"snakemake {wall:.0f} s for {len(seqs)} sequences"
+    )
+    print(
+        "| way in | silhouette IoU mean (worst camera) | aligned frame 0 (mm) | tracked mean (mm) | "
+        "tracked last frame (mm) |"
+    )
     print("|---|---|---|---|---|")
     for s in seqs:
         res = work / "results" / s
-        ious = {c: np.mean([iou(read_mask(res / "silhouettes" / c / f"{t:06d}.png"), truth.gt_silhouette(c, t))
-                            for t in range(truth.num_frames)]) for c in truth.camera_names}
+        ious = {
+            c: np.mean(
+                [
+                    iou(read_mask(res / "silhouettes" / c / f"{t:06d}.png"), truth.gt_silhouette(c, t))
+                    for t in range(truth.num_frames)
+                ]
+            )
+            for c in truth.camera_names
+        }
         worst = min(ious, key=ious.get)
         with np.load(res / "dis/step_b/motion.npz") as z:
             motion, faces = np.asarray(z["vertices"], float), z["faces"]
@@ -106,8 +142,11 @@ def main(argv=None) -> int:
         if s == "capture_hull":
             acc, comp = surface_distances_mm(motion, faces, gt, gt_faces)
             a0, c0 = surface_distances_mm(V0[None], faces, gt[:1], gt_faces)
-            row = (f"{a0[0]:.1f} / {c0[0]:.1f} (surface)", f"{acc.mean():.1f} / {comp.mean():.1f} (surface)",
-                   f"{acc[-1]:.1f} / {comp[-1]:.1f} (surface)")
+            row = (
+                f"{a0[0]:.1f} / {c0[0]:.1f} (surface)",
+                f"{acc.mean():.1f} / {comp.mean():.1f} (surface)",
+                f"{acc[-1]:.1f} / {comp[-1]:.1f} (surface)",
+            )
         else:
             err = np.linalg.norm(motion - gt, axis=2).mean(axis=1) * 1000
             row = (f"{np.linalg.norm(V0 - gt[0], axis=1).mean() * 1000:.1f}", f"{err.mean():.1f}", f"{err[-1]:.1f}")

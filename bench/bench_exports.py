@@ -1,4 +1,4 @@
-"""File sizes and read-back accuracy of every export format (meshtrack.export.write_exports).
+"""File sizes and read-back accuracy of every export format (meshtrack.export.formats.write_exports).
 
     .venv/bin/python bench/bench_exports.py [--frames 24,100,500] [--triangles 8000] [--out DIR]
 
@@ -6,12 +6,13 @@ A synthetic UV sphere of about --triangles triangles whose vertices move with
 smooth sine waves (numpy, no tracking), 25 fps, 4 ring cameras, written with
 the default export section (glb chunks above export.glb_max_frames = 100).
 Each format is read back with its own reader: the glb's base + morph target
-(meshtrack.export.accessor_array), PC2 / MDD with meshtrack.pointcache's
+(meshtrack.export.formats.accessor_array), PC2 / MDD with meshtrack.export.pointcache's
 readers (compared with the placed float32 positions they store, and back in
 world coordinates), USD with pxr, the OBJ with trimesh. Prints a markdown
 table: frames, format, bytes (MB), the max vertex difference over every
 vertex of every frame. Files go to a temporary folder unless --out is given.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,9 +23,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from meshtrack.cameras import Camera
-from meshtrack.export import accessor_array, read_glb_json, write_exports
-from meshtrack.pointcache import read_mdd, read_pc2
+from meshtrack.data.cameras import Camera
+from meshtrack.export.formats import accessor_array, read_glb_json, write_exports
+from meshtrack.export.pointcache import read_mdd, read_pc2
 
 
 def sequence(frames: int, triangles: int, fps: float = 25.0):
@@ -87,28 +88,53 @@ def main():
 
             rows = []
             g = s["glb"]
-            rows.append((f"glb ({g['mode']})", len(g["chunks"]),
-                         size([out / c["path"] for c in g["chunks"]]), f"{glb_error(out, s, verts):.2g} m"))
+            rows.append(
+                (
+                    f"glb ({g['mode']})",
+                    len(g["chunks"]),
+                    size([out / c["path"] for c in g["chunks"]]),
+                    f"{glb_error(out, s, verts):.2g} m",
+                )
+            )
             for fmt, reader in (("pc2", read_pc2), ("mdd", read_mdd)):
                 got = reader(out / f"tracked.{fmt}")["vertices"]
                 world = (got.astype(np.float64) - M[:3, 3]) @ M[:3, :3]
-                rows.append((fmt, 1, size([out / f"tracked.{fmt}"]),
-                             f"{np.abs(got - placed).max():.2g} (stored), {np.abs(world - verts).max():.2g} m "
-                             "(world)"))
+                rows.append(
+                    (
+                        fmt,
+                        1,
+                        size([out / f"tracked.{fmt}"]),
+                        f"{np.abs(got - placed).max():.2g} (stored), {np.abs(world - verts).max():.2g} m (world)",
+                    )
+                )
             obj = trimesh.load(out / "tracked.obj", process=False, maintain_order=True, force="mesh")
-            rows.append(("obj (template)", 1, size([out / "tracked.obj"]),
-                         f"{np.abs(np.asarray(obj.vertices, dtype=np.float32) - placed[0]).max():.2g} (frame 0, as float32)"))
+            rows.append(
+                (
+                    "obj (template)",
+                    1,
+                    size([out / "tracked.obj"]),
+                    f"{np.abs(np.asarray(obj.vertices, dtype=np.float32) - placed[0]).max():.2g} (frame 0, as float32)",
+                )
+            )
             stage = Usd.Stage.Open(str(out / "tracked.usdc"))
             pts = UsdGeom.Mesh(stage.GetPrimAtPath("/Tracked/mesh")).GetPointsAttr()
             got = np.stack([np.array(pts.Get(Usd.TimeCode(f))) for f in range(frames)])
-            rows.append(("usd (usdc, normals)", 1, size([out / "tracked.usdc"]),
-                         f"{np.abs(got - verts).max():.2g} m"))
-            rows.append(("npz", 1, size([out / "tracked.npz"]),
-                         f"{np.abs(np.load(out / 'tracked.npz')['vertices'] - verts).max():.2g} m"))
+            rows.append(("usd (usdc, normals)", 1, size([out / "tracked.usdc"]), f"{np.abs(got - verts).max():.2g} m"))
+            rows.append(
+                (
+                    "npz",
+                    1,
+                    size([out / "tracked.npz"]),
+                    f"{np.abs(np.load(out / 'tracked.npz')['vertices'] - verts).max():.2g} m",
+                )
+            )
             rows.append(("ply", frames, size([out / "meshes"]), "-"))
             for i, (fmt, n, nbytes, err) in enumerate(rows):
-                print(f"| {frames} | {fmt} | {n} | {nbytes / 1e6:.2f} | {err} | {dt:.1f} |" if i == 0 else
-                      f"| {frames} | {fmt} | {n} | {nbytes / 1e6:.2f} | {err} | |")
+                print(
+                    f"| {frames} | {fmt} | {n} | {nbytes / 1e6:.2f} | {err} | {dt:.1f} |"
+                    if i == 0
+                    else f"| {frames} | {fmt} | {n} | {nbytes / 1e6:.2f} | {err} | |"
+                )
     print(f"\n{len(verts[0])} vertices, {len(faces)} triangles, 25 fps, 4 cameras; write s: all formats together.")
 
 

@@ -4,7 +4,7 @@
 
 A textured RGB pair with a known smooth non-rigid flow (up to --max-disp px,
 sensor noise --noise, images rounded to uint8 like dataset frames) from
-meshtrack.flow.synthetic_pair, in two cases: "textured" (band-limited texture
+meshtrack.imaging.flow.synthetic_pair, in two cases: "textured" (band-limited texture
 everywhere) and "flat patches" (plus large uniformly coloured ellipses, the
 paper's hard case of untextured clothing), and "textured, masked": flow
 requested only inside a person-sized ellipse (a quarter of the image), scored
@@ -13,6 +13,7 @@ the image (less a 16 px border) or the mask, EPE inside the flat patches, and
 seconds of one compute_flow call with --threads OpenCV threads, also per
 megapixel of the whole image. Timings on a shared machine are noisy.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -21,7 +22,7 @@ import time
 import cv2
 import numpy as np
 
-from meshtrack.flow import METHODS, compute_flow, flow_error_stats, summarize_errors, synthetic_pair
+from meshtrack.imaging.flow import METHODS, compute_flow, flow_error_stats, summarize_errors, synthetic_pair
 
 
 def flat_region(clean: np.ndarray) -> np.ndarray:
@@ -53,8 +54,11 @@ def main() -> None:
     person = np.zeros((n, n), np.uint8)
     cv2.ellipse(person, (n // 2, n // 2), (n // 6, int(n * 0.45)), 0, 0, 360, 1, -1)
     person = person > 0
-    for case, patches, mask in (("textured", 0, None), ("flat patches", a.flat_patches, None),
-                                ("textured, masked", 0, person)):
+    for case, patches, mask in (
+        ("textured", 0, None),
+        ("flat patches", a.flat_patches, None),
+        ("textured, masked", 0, person),
+    ):
         clean, _, _ = synthetic_pair(n, n, a.max_disp, seed=a.seed, flat_patches=patches)
         i0, i1, gt = synthetic_pair(n, n, a.max_disp, seed=a.seed, flat_patches=patches, noise=a.noise)
         i0, i1 = np.rint(i0).astype(np.uint8), np.rint(i1).astype(np.uint8)
@@ -67,14 +71,18 @@ def main() -> None:
             sf = summarize_errors([flow_error_stats(flow, gt, flat)]) if flat is not None else None
             rows.append((case, m, s["epe"], sf["epe"] if sf else float("nan"), 100 * s["outliers"], dt, dt / mp))
             print(f"  {case:12s} {m:10s} EPE {s['epe']:.3f} px  {dt:.2f} s", flush=True)
-    print(f"\n{n}x{n}, person mask {100 * person.mean():.0f}% of the image, flow up to {a.max_disp:g} px, noise sigma {a.noise:g}, {a.threads} OpenCV threads "
-          f"(flat patches: {a.flat_patches} uniform ellipses covering "
-          f"{100 * flat_region(synthetic_pair(n, n, a.max_disp, seed=a.seed, flat_patches=a.flat_patches)[0]).mean():.0f}% "
-          f"of the image)\n")
+    print(
+        f"\n{n}x{n}, person mask {100 * person.mean():.0f}% of the image, flow up to {a.max_disp:g} px, noise sigma {a.noise:g}, {a.threads} OpenCV threads "
+        f"(flat patches: {a.flat_patches} uniform ellipses covering "
+        f"{100 * flat_region(synthetic_pair(n, n, a.max_disp, seed=a.seed, flat_patches=a.flat_patches)[0]).mean():.0f}% "
+        f"of the image)\n"
+    )
     print("| case | method | EPE px | EPE in flat patches px | > 3 px % | s | s / MP |")
     print("|---|---|---:|---:|---:|---:|---:|")
     for case, m, epe, epef, out, dt, spm in rows:
-        print(f"| {case} | {m} | {epe:.3f} | {'' if np.isnan(epef) else f'{epef:.3f}'} | {out:.2f} | {dt:.2f} | {spm:.2f} |")
+        print(
+            f"| {case} | {m} | {epe:.3f} | {'' if np.isnan(epef) else f'{epef:.3f}'} | {out:.2f} | {dt:.2f} | {spm:.2f} |"
+        )
 
 
 if __name__ == "__main__":

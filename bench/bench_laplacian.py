@@ -8,23 +8,24 @@ rotations, quaternion field, reconstruction). Prints the figures; not run by the
 The mesh is a ridged tube (a body-sized stand-in: 1.7 m tall); the motion a rigid turn
 plus a twist, so the reconstruction error against the exact pose is printed too.
 """
+
 from __future__ import annotations
 
 import argparse
-import time
-
-import numpy as np
 import sys
+import time
 from pathlib import Path
 
-from meshtrack import laplacian as lap
-from meshtrack import quaternion as Q
-from meshtrack.deform import LaplacianDeformer
-from meshtrack.geodesic import marker_distances, minimum_spanning_tree_edges
-from meshtrack.segmentation import segment
+import numpy as np
+
+from meshtrack.geometry import laplacian as lap
+from meshtrack.geometry import quaternion as Q
+from meshtrack.geometry.geodesic import marker_distances, minimum_spanning_tree_edges
+from meshtrack.tracking.deformation import LaplacianDeformer
+from meshtrack.tracking.segmentation import segment
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-from geom_meshes import tube  # noqa: E402
+from geom_meshes import tube
 
 
 def body_like(n_around=80):
@@ -58,8 +59,10 @@ def main():
     for n in a.markers:
         print(f"--- {n} patches / markers")
         seg, t = timed(lambda: segment(V, F, n))
-        print(f"segmentation: {t:.2f} s ({seg.iterations} Lloyd iterations, imbalance "
-              f"{100 * seg.imbalance:.1f} %, sizes {seg.sizes.min()}..{seg.sizes.max()})")
+        print(
+            f"segmentation: {t:.2f} s ({seg.iterations} Lloyd iterations, imbalance "
+            f"{100 * seg.imbalance:.1f} %, sizes {seg.sizes.min()}..{seg.sizes.max()})"
+        )
         m = seg.candidates
         D, t = timed(lambda: marker_distances(V, F, m))
         print(f"marker geodesics (edge Dijkstra, {n} sources): {t:.2f} s")
@@ -69,8 +72,10 @@ def main():
         print(f"deformer build (L, delta, LU of L^T L + A^T A, harmonic basis, neighbourhoods): {t:.2f} s")
         axis = np.array([0.2, 0.3, 1.0])
         z = (V[:, 2] - V[:, 2].min()) / np.ptp(V[:, 2])
-        q = Q.multiply(Q.from_axis_angle(np.tile([0, 0, 1.0], (len(V), 1)), np.radians(40) * z),
-                       Q.from_axis_angle(axis, np.radians(30)))
+        q = Q.multiply(
+            Q.from_axis_angle(np.tile([0, 0, 1.0], (len(V), 1)), np.radians(40) * z),
+            Q.from_axis_angle(axis, np.radians(30)),
+        )
         target = Q.rotate(q, V) + np.array([0.1, 0.0, 0.05])
         c = target[m]
         (ql, qg), t_rot = timed(lambda: dfm.marker_rotations(c, update_state=False), a.repeat)
@@ -81,13 +86,19 @@ def main():
         dsp = LaplacianDeformer(V, F, m, geodesics=D, harmonic_drop_tol=0.0)
         _, t_sparse = timed(lambda: dsp.rotation_field(ql, qg), a.repeat)
         err_sp = np.linalg.norm(dsp.deform(c, update_state=False).vertices - target, axis=1)
-        print(f"per iteration: rotations {t_rot * 1e3:.2f} ms, quaternion field {t_field * 1e3:.2f} ms, "
-              f"reconstruct {t_rec * 1e3:.2f} ms, all {t_all * 1e3:.2f} ms")
-        print(f"twist+turn reconstruction error vs exact pose: mean {err.mean() * 1e3:.2f} mm, "
-              f"max {err.max() * 1e3:.2f} mm (mesh 1.7 m tall)")
-        print(f"(default harmonic_drop_tol=1e-4 keeps {dfm.harmonic.phi.nnz / len(V):.0f} of {n} weights "
-              f"per vertex); exact dense basis: quaternion field {t_sparse * 1e3:.2f} ms, error mean "
-              f"{err_sp.mean() * 1e3:.2f} mm, max {err_sp.max() * 1e3:.2f} mm")
+        print(
+            f"per iteration: rotations {t_rot * 1e3:.2f} ms, quaternion field {t_field * 1e3:.2f} ms, "
+            f"reconstruct {t_rec * 1e3:.2f} ms, all {t_all * 1e3:.2f} ms"
+        )
+        print(
+            f"twist+turn reconstruction error vs exact pose: mean {err.mean() * 1e3:.2f} mm, "
+            f"max {err.max() * 1e3:.2f} mm (mesh 1.7 m tall)"
+        )
+        print(
+            f"(default harmonic_drop_tol=1e-4 keeps {dfm.harmonic.phi.nnz / len(V):.0f} of {n} weights "
+            f"per vertex); exact dense basis: quaternion field {t_sparse * 1e3:.2f} ms, error mean "
+            f"{err_sp.mean() * 1e3:.2f} mm, max {err_sp.max() * 1e3:.2f} mm"
+        )
     print("(best of repeats; the machine is shared, figures are noisy)")
 
 

@@ -3,9 +3,9 @@
 For each frame count (default 100 and 1000) a synthetic walk is generated (default 4
 cameras of 160x160, a template of about 2,000 triangles), then, each in a fresh Python
 process as the workflow's track and evaluate jobs run: Step A with DIS (or ``--flow
-oracle``, the exact flow from the ground truth) by meshtrack.pipeline.run_track (the
+oracle``, the exact flow from the ground truth) by meshtrack.workflow.stages.run_track (the
 ground-truth silhouettes and frame-0 scan stand in for the earlier stages; no cached
-flows), and the evaluation by meshtrack.evaluate.evaluate_motion (with ground truth).
+flows), and the evaluation by meshtrack.evaluation.evaluate.evaluate_motion (with ground truth).
 A sampler thread reads VmRSS from /proc/self/status every 20 ms. Printed per frame
 count and stage: the RSS before the stage's work (imports, dataset opened), the peak
 sampled and ru_maxrss; for the tracking also its RSS at 10, 50 and 90 % of the run (a
@@ -19,6 +19,7 @@ Generating 1,000 frames takes about 1.5 minutes and tracking them 3 to 8 on 2 co
 At this small scale the model drifts off the subject over hundreds of frames (the
 error column says so); the memory figures are what matters here.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -29,7 +30,14 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, RssSampler, child_env, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
+from common import (  # bench/: the script's folder
+    REPO,
+    RssSampler,
+    child_env,
+    merged_config,
+    synth_params,
+    synthetic_inputs,
+)
 
 
 def child(args) -> None:
@@ -39,23 +47,30 @@ def child(args) -> None:
 
     sampler = RssSampler().start()
 
-    from meshtrack.dataset import Dataset
-    from meshtrack.evaluate import evaluate_motion, load_motion, silhouette_reader
-    from meshtrack.io import write_npz
-    from meshtrack.pipeline import run_track
+    from meshtrack.data.atomic import write_npz
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.evaluation.evaluate import evaluate_motion, load_motion, silhouette_reader
+    from meshtrack.workflow.stages import run_track
 
     data, work = Path(args.child), Path(args.out)
     ds = Dataset(data, check_frames=False)
     V, F = ds.scan
-    out = {"frames": ds.num_frames, "flow": args.flow, "vertices": len(V), "faces": len(F),
-           "cameras": len(ds.camera_names), "size": ds.cameras[ds.camera_names[0]].width}
+    out = {
+        "frames": ds.num_frames,
+        "flow": args.flow,
+        "vertices": len(V),
+        "faces": len(F),
+        "cameras": len(ds.camera_names),
+        "size": ds.cameras[ds.camera_names[0]].width,
+    }
     if args.stage == "track":
         cfg = merged_config([str(REPO / "config/config.yaml")])
         aligned, sil = synthetic_inputs(data, work)
         sampler.enter("track")
         t0 = time.perf_counter()
-        res = run_track(data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"],
-                        oracle=args.flow == "oracle")
+        res = run_track(
+            data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"], oracle=args.flow == "oracle"
+        )
         out["seconds_per_pair"] = (time.perf_counter() - t0) / max(ds.num_frames - 1, 1)
         write_npz(work / "motion.npz", **res.to_npz_dict(F))
         out["track_rss_at_10_50_90_pct_mb"] = sampler.at_fractions("track")
@@ -67,8 +82,11 @@ def child(args) -> None:
         summary, _ = evaluate_motion(motion, cams, silhouette_reader(sil, ds.cameras), gt=ds.gt_frames)
         out.update(error_mm=summary["error"]["mean_mm"], eov_pct=summary["eov"]["mean_pct"])
     sampler.stop()
-    out.update(baseline_mb=sampler.peak["start"], peak_mb=sampler.peak[args.stage],
-               maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    out.update(
+        baseline_mb=sampler.peak["start"],
+        peak_mb=sampler.peak[args.stage],
+        maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    )
     print(json.dumps(out))
 
 
@@ -78,8 +96,12 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=160, help="image width = height (px)")
     ap.add_argument("--cameras", type=int, default=4)
     ap.add_argument("--faces", type=int, default=2000, help="template triangles")
-    ap.add_argument("--flow", choices=["dis", "oracle"], default="dis",
-                    help="oracle: the exact flow from the ground truth (the tracking then stays on the subject)")
+    ap.add_argument(
+        "--flow",
+        choices=["dis", "oracle"],
+        default="dis",
+        help="oracle: the exact flow from the ground truth (the tracking then stays on the subject)",
+    )
     ap.add_argument("--workdir", type=Path, help="keep the datasets here (default: a temp folder, removed)")
     ap.add_argument("--json", type=Path, help="also write the rows here")
     ap.add_argument("--child", help=argparse.SUPPRESS)
@@ -111,9 +133,23 @@ def main() -> None:
             env = child_env()
             row = {}
             for stage in ("track", "evaluate"):
-                proc = subprocess.run([sys.executable, __file__, "--child", str(root), "--out", str(out),
-                                       "--flow", args.flow, "--stage", stage],
-                                      capture_output=True, text=True, env=env)
+                proc = subprocess.run(
+                    [
+                        sys.executable,
+                        __file__,
+                        "--child",
+                        str(root),
+                        "--out",
+                        str(out),
+                        "--flow",
+                        args.flow,
+                        "--stage",
+                        stage,
+                    ],
+                    capture_output=True,
+                    text=True,
+                    env=env,
+                )
                 if proc.returncode != 0:
                     raise SystemExit(f"{stage} of {n} frames failed:\n{proc.stderr[-3000:]}")
                 r = json.loads(proc.stdout.strip().splitlines()[-1])
@@ -124,25 +160,33 @@ def main() -> None:
     finally:
         if tmp is not None:
             tmp.cleanup()
-    print(f"\n{rows[0]['cameras']} cameras of {rows[0]['size']}x{rows[0]['size']}, {rows[0]['vertices']} vertices, "
-          f"{rows[0]['faces']} triangles; Step A with {args.flow}, then the evaluation, each in a fresh process. "
-          "RSS in MB: before the stage (imports, dataset open), peak sampled every 20 ms, ru_maxrss; "
-          "tracking's RSS at 10/50/90 % of its run; the motion array's size")
-    print(f"{'frames':>6s} {'trk base':>8s} {'peak':>5s} {'maxrss':>6s} {'10/50/90 %':>13s} {'eval base':>9s} "
-          f"{'peak':>5s} {'maxrss':>6s} {'motion':>6s} {'s/pair':>6s} {'err mm':>7s} {'Eov %':>6s}")
+    print(
+        f"\n{rows[0]['cameras']} cameras of {rows[0]['size']}x{rows[0]['size']}, {rows[0]['vertices']} vertices, "
+        f"{rows[0]['faces']} triangles; Step A with {args.flow}, then the evaluation, each in a fresh process. "
+        "RSS in MB: before the stage (imports, dataset open), peak sampled every 20 ms, ru_maxrss; "
+        "tracking's RSS at 10/50/90 % of its run; the motion array's size"
+    )
+    print(
+        f"{'frames':>6s} {'trk base':>8s} {'peak':>5s} {'maxrss':>6s} {'10/50/90 %':>13s} {'eval base':>9s} "
+        f"{'peak':>5s} {'maxrss':>6s} {'motion':>6s} {'s/pair':>6s} {'err mm':>7s} {'Eov %':>6s}"
+    )
     for r in rows:
         q = "/".join(f"{x:.0f}" for x in r["track_rss_at_10_50_90_pct_mb"])
         motion = r["frames"] * r["vertices"] * 12 / 2**20
         err = r["error_mm"] if r["error_mm"] is not None else float("nan")
-        print(f"{r['frames']:6d} {r['track_baseline_mb']:8.0f} {r['track_peak_mb']:5.0f} {r['track_maxrss_mb']:6.0f} "
-              f"{q:>13s} {r['evaluate_baseline_mb']:9.0f} {r['evaluate_peak_mb']:5.0f} "
-              f"{r['evaluate_maxrss_mb']:6.0f} {motion:6.1f} {r['seconds_per_pair']:6.2f} {err:7.1f} "
-              f"{r['eov_pct']:6.1f}")
+        print(
+            f"{r['frames']:6d} {r['track_baseline_mb']:8.0f} {r['track_peak_mb']:5.0f} {r['track_maxrss_mb']:6.0f} "
+            f"{q:>13s} {r['evaluate_baseline_mb']:9.0f} {r['evaluate_peak_mb']:5.0f} "
+            f"{r['evaluate_maxrss_mb']:6.0f} {motion:6.1f} {r['seconds_per_pair']:6.2f} {err:7.1f} "
+            f"{r['eov_pct']:6.1f}"
+        )
     if len(rows) > 1:
         a, b = rows[0], rows[-1]
-        print(f"peak RSS (ru_maxrss) track {a['track_maxrss_mb']:.0f} MB, evaluate {a['evaluate_maxrss_mb']:.0f} MB "
-              f"at {a['frames']} frames; track {b['track_maxrss_mb']:.0f} MB, evaluate "
-              f"{b['evaluate_maxrss_mb']:.0f} MB at {b['frames']} frames")
+        print(
+            f"peak RSS (ru_maxrss) track {a['track_maxrss_mb']:.0f} MB, evaluate {a['evaluate_maxrss_mb']:.0f} MB "
+            f"at {a['frames']} frames; track {b['track_maxrss_mb']:.0f} MB, evaluate "
+            f"{b['evaluate_maxrss_mb']:.0f} MB at {b['frames']} frames"
+        )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

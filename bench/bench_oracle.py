@@ -1,7 +1,7 @@
 """Which part of the tracker fails: the suite's sequences tracked with the ground-truth flow.
 
 For each sequence, Step A and Step B are tracked in this process with the oracle
-flow (meshtrack.tracking.OracleFlow: every camera's flow from the exact motion of
+flow (meshtrack.tracking.loop.OracleFlow: every camera's flow from the exact motion of
 the ground truth), everything else as configured, and printed beside what the
 suite's own run with the configured flow method measured. Where the oracle holds
 and the real flow does not, the flow is what fails; where even the oracle loses
@@ -13,6 +13,7 @@ bench/bench_suite.py), whose silhouettes, refined scans and markers it reuses.
 
     .venv/bin/python bench/bench_oracle.py --frames 20 --sequences walk_brisk jump
 """
+
 from __future__ import annotations
 
 import argparse
@@ -22,7 +23,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from common import REPO, merged_config  # bench/ is the script's folder
 
 
@@ -35,16 +35,18 @@ def main(argv=None) -> int:
     ap.add_argument("--method", default=None, help="the suite run's flow method (default: report.methods[0])")
     args = ap.parse_args(argv)
 
-    from meshtrack.dataset import Dataset
-    from meshtrack.pipeline import run_track
-    from meshtrack.workflow_config import WorkflowConfig
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.workflow.config import WorkflowConfig
+    from meshtrack.workflow.stages import run_track
 
     cfg = merged_config([str(Path(c).resolve()) for c in args.configfile])
     wf = WorkflowConfig(cfg, REPO / "config/schema.yaml")
     method = args.method or cfg["report"]["methods"][0]
     W = args.workdir.resolve()
-    print(f"| sequence | variant | frames | oracle mean mm | oracle last mm | oracle max vertex mm | oracle E_ov max % "
-          f"| {method} mean mm (same frames) | {method} max vertex mm |")
+    print(
+        f"| sequence | variant | frames | oracle mean mm | oracle last mm | oracle max vertex mm | oracle E_ov max % "
+        f"| {method} mean mm (same frames) | {method} max vertex mm |"
+    )
     print("|---|---|---|---|---|---|---|---|---|")
     for seq in args.sequences or list(cfg["sequences"]):
         p = {st: wf.stage_params(seq, st) for st in ("flow", "track", "step_b", "refine")}
@@ -62,8 +64,18 @@ def main(argv=None) -> int:
             if variant == "step_b":
                 kw = {"markers_json": res / method / "markers" / "markers.json", "step_b": p["step_b"]}
             t0 = time.perf_counter()
-            r = run_track(data, scan, res / "silhouettes", method, p["flow"][method], variant, p["track"],
-                          oracle=True, frames=n, **kw)
+            r = run_track(
+                data,
+                scan,
+                res / "silhouettes",
+                method,
+                p["flow"][method],
+                variant,
+                p["track"],
+                oracle=True,
+                frames=n,
+                **kw,
+            )
             e = np.linalg.norm(r.vertices - gt, axis=2) * 1000
             mine = res / method / variant / "motion.npz"
             real = "- | -"
@@ -71,10 +83,15 @@ def main(argv=None) -> int:
                 with np.load(mine) as z:
                     er = np.linalg.norm(z["vertices"][:n] - gt, axis=2) * 1000
                 real = f"{er.mean():.1f} | {er.max():.0f}"
-            print(f"| {seq} | {variant} | {n} | {e.mean():.1f} | {e[-1].mean():.1f} | {e.max():.0f} | "
-                  f"{100 * r.overlap_error.max():.1f} | {real} |", flush=True)
-            print(json.dumps({"sequence": seq, "variant": variant, "seconds": round(time.perf_counter() - t0, 1)}),
-                  file=sys.stderr)
+            print(
+                f"| {seq} | {variant} | {n} | {e.mean():.1f} | {e[-1].mean():.1f} | {e.max():.0f} | "
+                f"{100 * r.overlap_error.max():.1f} | {real} |",
+                flush=True,
+            )
+            print(
+                json.dumps({"sequence": seq, "variant": variant, "seconds": round(time.perf_counter() - t0, 1)}),
+                file=sys.stderr,
+            )
     return 0
 
 

@@ -7,6 +7,7 @@ ring of 8 cameras 3.5 m away framing it like the paper's studio (~70 % of the
 image height). Prints the time to build the BVH, to render all 8 cameras (triangle
 ids, barycentrics, depth, silhouette) and to compute per-vertex visibility.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -15,8 +16,8 @@ import time
 import numpy as np
 import trimesh
 
-from meshtrack.cameras import Camera
-from meshtrack.render import MeshScene
+from meshtrack.data.cameras import Camera
+from meshtrack.imaging.render import MeshScene
 
 
 def subject():
@@ -38,8 +39,10 @@ def main():
     ap.add_argument("--threads", type=int, default=0)
     args = ap.parse_args()
     V, F = subject()
-    cams = [Camera.look_at(f"cam{k:02d}", [3.5 * np.cos(a), 3.5 * np.sin(a), 0.3], [0, 0, 0], [0, 0, 1],
-                           1004, 1004, 1450.0) for k, a in enumerate(np.linspace(0, 2 * np.pi, 9)[:-1])]
+    cams = [
+        Camera.look_at(f"cam{k:02d}", [3.5 * np.cos(a), 3.5 * np.sin(a), 0.3], [0, 0, 0], [0, 0, 1], 1004, 1004, 1450.0)
+        for k, a in enumerate(np.linspace(0, 2 * np.pi, 9)[:-1])
+    ]
     for c in cams:
         _ = c.pixel_directions  # per-camera ray table, computed once per sequence
     build, render, vis, cover = [], [], [], []
@@ -56,8 +59,10 @@ def main():
         vis.append(t3 - t2)
         cover.append(np.mean([r.mask.mean() for r in rs]))
     rays = sum((lambda w: (w[2] - w[0]) * (w[3] - w[1]))(scene.window(c)) for c in cams)
-    print(f"mesh: {len(V)} vertices, {len(F)} triangles; 8 cameras 1004x1004; "
-          f"subject covers {100 * np.mean(cover):.1f} % of each image; {rays / 1e6:.2f} M rays cast per state")
+    print(
+        f"mesh: {len(V)} vertices, {len(F)} triangles; 8 cameras 1004x1004; "
+        f"subject covers {100 * np.mean(cover):.1f} % of each image; {rays / 1e6:.2f} M rays cast per state"
+    )
     print("| step | median s | min s |")
     print("|---|---|---|")
     for name, ts in [("build BVH", build), ("render 8 cameras", render), ("vertex visibility, 8 cameras", vis)]:

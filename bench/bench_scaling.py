@@ -11,7 +11,7 @@ One axis is varied at a time around a base point (the paper's scale: 8 cameras o
 
 Every point is a synthetic walk (meshtrack.synthetic, seed 1, the paper's texture)
 generated in a temp folder, tracked in a fresh Python process with the library's
-stage code (meshtrack.pipeline.run_track for Step A, run_markers, run_track for
+stage code (meshtrack.workflow.stages.run_track for Step A, run_markers, run_track for
 Step B; the config's defaults, config/config.yaml). The inputs the earlier stages
 would make are the ground truth's: the silhouettes, and the scan aligned at frame 0
 (so no alignment or refinement is timed); there are no cached frame-to-frame flows
@@ -34,6 +34,7 @@ d log(y) / d log(x) per axis; the dotted line has slope 1).
 30 frames), each axis at its two smaller values only, 3 frame pairs per point. The
 machine may be shared: treat the times as indicative, the exponents as the result.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -46,10 +47,16 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, RssSampler, child_env, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
+from common import (  # bench/: the script's folder
+    REPO,
+    RssSampler,
+    child_env,
+    merged_config,
+    synth_params,
+    synthetic_inputs,
+)
 
-AXES = {"cameras": (4, 8, 12), "size": (480, 1004, 2048), "triangles": (8000, 26000, 100000),
-        "frames": (30, 100, 300)}
+AXES = {"cameras": (4, 8, 12), "size": (480, 1004, 2048), "triangles": (8000, 26000, 100000), "frames": (30, 100, 300)}
 BASE = {"cameras": 8, "size": 1004, "triangles": 26000, "frames": 100}
 QUICK_AXES = {k: v[:2] for k, v in AXES.items()}
 QUICK_BASE = {k: v[0] for k, v in AXES.items()}
@@ -76,9 +83,9 @@ def child(args) -> None:
     sampler = RssSampler().start()
     import numpy as np
 
-    from meshtrack.dataset import Dataset
-    from meshtrack.io import write_npz
-    from meshtrack.pipeline import run_markers, run_track
+    from meshtrack.data.atomic import write_npz
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.workflow.stages import run_markers, run_track
 
     cfg = merged_config([str(REPO / "config/config.yaml")])
     data, work = Path(args.child), Path(args.out)
@@ -94,18 +101,35 @@ def child(args) -> None:
     mk = run_markers(data, aligned, work / "step_a.npz", sil, cfg["markers"])
     (work / "markers.json").write_text(json.dumps(mk["json"]))
     t2 = time.perf_counter()
-    rb = run_track(data, aligned, sil, "dis", cfg["flow"]["dis"], "step_b", cfg["track"],
-                   markers_json=work / "markers.json", step_b=cfg["step_b"], frames=n)
+    rb = run_track(
+        data,
+        aligned,
+        sil,
+        "dis",
+        cfg["flow"]["dis"],
+        "step_b",
+        cfg["track"],
+        markers_json=work / "markers.json",
+        step_b=cfg["step_b"],
+        frames=n,
+    )
     t3 = time.perf_counter()
     sampler.stop()
     pairs = max(n - 1, 1)
     gt = np.asarray(ds.gt_vertices[n - 1], dtype=np.float64)
-    out.update(step_a_s=(t1 - t0) / pairs, markers_s=(t2 - t1) / pairs, step_b_s=(t3 - t2) / pairs,
-               st_ab_s=(t3 - t0) / pairs, markers=int(mk["json"]["n_markers"]),
-               iterations_a=float(np.mean(ra.iterations[1:])), iterations_b=float(np.mean(rb.iterations[1:])),
-               last_error_mm=float(np.linalg.norm(rb.vertices[-1] - gt, axis=1).mean() * 1000),
-               baseline_mb=sampler.peak["start"], peak_sampled_mb=sampler.peak["track"],
-               maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+    out.update(
+        step_a_s=(t1 - t0) / pairs,
+        markers_s=(t2 - t1) / pairs,
+        step_b_s=(t3 - t2) / pairs,
+        st_ab_s=(t3 - t0) / pairs,
+        markers=int(mk["json"]["n_markers"]),
+        iterations_a=float(np.mean(ra.iterations[1:])),
+        iterations_b=float(np.mean(rb.iterations[1:])),
+        last_error_mm=float(np.linalg.norm(rb.vertices[-1] - gt, axis=1).mean() * 1000),
+        baseline_mb=sampler.peak["start"],
+        peak_sampled_mb=sampler.peak["track"],
+        maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+    )
     for part in PARTS:
         out[f"{part}_s"] = (ra.timing.get(part, 0.0) + rb.timing.get(part, 0.0)) / pairs
     print(json.dumps(out))
@@ -117,14 +141,17 @@ def measure(p: dict, pairs: int, workdir: Path, log) -> dict:
     root = workdir / point_name(p)
     if not (root / "sequence.yaml").is_file():
         t0 = time.perf_counter()
-        synthesize(root, synth_params(p["frames"], p["size"], p["cameras"], p["triangles"]), threads=2,
-                   report=False)
+        synthesize(root, synth_params(p["frames"], p["size"], p["cameras"], p["triangles"]), threads=2, report=False)
         log(f"{point_name(p)}: generated in {time.perf_counter() - t0:.0f} s")
     out = workdir / f"run_{point_name(p)}"
     out.mkdir(exist_ok=True)
     env = child_env()
-    proc = subprocess.run([sys.executable, __file__, "--child", str(root), "--out", str(out),
-                           "--track-frames", str(pairs + 1)], capture_output=True, text=True, env=env)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--child", str(root), "--out", str(out), "--track-frames", str(pairs + 1)],
+        capture_output=True,
+        text=True,
+        env=env,
+    )
     if proc.returncode != 0:
         raise SystemExit(f"{point_name(p)}: the tracking process failed:\n{proc.stderr[-3000:]}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -153,7 +180,7 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from meshtrack.io import atomic_path
+    from meshtrack.data.atomic import atomic_path
 
     out.mkdir(parents=True, exist_ok=True)
     keys = list(rows[0])
@@ -166,38 +193,57 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
     for axis in axes:
         ar = axis_rows(rows, axis, base)
         xs = [r[axis] for r in ar]
-        fits[axis] = {"time": exponent(xs, [r["st_ab_s"] for r in ar]),
-                      "memory": exponent(xs, [r["growth_mb"] for r in ar]),
-                      **{p: exponent(xs, [r[f"{p}_s"] for r in ar]) for p in ("render", "texture", "flow",
-                                                                               "sceneflow")}}
-    lines = [f"# ST-AB (DIS) scaling{' (--quick)' if quick else ''}", "",
-             f"Base point: {base['cameras']} cameras, {base['size']}x{base['size']} px, {base['triangles']} "
-             f"triangles, {base['frames']} frames; one axis varied at a time. Seconds per frame pair; "
-             "RSS peak of the tracking process and its growth over the RSS before tracking (imports, dataset "
-             "opened).", "",
-             "| axis | cameras | size | triangles (actual) | frames | pairs | Step A s | Step B s | ST-AB s "
-             "| render | texture | flow | sceneflow | filter | deform | io | peak MB | growth MB |",
-             "|---|" + "---:|" * 17]
+        fits[axis] = {
+            "time": exponent(xs, [r["st_ab_s"] for r in ar]),
+            "memory": exponent(xs, [r["growth_mb"] for r in ar]),
+            **{p: exponent(xs, [r[f"{p}_s"] for r in ar]) for p in ("render", "texture", "flow", "sceneflow")},
+        }
+    lines = [
+        f"# ST-AB (DIS) scaling{' (--quick)' if quick else ''}",
+        "",
+        f"Base point: {base['cameras']} cameras, {base['size']}x{base['size']} px, {base['triangles']} "
+        f"triangles, {base['frames']} frames; one axis varied at a time. Seconds per frame pair; "
+        "RSS peak of the tracking process and its growth over the RSS before tracking (imports, dataset "
+        "opened).",
+        "",
+        "| axis | cameras | size | triangles (actual) | frames | pairs | Step A s | Step B s | ST-AB s "
+        "| render | texture | flow | sceneflow | filter | deform | io | peak MB | growth MB |",
+        "|---|" + "---:|" * 17,
+    ]
     for r in rows:
         parts = " | ".join(f"{r[f'{p}_s']:.3f}" for p in PARTS)
-        lines.append(f"| {r['axis']} | {r['cameras']} | {r['size']} | {r['triangles']} ({r['triangles_actual']}) "
-                     f"| {r['frames']} | {r['frames_tracked'] - 1} | {r['step_a_s']:.2f} | {r['step_b_s']:.2f} "
-                     f"| {r['st_ab_s']:.2f} | {parts} | {r['maxrss_mb']:.0f} | {r['growth_mb']:.0f} |")
-    lines += ["", "Fitted exponents d log(y) / d log(x) per axis (1 = linear):", "",
-              "| axis | values | ST-AB s/pair | memory growth | render | texture | flow | sceneflow |",
-              "|---|---|---:|---:|---:|---:|---:|---:|"]
+        lines.append(
+            f"| {r['axis']} | {r['cameras']} | {r['size']} | {r['triangles']} ({r['triangles_actual']}) "
+            f"| {r['frames']} | {r['frames_tracked'] - 1} | {r['step_a_s']:.2f} | {r['step_b_s']:.2f} "
+            f"| {r['st_ab_s']:.2f} | {parts} | {r['maxrss_mb']:.0f} | {r['growth_mb']:.0f} |"
+        )
+    lines += [
+        "",
+        "Fitted exponents d log(y) / d log(x) per axis (1 = linear):",
+        "",
+        "| axis | values | ST-AB s/pair | memory growth | render | texture | flow | sceneflow |",
+        "|---|---|---:|---:|---:|---:|---:|---:|",
+    ]
     for axis, f in fits.items():
-        lines.append(f"| {axis} | {', '.join(str(v) for v in axes[axis])} | {f['time']:.2f} | {f['memory']:.2f} "
-                     f"| {f['render']:.2f} | {f['texture']:.2f} | {f['flow']:.2f} | {f['sceneflow']:.2f} |")
-    lines += ["", "size is the image side: the pixels grow as its square, so a size exponent of 2 is linear in "
-              f"the pixel count (here {fits['size']['time'] / 2:.2f} per pixel for the time, "
-              f"{fits['size']['memory'] / 2:.2f} for the memory).", ""]
+        lines.append(
+            f"| {axis} | {', '.join(str(v) for v in axes[axis])} | {f['time']:.2f} | {f['memory']:.2f} "
+            f"| {f['render']:.2f} | {f['texture']:.2f} | {f['flow']:.2f} | {f['sceneflow']:.2f} |"
+        )
+    lines += [
+        "",
+        "size is the image side: the pixels grow as its square, so a size exponent of 2 is linear in "
+        f"the pixel count (here {fits['size']['time'] / 2:.2f} per pixel for the time, "
+        f"{fits['size']['memory'] / 2:.2f} for the memory).",
+        "",
+    ]
     with atomic_path(out / "scaling.md") as tmp:
         Path(tmp).write_text("\n".join(lines))
 
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.6))
-    for ax, key, label in ((axs[0], "st_ab_s", "ST-AB seconds per frame pair"),
-                           (axs[1], "growth_mb", "peak RSS growth over the baseline (MB)")):
+    for ax, key, label in (
+        (axs[0], "st_ab_s", "ST-AB seconds per frame pair"),
+        (axs[1], "growth_mb", "peak RSS growth over the baseline (MB)"),
+    ):
         lo, hi = math.inf, 0.0
         for axis, marker in zip(axes, "osD^"):
             ar = axis_rows(rows, axis, base)
@@ -213,8 +259,11 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
         ax.set_title(label)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=8)
-    fig.suptitle(f"ST-AB (DIS) around {base['cameras']} cameras, {base['size']} px, {base['triangles']} "
-                 f"triangles, {base['frames']} frames{' (--quick)' if quick else ''}", fontsize=10)
+    fig.suptitle(
+        f"ST-AB (DIS) around {base['cameras']} cameras, {base['size']} px, {base['triangles']} "
+        f"triangles, {base['frames']} frames{' (--quick)' if quick else ''}",
+        fontsize=10,
+    )
     fig.tight_layout()
     with atomic_path(out / "scaling.png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
@@ -254,9 +303,11 @@ def main() -> None:
             r = {"axis": axis, **p, **measure(p, n, args.workdir, log)}
             r["growth_mb"] = r["maxrss_mb"] - r["baseline_mb"]
             rows.append(r)
-            log(f"{axis:9s} {point_name(p)}: ST-AB {r['st_ab_s']:.2f} s/pair over {n} pairs (Step A "
+            log(
+                f"{axis:9s} {point_name(p)}: ST-AB {r['st_ab_s']:.2f} s/pair over {n} pairs (Step A "
                 f"{r['step_a_s']:.2f}, Step B {r['step_b_s']:.2f}), peak RSS {r['maxrss_mb']:.0f} MB "
-                f"(+{r['growth_mb']:.0f}), {time.perf_counter() - t0:.0f} s")
+                f"(+{r['growth_mb']:.0f}), {time.perf_counter() - t0:.0f} s"
+            )
     finally:
         if tmp is not None:
             tmp.cleanup()

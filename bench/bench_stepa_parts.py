@@ -23,6 +23,7 @@ busy shared machine the wall clock includes waiting for a core):
 
 The machine is shared: treat the figures as indicative.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,12 +33,11 @@ import time
 import numpy as np
 import trimesh
 
-from meshtrack.cameras import Camera
-from meshtrack.filter import MeshGaussian, filter_displacements, inside_silhouettes
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
-from meshtrack.sceneflow import project_all, scene_flow
-from meshtrack.texture import ProjectiveTexture
+from meshtrack.data.cameras import Camera
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.projective_texture import ProjectiveTexture
+from meshtrack.tracking.sceneflow import scene_flow
+from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements, inside_silhouettes
 
 
 def capsule_mesh(r: float, length: float, h: float) -> trimesh.Trimesh:
@@ -143,14 +143,14 @@ def main():
         cams.append(Camera.look_at(f"cam{k:02d}", eye, [0, 0, 0.9], [0, 0, 1], S, S, args.focal))
     rng = np.random.default_rng(0)
     import cv2
+
     bgs = [cv2.resize(rng.uniform(0, 255, (S // 16, S // 16, 3)).astype(np.float32), (S, S)) for _ in cams]
-    print(f"mesh: {len(V)} vertices, {len(F)} triangles; {K} cameras {S}x{S}; "
-          f"threads: {os.cpu_count()} cores visible")
+    print(f"mesh: {len(V)} vertices, {len(F)} triangles; {K} cameras {S}x{S}; threads: {os.cpu_count()} cores visible")
     shots0 = [shoot(V, V, F, c, b) for c, b in zip(cams, bgs)]
     shots1 = [shoot(V, V1, F, c, b) for c, b in zip(cams, bgs)]
     imgs0 = [s[0] for s in shots0]
     sil1 = [s[1] for s in shots1]
-    print(f"model covers {np.mean([s[1].sum() for s in shots0]) / S ** 2 * 100:.1f} % of each image")
+    print(f"model covers {np.mean([s[1].sum() for s in shots0]) / S**2 * 100:.1f} % of each image")
 
     # Deformed state of an iteration: half-way to t+1 (what the 2D flows then start from).
     Vd = V + 0.5 * (V1 - V)
@@ -176,15 +176,19 @@ def main():
     for gn, rr in ((0, None), (2, None), (2, rend_d)):
         t, sf = best_of(lambda: scene_flow(Vd, F, cams, flows, gauss_newton=gn, renders=rr), args.repeat)
         err = np.linalg.norm(sf.displacement - (V1 - Vd), axis=1)[sf.valid]
-        rows.append((f"scene flow (Gauss-Newton {gn}{', depth-aware' if rr else ''})", t,
-                     f"valid {sf.valid.mean() * 100:.0f} %, error median {np.median(err) * 1e3:.3f} mm, "
-                     f"p99 {np.percentile(err, 99) * 1e3:.2f} mm, max {err.max() * 1e3:.1f} mm"))
+        rows.append(
+            (
+                f"scene flow (Gauss-Newton {gn}{', depth-aware' if rr else ''})",
+                t,
+                f"valid {sf.valid.mean() * 100:.0f} %, error median {np.median(err) * 1e3:.3f} mm, "
+                f"p99 {np.percentile(err, 99) * 1e3:.2f} mm, max {err.max() * 1e3:.1f} mm",
+            )
+        )
     t, inside = best_of(lambda: inside_silhouettes(Vd + sf.displacement, cams, sil1, 1.0), args.repeat)
     rows.append(("silhouette test", t, f"inside {inside[sf.valid].mean() * 100:.1f} % of valid"))
     for method in ("dijkstra", "diffusion"):
         t, g = best_of(lambda: MeshGaussian(V, F, args.sigma, method=method), 1)
-        info = (f"{g.matrix.nnz / len(V):.0f} nonzeros per row" if method == "dijkstra"
-                else f"{g.iterations} steps")
+        info = f"{g.matrix.nnz / len(V):.0f} nonzeros per row" if method == "dijkstra" else f"{g.iterations} steps"
         rows.append((f"kernel build {method} (sigma {args.sigma * 100:.0f} cm)", t, f"once per sequence; {info}"))
         ok = sf.valid & inside
         t, sm = best_of(lambda: g.smooth(sf.displacement, ok), args.repeat)
@@ -196,19 +200,27 @@ def main():
     for k in range(K):
         m = outs[k].textured
         err_t.append(np.abs(outs[k].image - shoot(V, Vd, F, cams[k], bgs[k])[0]).max(axis=2)[m].mean())
-    print(f"texture check: mean |T_k - true image of the deformed model| on textured pixels "
-          f"{np.mean(err_t):.2f} grey levels; untextured "
-          f"{np.mean([(o.mask & ~o.textured).sum() / o.mask.sum() for o in outs]) * 100:.2f} % of the mask")
+    print(
+        f"texture check: mean |T_k - true image of the deformed model| on textured pixels "
+        f"{np.mean(err_t):.2f} grey levels; untextured "
+        f"{np.mean([(o.mask & ~o.textured).sum() / o.mask.sum() for o in outs]) * 100:.2f} % of the mask"
+    )
 
     width = max(len(r[0]) for r in rows)
     print(f"\n{'part':<{width}}  wall s   cpu s  note")
     for name, t, note in rows:
         print(f"{name:<{width}}  {t:6.3f}  {CPU.get(t, np.nan):6.3f}  {note}")
     per_it = {n: t for n, t, _ in rows}
-    it = (per_it["texture 8 views"] + per_it["scene flow (Gauss-Newton 2, depth-aware)"]
-          + per_it["silhouette test"] + per_it["gaussian dijkstra"])
-    print(f"\nper iteration without ray casting (texture + depth-aware scene flow GN2 + silhouette + gaussian): "
-          f"{it:.3f} s")
+    it = (
+        per_it["texture 8 views"]
+        + per_it["scene flow (Gauss-Newton 2, depth-aware)"]
+        + per_it["silhouette test"]
+        + per_it["gaussian dijkstra"]
+    )
+    print(
+        f"\nper iteration without ray casting (texture + depth-aware scene flow GN2 + silhouette + gaussian): "
+        f"{it:.3f} s"
+    )
     print(f"per iteration with ray casting of the deformed model: {it + per_it['render deformed (8 ray casts)']:.3f} s")
 
 

@@ -5,7 +5,7 @@ Runs snakemake (this repository's Snakefile) on every sequence of the config
 appearance and camera rigs) up to the evaluation of each tracking variant, with
 ``--keep-going`` so that one failed sequence does not stop the others, then
 writes ``<workdir>/results/suite.md``, ``suite.csv`` and ``suite.png``
-(meshtrack.suite: one row per sequence and variant, the median and the worst
+(meshtrack.evaluation.suite_table: one row per sequence and variant, the median and the worst
 row per variant, the per-frame mean error of every sequence). A sequence that
 failed is a row that says so, with the first error line of its logs.
 
@@ -18,6 +18,7 @@ Every parameter of the tracker comes from the config's top-level sections, the
 same for every sequence (the suite's entries vary only what is synthesized).
 The machine may be shared: seconds per frame pair are indicative.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,7 +33,7 @@ from common import REPO, merged_config  # bench/ is the script's folder
 
 sys.path.insert(0, str(REPO))
 
-from meshtrack.suite import VARIANT_LABEL, collect, summarize, write_suite  # noqa: E402
+from meshtrack.evaluation.suite_table import VARIANT_LABEL, collect, summarize, write_suite
 
 
 def cpu_name() -> str:
@@ -70,28 +71,46 @@ def main(argv=None) -> int:
     W = args.workdir.resolve()
     wall = None
     if not args.no_run:
-        cmd = [sys.executable, "-m", "snakemake", *targets, "-s", str(REPO / "Snakefile"), "-d", str(W),
-               "--cores", str(args.cores), "--keep-going", "--configfile", *configs]
+        cmd = [
+            sys.executable,
+            "-m",
+            "snakemake",
+            *targets,
+            "-s",
+            str(REPO / "Snakefile"),
+            "-d",
+            str(W),
+            "--cores",
+            str(args.cores),
+            "--keep-going",
+            "--configfile",
+            *configs,
+        ]
         print("running:", " ".join(cmd), flush=True)
         t0 = time.perf_counter()
         rc = subprocess.run(cmd, env={**os.environ, "PYTHONPATH": str(REPO)}).returncode
         wall = time.perf_counter() - t0
         print(f"snakemake exited {rc} after {wall / 60:.1f} min", flush=True)
     rows = collect(W / "results", W / "logs", seqs, method, args.variants)
-    notes = [f"Config: {', '.join(Path(c).name for c in configs)}; flow method {method}; "
-             f"{len(seqs)} sequences; the tracker's parameters are the config's, the same for every sequence.",
-             f"Machine: {os.cpu_count()} cores, {cpu_name()}, Python {platform.python_version()}"
-             + (f"; the run took {wall / 60:.1f} min" if wall is not None else "") + ".",
-             "Errors are mean vertex errors against the ground truth (mm); slope is the least-squares slope "
-             "of the per-frame mean error; max vertex is the largest single-vertex error of the sequence; "
-             "MQLT tpl is the template's own (frame 0)."]
+    notes = [
+        f"Config: {', '.join(Path(c).name for c in configs)}; flow method {method}; "
+        f"{len(seqs)} sequences; the tracker's parameters are the config's, the same for every sequence.",
+        f"Machine: {os.cpu_count()} cores, {cpu_name()}, Python {platform.python_version()}"
+        + (f"; the run took {wall / 60:.1f} min" if wall is not None else "")
+        + ".",
+        "Errors are mean vertex errors against the ground truth (mm); slope is the least-squares slope "
+        "of the per-frame mean error; max vertex is the largest single-vertex error of the sequence; "
+        "MQLT tpl is the template's own (frame 0).",
+    ]
     write_suite(rows, W / args.out, title="Tracking suite", notes=notes)
     print((W / args.out).with_suffix(".md").read_text())
     for v in args.variants:
         s = summarize(rows, v)
         med = s["median"]["mean_mm"]
-        print(f"{VARIANT_LABEL.get(v, v)}: {s['ok']} ok, {s['failed']} failed, median mean error "
-              f"{'-' if med is None else f'{med:.1f} mm'}")
+        print(
+            f"{VARIANT_LABEL.get(v, v)}: {s['ok']} ok, {s['failed']} failed, median mean error "
+            f"{'-' if med is None else f'{med:.1f} mm'}"
+        )
     return 0
 
 

@@ -13,6 +13,7 @@ extrapolated from the per-frame figures (the cost per frame does not grow with
 the frame index). Peak memory is the process's maximum resident set size.
 Timings on a shared machine are noisy: CPU seconds are printed beside wall seconds.
 """
+
 from __future__ import annotations
 
 import os
@@ -20,25 +21,25 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as workflow_scripts/synthesize.py
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import argparse  # noqa: E402
-import resource  # noqa: E402
-import shutil  # noqa: E402
-import sys  # noqa: E402
-import tempfile  # noqa: E402
-import time  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import resource
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
 
-import numpy as np  # noqa: E402
-import yaml  # noqa: E402
+import numpy as np
+import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
-from meshtrack.dataset import Dataset, DatasetWriter  # noqa: E402
-from meshtrack.render import MeshScene  # noqa: E402
-from meshtrack.synthetic.generate import Sequence, resolve  # noqa: E402
-from meshtrack.synthetic.studio import forward_flow  # noqa: E402
-from meshtrack.workflow_config import deep_merge  # noqa: E402
+from meshtrack.data.dataset import Dataset, DatasetWriter
+from meshtrack.imaging.render import MeshScene
+from meshtrack.synthetic.generate import Sequence, resolve
+from meshtrack.synthetic.studio import forward_flow
+from meshtrack.workflow.config import deep_merge
 
 
 class Clock:
@@ -77,11 +78,15 @@ def main():
     p = seq.p
     cams = seq.studio.cameras
     W, H = p["cameras"]["resolution"]
-    print(f"sequence {args.sequence} of {args.config}: {len(cams)} cameras {W}x{H}, template "
-          f"{len(seq.template.vertices)} vertices / {len(seq.faces)} triangles, motion {p['motion']}, "
-          f"clothing {p['clothing']}; timing {F} of {full_frames} frames")
-    print(f"set-up (template, motion{' + cloth' if p['clothing'] == 'skirt' else ''}, studio plates): "
-          f"{t_setup[0]:.1f} s wall, {t_setup[1]:.1f} s CPU; peak RSS so far {peak_mb():.0f} MB")
+    print(
+        f"sequence {args.sequence} of {args.config}: {len(cams)} cameras {W}x{H}, template "
+        f"{len(seq.template.vertices)} vertices / {len(seq.faces)} triangles, motion {p['motion']}, "
+        f"clothing {p['clothing']}; timing {F} of {full_frames} frames"
+    )
+    print(
+        f"set-up (template, motion{' + cloth' if p['clothing'] == 'skirt' else ''}, studio plates): "
+        f"{t_setup[0]:.1f} s wall, {t_setup[1]:.1f} s CPU; peak RSS so far {peak_mb():.0f} MB"
+    )
 
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_synth_")) / "walk"
     if tmp.exists():
@@ -132,10 +137,13 @@ def main():
         tot_w, tot_c = tot_w + mw, tot_c + mc
         print(f"| {name} | {mw:.3f} | {mc:.3f} |")
     print(f"| total per frame | {tot_w:.3f} | {tot_c:.3f} |")
-    print(f"peak RSS {peak_mb():.0f} MB; dataset {size / 1e6:.0f} MB for {F} frames "
-          f"({size / 1e6 / F:.1f} MB per frame)")
-    print(f"extrapolated to all {full_frames} frames: set-up {t_setup[0]:.0f} s + {full_frames} x {tot_w:.2f} s "
-          f"= {t_setup[0] + full_frames * tot_w:.0f} s wall, about {size / F * full_frames / 1e9:.1f} GB")
+    print(
+        f"peak RSS {peak_mb():.0f} MB; dataset {size / 1e6:.0f} MB for {F} frames ({size / 1e6 / F:.1f} MB per frame)"
+    )
+    print(
+        f"extrapolated to all {full_frames} frames: set-up {t_setup[0]:.0f} s + {full_frames} x {tot_w:.2f} s "
+        f"= {t_setup[0] + full_frames * tot_w:.0f} s wall, about {size / F * full_frames / 1e9:.1f} GB"
+    )
     if not args.keep:
         shutil.rmtree(tmp.parent)
 

@@ -22,6 +22,7 @@ track Step B in this process, with the configs' parameters (deep-merged with eac
 sequence's overrides, schema defaults filled in). The machine may be shared:
 treat times as indicative.
 """
+
 from __future__ import annotations
 
 import argparse
@@ -32,7 +33,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from common import REPO, merged_config  # bench/ is the script's folder
 
 PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
@@ -40,8 +40,20 @@ PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
 
 def run_pipeline(args, targets: list[str]) -> None:
     # targets first: --configfile takes every argument after it
-    cmd = [sys.executable, "-m", "snakemake", *targets, "-s", str(REPO / "Snakefile"), "-d", str(args.workdir),
-           "--cores", str(args.cores), "--configfile", *[str(Path(c).resolve()) for c in args.configfile]]
+    cmd = [
+        sys.executable,
+        "-m",
+        "snakemake",
+        *targets,
+        "-s",
+        str(REPO / "Snakefile"),
+        "-d",
+        str(args.workdir),
+        "--cores",
+        str(args.cores),
+        "--configfile",
+        *[str(Path(c).resolve()) for c in args.configfile],
+    ]
     print("running:", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
 
@@ -50,10 +62,10 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
     """Step A (and RAWFL), markers and Step B of the first n frames, in this process."""
     import resource
 
-    from meshtrack.dataset import Dataset
-    from meshtrack.metrics import motion_metrics
-    from meshtrack.pipeline import run_markers, run_track
-    from meshtrack.workflow_config import WorkflowConfig
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.evaluation.metrics import motion_metrics
+    from meshtrack.workflow.config import WorkflowConfig
+    from meshtrack.workflow.stages import run_markers, run_track
 
     wf = WorkflowConfig(merged_config(args.configfile), REPO / "config/schema.yaml")
     cfg = {st: wf.stage_params(seq, st) for st in ("flow", "track", "markers", "step_b", "refine")}
@@ -73,20 +85,34 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
         m = motion_metrics(r.vertices, faces, gt)
         pairs = max(n - 1, 1)
         e = m["mean_error"] * 1000 if gt is not None else None
-        return {"run": f"{seq}/{method}/{variant} [{n} frames]", "frames": n,
-                "error": {"mean_mm": None if e is None else float(e.mean()),
-                          "last_frame_mean_mm": None if e is None else float(e[-1]),
-                          "peak_mean_mm": None if e is None else float(e.max())},
-                "volchg_pct": float(m["volchg"]), "mqlt": float(m["mqlt_mean"]), "mqlt0": float(m["mqlt_baseline"]),
-                "eov_pct": float(np.mean(r.overlap_error) * 100), "iterations": float(np.mean(r.iterations[1:])),
-                "seconds": float(np.sum(r.seconds[1:]) / pairs),
-                "breakdown": {k: float(v) / pairs for k, v in r.timing.items() if k in PARTS},
-                "track_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024}
+        return {
+            "run": f"{seq}/{method}/{variant} [{n} frames]",
+            "frames": n,
+            "error": {
+                "mean_mm": None if e is None else float(e.mean()),
+                "last_frame_mean_mm": None if e is None else float(e[-1]),
+                "peak_mean_mm": None if e is None else float(e.max()),
+            },
+            "volchg_pct": float(m["volchg"]),
+            "mqlt": float(m["mqlt_mean"]),
+            "mqlt0": float(m["mqlt_baseline"]),
+            "eov_pct": float(np.mean(r.overlap_error) * 100),
+            "iterations": float(np.mean(r.iterations[1:])),
+            "seconds": float(np.sum(r.seconds[1:]) / pairs),
+            "breakdown": {k: float(v) / pairs for k, v in r.timing.items() if k in PARTS},
+            "track_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        }
 
     common = dict(flows_dir=res / "flow" / method, frames=n)
     if "rawfl" in variants:
-        rows.append(row("rawfl", run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "rawfl",
-                                           cfg["track"], **common)))
+        rows.append(
+            row(
+                "rawfl",
+                run_track(
+                    data, scan, res / "silhouettes", method, cfg["flow"][method], "rawfl", cfg["track"], **common
+                ),
+            )
+        )
     ra = run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "step_a", cfg["track"], **common)
     if "step_a" in variants:
         rows.append(row("step_a", ra))
@@ -94,11 +120,27 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
         np.savez(out_dir / "step_a.npz", vertices=ra.vertices, overlap_error=ra.overlap_error)
         mk = run_markers(data, scan, out_dir / "step_a.npz", res / "silhouettes", cfg["markers"])
         (out_dir / "markers.json").write_text(json.dumps(mk["json"]))
-        print(f"{seq}/{method}: {mk['json']['n_markers']} markers (tsc and mov on {mk['json']['frames_judged']} "
-              f"frames)", flush=True)
-        rows.append(row("step_b", run_track(data, scan, res / "silhouettes", method, cfg["flow"][method], "step_b",
-                                            cfg["track"], markers_json=out_dir / "markers.json",
-                                            step_b=cfg["step_b"], **common)))
+        print(
+            f"{seq}/{method}: {mk['json']['n_markers']} markers (tsc and mov on {mk['json']['frames_judged']} frames)",
+            flush=True,
+        )
+        rows.append(
+            row(
+                "step_b",
+                run_track(
+                    data,
+                    scan,
+                    res / "silhouettes",
+                    method,
+                    cfg["flow"][method],
+                    "step_b",
+                    cfg["track"],
+                    markers_json=out_dir / "markers.json",
+                    step_b=cfg["step_b"],
+                    **common,
+                ),
+            )
+        )
     return rows
 
 
@@ -121,10 +163,19 @@ def summarise(workdir: Path, seq: str, method: str, variant: str) -> dict | None
         seconds = float(np.sum(z["seconds"][1:])) / pairs
         iters = float(np.mean(z["iterations"][1:])) if len(z["iterations"]) > 1 else 0.0
     track_tsv = workdir / "benchmarks" / seq / method / variant / "track.tsv"
-    return {"run": f"{seq}/{method}/{variant}", "frames": m["frames"], "error": m["error"],
-            "volchg_pct": m["volume"]["volchg_pct"], "mqlt": m["mqlt"]["mean"], "mqlt0": m["mqlt"]["frame0"],
-            "eov_pct": m["eov"]["mean_pct"], "iterations": iters, "seconds": seconds,
-            "breakdown": breakdown, "track_rss_mb": peak_rss_mb(track_tsv)}
+    return {
+        "run": f"{seq}/{method}/{variant}",
+        "frames": m["frames"],
+        "error": m["error"],
+        "volchg_pct": m["volume"]["volchg_pct"],
+        "mqlt": m["mqlt"]["mean"],
+        "mqlt0": m["mqlt"]["frame0"],
+        "eov_pct": m["eov"]["mean_pct"],
+        "iterations": iters,
+        "seconds": seconds,
+        "breakdown": breakdown,
+        "track_rss_mb": peak_rss_mb(track_tsv),
+    }
 
 
 def fmt(x, spec=".1f") -> str:
@@ -137,8 +188,9 @@ def main() -> None:
     ap.add_argument("--workdir", type=Path, default=Path("/tmp/bench_track"))
     ap.add_argument("--sequences", nargs="+", default=["walk", "skirt"])
     ap.add_argument("--methods", nargs="+", default=["dis"])
-    ap.add_argument("--variants", nargs="+", default=["rawfl", "step_a", "step_b"],
-                    choices=["rawfl", "step_a", "step_b"])
+    ap.add_argument(
+        "--variants", nargs="+", default=["rawfl", "step_a", "step_b"], choices=["rawfl", "step_a", "step_b"]
+    )
     ap.add_argument("--cores", type=int, default=2)
     ap.add_argument("--no-run", action="store_true", help="only summarise an earlier run")
     ap.add_argument("--frames", type=int, help="track only the first N frames (in this process)")
@@ -154,24 +206,35 @@ def main() -> None:
         scan = "scan_refined" if wf_cfg["refine"]["enabled"] else "scan_aligned"
         # the inputs: the scan at frame 0 (silhouettes on the way) and every flow (epe.json needs
         # them all; the bench is for synthetic sequences, whose ground truth it scores against)
-        run_pipeline(args, [f"results/{s}/align/{scan}.ply" for s in args.sequences] +
-                     [f"results/{s}/flow/{m}/epe.json" for s in args.sequences for m in args.methods])
-        rows = [r for s in args.sequences for m in args.methods
-                for r in track_first_frames(args, s, m, args.variants, args.frames)]
+        run_pipeline(
+            args,
+            [f"results/{s}/align/{scan}.ply" for s in args.sequences]
+            + [f"results/{s}/flow/{m}/epe.json" for s in args.sequences for m in args.methods],
+        )
+        rows = [
+            r
+            for s in args.sequences
+            for m in args.methods
+            for r in track_first_frames(args, s, m, args.variants, args.frames)
+        ]
     else:
         if not args.no_run:
             run_pipeline(args, [f"results/{s}/{m}/{v}/metrics.json" for s, m, v in runs])
         rows = [r for r in (summarise(args.workdir, *run) for run in runs) if r is not None]
-    head = (f"{'run':24s} {'frames':>6s} {'err mm':>7s} {'last':>7s} {'peak':>7s} {'VOLCHG%':>8s} "
-            f"{'MQLT':>6s} {'(f0)':>6s} {'Eov%':>5s} {'it':>4s} {'s/pair':>7s} {'RSS MB':>7s}  breakdown s/pair")
+    head = (
+        f"{'run':24s} {'frames':>6s} {'err mm':>7s} {'last':>7s} {'peak':>7s} {'VOLCHG%':>8s} "
+        f"{'MQLT':>6s} {'(f0)':>6s} {'Eov%':>5s} {'it':>4s} {'s/pair':>7s} {'RSS MB':>7s}  breakdown s/pair"
+    )
     print(head)
     for r in rows:
         e = r["error"]
         parts = " ".join(f"{k} {v:.2f}" for k, v in r["breakdown"].items())
-        print(f"{r['run']:24s} {r['frames']:6d} {fmt(e['mean_mm']):>7s} {fmt(e['last_frame_mean_mm']):>7s} "
-              f"{fmt(e['peak_mean_mm']):>7s} {fmt(r['volchg_pct'], '.2f'):>8s} {fmt(r['mqlt'], '.3f'):>6s} "
-              f"{fmt(r['mqlt0'], '.3f'):>6s} {fmt(r['eov_pct'], '.2f'):>5s} {r['iterations']:4.1f} "
-              f"{r['seconds']:7.2f} {fmt(r['track_rss_mb'], '.0f'):>7s}  {parts}")
+        print(
+            f"{r['run']:24s} {r['frames']:6d} {fmt(e['mean_mm']):>7s} {fmt(e['last_frame_mean_mm']):>7s} "
+            f"{fmt(e['peak_mean_mm']):>7s} {fmt(r['volchg_pct'], '.2f'):>8s} {fmt(r['mqlt'], '.3f'):>6s} "
+            f"{fmt(r['mqlt0'], '.3f'):>6s} {fmt(r['eov_pct'], '.2f'):>5s} {r['iterations']:4.1f} "
+            f"{r['seconds']:7.2f} {fmt(r['track_rss_mb'], '.0f'):>7s}  {parts}"
+        )
     if args.json:
         args.json.write_text(json.dumps(rows, indent=1))
 

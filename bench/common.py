@@ -1,4 +1,5 @@
 """What the benchmarks share: the repository root and a config as the workflow sees it."""
+
 from __future__ import annotations
 
 import threading
@@ -14,7 +15,7 @@ def merged_config(configfiles: list[str]) -> dict:
     import yaml
     from snakemake.utils import validate
 
-    from meshtrack.workflow_config import deep_merge
+    from meshtrack.workflow.config import deep_merge
 
     cfg: dict = {}
     for c in configfiles:
@@ -26,9 +27,15 @@ def merged_config(configfiles: list[str]) -> dict:
 def synth_params(frames: int, size: int, cameras: int, faces: int, seed: int = 1) -> dict:
     """The synthetic section of a walk of ``frames`` frames seen by ``cameras`` cameras of
     ``size`` x ``size`` pixels, a template of about ``faces`` triangles (the paper's texture)."""
-    return {"motion": "walk", "frames": int(frames), "fps": 25, "seed": int(seed),
-            "template": {"faces": int(faces)}, "cameras": {"count": int(cameras), "resolution": [size, size]},
-            "texture": {"richness": 0.4}}
+    return {
+        "motion": "walk",
+        "frames": int(frames),
+        "fps": 25,
+        "seed": int(seed),
+        "template": {"faces": int(faces)},
+        "cameras": {"count": int(cameras), "resolution": [size, size]},
+        "texture": {"richness": 0.4},
+    }
 
 
 def synthetic_inputs(data: Path, work: Path) -> tuple[Path, Path]:
@@ -37,8 +44,8 @@ def synthetic_inputs(data: Path, work: Path) -> tuple[Path, Path]:
     ``work``/aligned.ply) and the silhouettes (the ground-truth ones)."""
     import numpy as np
 
-    from meshtrack.dataset import Dataset
-    from meshtrack.mesh import write_ply
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.data.mesh import write_ply
 
     ds = Dataset(data, check_frames=False)
     aligned = Path(work) / "aligned.ply"
@@ -88,7 +95,7 @@ class RssSampler:
             out.append(next(r for t, r in pts if t >= when))
         return out
 
-    def start(self) -> "RssSampler":
+    def start(self) -> RssSampler:
         self._thread.start()
         return self
 

@@ -2,7 +2,7 @@
 
 Generates (or reuses, with ``--workdir``) a walk of ``--pairs`` + 1 frames (default 8
 cameras of 1004x1004, 26K triangles, the paper's texture), tracks it with
-meshtrack.pipeline.run_track under cProfile (the ground-truth silhouettes and frame-0
+meshtrack.workflow.stages.run_track under cProfile (the ground-truth silhouettes and frame-0
 scan stand in for the earlier stages; no cached flows) and prints the tracker's
 clocks per part and per frame pair, then the functions of meshtrack's texture and
 render modules (and the calls they spend their time in) by cumulative time.
@@ -10,6 +10,7 @@ render modules (and the calls they spend their time in) by cumulative time.
     nice -n 10 .venv/bin/python bench/profile_pair.py --workdir /tmp/paper_pair
     nice -n 10 .venv/bin/python bench/profile_pair.py --size 480 --cameras 4 --faces 8000
 """
+
 from __future__ import annotations
 
 import argparse
@@ -33,8 +34,8 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=25, help="how many functions to list")
     ap.add_argument("--save", type=Path, help="also write the pstats file here")
     args = ap.parse_args()
-    from meshtrack.pipeline import run_track
     from meshtrack.synthetic import synthesize
+    from meshtrack.workflow.stages import run_track
 
     tmp = None
     if args.workdir is None:
@@ -54,8 +55,10 @@ def main() -> None:
     prof.disable()
     wall = time.perf_counter() - t0
     pairs = len(res.vertices) - 1
-    print(f"{args.cameras} cameras of {args.size}x{args.size}, {args.faces} triangles: {pairs} pair(s), "
-          f"{wall:.2f} s wall under cProfile, {float(res.iterations[1:].mean()):.1f} iterations per pair")
+    print(
+        f"{args.cameras} cameras of {args.size}x{args.size}, {args.faces} triangles: {pairs} pair(s), "
+        f"{wall:.2f} s wall under cProfile, {float(res.iterations[1:].mean()):.1f} iterations per pair"
+    )
     print("tracker clocks per pair (s): " + ", ".join(f"{k} {v / pairs:.3f}" for k, v in res.timing.items()))
     if args.save:
         prof.dump_stats(str(args.save))
@@ -64,7 +67,7 @@ def main() -> None:
         st = pstats.Stats(prof, stream=s).sort_stats("cumulative")
         st.print_stats(pattern, args.top) if pattern else st.print_stats(args.top)
         text = s.getvalue()
-        print(text[text.index("   ncalls"):] if "   ncalls" in text else text)
+        print(text[text.index("   ncalls") :] if "   ncalls" in text else text)
     if tmp is not None:
         tmp.cleanup()
 

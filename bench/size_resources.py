@@ -10,6 +10,7 @@ flags rules that used more than they asked for, and prints a ``resources:``
 section to paste into a config (or to take as the new defaults of the rules'
 ``res(...)`` calls).
 """
+
 from __future__ import annotations
 
 import argparse
@@ -17,7 +18,7 @@ import sys
 from pathlib import Path
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.resources import read_benchmarks, resources_yaml, suggest_resources, under_provisioned
+from meshtrack.workflow.resources import read_benchmarks, resources_yaml, suggest_resources, under_provisioned
 
 
 def main(argv=None) -> int:
@@ -36,13 +37,17 @@ def main(argv=None) -> int:
         print(f"size_resources: {exc}", file=sys.stderr)
         return 1
     sugg = suggest_resources(records, args.mem_headroom, args.time_headroom)
-    print(f"{'rule':<16} {'jobs':>5} {'peak MB':>9} {'asked MB':>9} {'longest s':>10} {'asked min':>9}"
-          f"  -> threads mem_mb runtime")
+    print(
+        f"{'rule':<16} {'jobs':>5} {'peak MB':>9} {'asked MB':>9} {'longest s':>10} {'asked min':>9}"
+        f"  -> threads mem_mb runtime"
+    )
     for rule, s in sugg.items():
         m = s["measured"]
-        print(f"{rule:<16} {m['jobs']:>5} {m['peak_rss_mb']:>9.0f} {m['requested_mem_mb'] or '-':>9} "
-              f"{m['longest_s']:>10.1f} {m['requested_runtime'] or '-':>9}  -> "
-              f"{s['threads']:>7} {s['mem_mb']:>6} {s['runtime']:>7}")
+        print(
+            f"{rule:<16} {m['jobs']:>5} {m['peak_rss_mb']:>9.0f} {m['requested_mem_mb'] or '-':>9} "
+            f"{m['longest_s']:>10.1f} {m['requested_runtime'] or '-':>9}  -> "
+            f"{s['threads']:>7} {s['mem_mb']:>6} {s['runtime']:>7}"
+        )
     for line in under_provisioned(sugg):
         print("UNDER-PROVISIONED", line)
     print()

@@ -242,7 +242,7 @@ properties:
         default: 64
   export:
     description: >
-      The export files of a tracked sequence (meshtrack.export.write_exports), written into
+      The export files of a tracked sequence (meshtrack.export.formats.write_exports), written into
       its report folder and, by the export stage alone, into results/<seq>/<method>/export/
       (README "Opening the exports"). Point caches and OBJ are Y up in metres, the subject
       on the ground at the origin; the USD stage keeps world coordinates under a root
@@ -291,7 +291,7 @@ properties:
         runtime: {description: minutes, type: integer, minimum: 1}
   flow:
     description: >
-      The optical-flow stage (meshtrack.flow): forward flow frame t -> t+1 of
+      The optical-flow stage (meshtrack.imaging.flow): forward flow frame t -> t+1 of
       every camera, results/<seq>/flow/<method>/<camera>/<frame>.exr, and its
       end-point error against ground truth (results/<seq>/flow/<method>/epe.json)
       for sequences that have ground-truth flow. One sub-section per method
@@ -456,7 +456,7 @@ properties:
   track:
     description: >
       The tracking loop shared by RAWFL, Step A and Step B (paper Fig. 3;
-      meshtrack.tracking): per frame pair, texture the model at t, render it,
+      meshtrack.tracking.loop): per frame pair, texture the model at t, render it,
       flow to frame t+1, scene flow, filter (not RAWFL), deform, until the
       silhouette overlap error is small enough.
     type: object
@@ -516,7 +516,7 @@ properties:
       coarse:
         description: >
           The coarse step before a pair's flow iterations (an addition to the paper;
-          docs/METHOD.md 2): while E_ov is above tr_ov, up to `iterations` rigid
+          docs/METHODS.md 2): while E_ov is above tr_ov, up to `iterations` rigid
           motions of the whole model, each the least-squares fit of its silhouette
           rows in every camera (rim rows reaching max_px, pull rows), kept while E_ov
           falls. A take-off, a landing or a model started off the subject moves by
@@ -552,7 +552,7 @@ properties:
             default: [step_b]
       reference:
         description: >
-          The reference pass (an addition to the paper; docs/METHOD.md 2): after a
+          The reference pass (an addition to the paper; docs/METHODS.md 2): after a
           pair's flow iterations, one more iteration whose flow is taken from the
           model drawn with the texture of frame 0 (not of frame t) to the frame t+1.
           Frame-to-frame flow only says how the surface moved since t, so an error
@@ -585,7 +585,7 @@ properties:
               of their Gaussian blurs of this sigma (pixels; 3 leaves 0.17 px of the 0.55 px
               bias on the suite's walk). 0 = no correction, the default: on low-contrast
               cloth the blur also carries part of the misplacement the pass is there to
-              see (docs/METHOD.md 2).
+              see (docs/METHODS.md 2).
             type: number
             minimum: 0
             default: 0.0
@@ -599,11 +599,11 @@ properties:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering
           T_k is composited over the camera's clean plate, so its background
-          matches frame t+1 (docs/METHOD.md 1a). mask: both images show a uniform grey
+          matches frame t+1 (docs/METHODS.md 1a). mask: both images show a uniform grey
           outside their silhouettes (grown by background_margin_px), so the flow's
           regulariser cannot drag the subject's motion towards the static
           background (thin limbs at low resolution). The default since the suite
-          showed it (docs/METHOD.md 1a): on 10 suite sequences of 30 frames the ST-AB
+          showed it (docs/METHODS.md 1a): on 10 suite sequences of 30 frames the ST-AB
           error fell on 9 (run 89 -> 33 mm, skirt 76 -> 38, wave 45 -> 24 mm); it
           needs silhouettes that hold (turn_light, whose light drifts, got worse).
         enum: [plate, mask]
@@ -621,7 +621,7 @@ properties:
         minimum: 0
         default: 24
       texture:
-        description: Projective texturing (Carranza et al.; docs/METHOD.md 1a).
+        description: Projective texturing (Carranza et al.; docs/METHODS.md 1a).
         type: object
         default: {}
         additionalProperties: false
@@ -637,7 +637,7 @@ properties:
             minimum: 0
             default: 2.0
       sceneflow:
-        description: Scene flow from the 2D flows (Vedula et al.; docs/METHOD.md 2).
+        description: Scene flow from the 2D flows (Vedula et al.; docs/METHODS.md 2).
         type: object
         default: {}
         additionalProperties: false
@@ -722,7 +722,7 @@ properties:
       silhouette:
         description: >
           Silhouette constraints in the scene flow (an addition to the paper;
-          meshtrack.silhouette_fit): rim vertices of the model move towards the
+          meshtrack.tracking.rim_constraints): rim vertices of the model move towards the
           video silhouette's contour, and vertices outside the video silhouettes are
           pulled back into them. weight 0 and pull 0 turn them off (the paper).
         type: object
@@ -853,7 +853,7 @@ properties:
         exclusiveMinimum: 0
         default: 0.15
   step_b:
-    description: The Laplacian deformation of Step B (paper 3.4; meshtrack.deform).
+    description: The Laplacian deformation of Step B (paper 3.4; meshtrack.tracking.deformation).
     type: object
     default: {}
     additionalProperties: false
@@ -898,7 +898,7 @@ properties:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background
       subtraction against the clean plates with Horprasert-style brightness and
-      chromaticity distortions (meshtrack/silhouette.py), one job per camera.
+      chromaticity distortions (meshtrack/imaging/silhouettes.py), one job per camera.
       Intensity thresholds are in 0-255 units.
     type: object
     default: {}
@@ -1040,7 +1040,7 @@ properties:
   hull:
     description: >
       The hull stage (results/<seq>/hull/000000.ply and .json): the visual hull of frame 0 by
-      voxel carving, meshed with marching cubes (meshtrack/hull.py).
+      voxel carving, meshed with marching cubes (meshtrack/alignment/hull.py).
     type: object
     default: {}
     additionalProperties: false
@@ -1093,7 +1093,7 @@ properties:
     description: >
       The align stage (results/<seq>/align/scan_aligned.ply, transform.json, overlay/<camera>.png):
       the similarity from the scan's frame to the world, by principal axes, ICP with scale
-      (open3d) and a silhouette-overlap refinement (meshtrack/align.py).
+      (open3d) and a silhouette-overlap refinement (meshtrack/alignment/align.py).
     type: object
     default: {}
     additionalProperties: false
@@ -1180,7 +1180,7 @@ properties:
         default: 0
   capture:
     description: >
-      The ingest stage (meshtrack/ingest.py, docs/CAPTURE.md): a sequence's capture turned into
+      The ingest stage (meshtrack/data/ingest.py, docs/CAPTURE.md): a sequence's capture turned into
       a dataset folder datasets/<seq>/ (docs/DATASET.md) for every sequence with a capture
       entry (which overrides these keys; videos or images, and calibration.file, are needed).
       Nothing is written into the capture's folders. Frames are decoded with OpenCV's FFmpeg,
@@ -1209,7 +1209,7 @@ properties:
         additionalProperties: {type: string}
         default: null
       calibration:
-        description: The cameras' calibration, read by meshtrack.calibration_formats (docs/CAPTURE.md).
+        description: The cameras' calibration, read by meshtrack.data.calibration_formats (docs/CAPTURE.md).
         type: object
         default: {}
         additionalProperties: false
@@ -1858,7 +1858,7 @@ properties:
             default: 0.0
   refine:
     description: >
-      The last touch of the initial alignment (paper 3.1; meshtrack.refine): the
+      The last touch of the initial alignment (paper 3.1; meshtrack.alignment.refine): the
       flow-driven Laplacian scheme deforms the aligned scan at frame 0 until its
       renderings (each camera textured from the others) agree with the frame-0
       images and silhouettes, correcting subtle pose differences between the scan

@@ -1,4 +1,5 @@
 """Errors a user can act on: each names the file (or camera) and what is wrong."""
+
 from __future__ import annotations
 
 from pathlib import Path

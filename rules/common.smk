@@ -1,10 +1,10 @@
 # Helpers shared by every rule file: sequences, their datasets, per-sequence
-# stage parameters, and resources. Keep the logic in meshtrack.workflow_config.
+# stage parameters, and resources. Keep the logic in meshtrack.workflow.config.
 import sys
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.flow import METHODS as _FLOW_METHODS
-from meshtrack.workflow_config import WorkflowConfig
+from meshtrack.imaging.flow import METHODS as _FLOW_METHODS
+from meshtrack.workflow.config import WorkflowConfig
 
 WF = WorkflowConfig(config, workflow.source_path("../config/schema.yaml"))
 # Before anything runs: per-sequence overrides, every sequence.yaml (through the dataset

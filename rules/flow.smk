@@ -1,4 +1,4 @@
-# Optical flow (meshtrack.flow): forward flow frame t -> t+1 of every camera, one job
+# Optical flow (meshtrack.imaging.flow): forward flow frame t -> t+1 of every camera, one job
 # per (sequence, method, camera), and its end-point error against ground truth.
 #
 #   results/<seq>/flow/<method>/<camera>/<frame>.exr   frames 0 .. F-2 (rule flow_<seq>)
@@ -10,7 +10,7 @@
 import re as _re
 from pathlib import Path as _Path
 
-from meshtrack.flow import METHODS as FLOW_METHODS
+from meshtrack.imaging.flow import METHODS as FLOW_METHODS
 
 
 def flow_frames(seq):

@@ -1,5 +1,5 @@
 # Captures: datasets/<seq>/ (a dataset folder, DATASET.md) made from the videos or image
-# folders and the calibration of every sequence with a capture entry (meshtrack.ingest).
+# folders and the calibration of every sequence with a capture entry (meshtrack.data.ingest).
 # Its sequence.yaml stands for the whole folder in the DAG; the folder is written atomically.
 import re
 

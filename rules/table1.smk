@@ -1,6 +1,6 @@
 # The paper's Table 1 and Figs. 5 and 6 for a sequence: `snakemake results/<seq>/table1.md`,
 # or every sequence at once: `snakemake table1_all` (make table1).
-from meshtrack.table1 import table_rows
+from meshtrack.evaluation.paper_table import table_rows
 
 
 def table1_methods(seq):

@@ -4,9 +4,9 @@
 #   results/<seq>/<method>/markers/markers.json      (+ segmentation.npz)
 #   results/<seq>/<method>/step_b/meshes/            one PLY per frame
 #
-# <method> is a flow method of meshtrack.flow; the cached frame-to-frame flows of
+# <method> is a flow method of meshtrack.imaging.flow; the cached frame-to-frame flows of
 # the flow stage serve the first iteration of every frame pair.
-from meshtrack.flow import METHODS as _TRACK_FLOW_METHODS
+from meshtrack.imaging.flow import METHODS as _TRACK_FLOW_METHODS
 
 
 def track_flow_inputs(w):

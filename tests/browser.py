@@ -5,6 +5,7 @@ Chromium is started with ``--remote-debugging-pipe``: it reads protocol messages
 or port is needed. Used by tests/test_player.py to open a report page from file://,
 collect console errors and take screenshots.
 """
+
 from __future__ import annotations
 
 import base64
@@ -44,14 +45,31 @@ class Browser:
             os.dup2(a, 3)
             os.dup2(b, 4)
 
-        args = [binary, "--headless", "--remote-debugging-pipe", "--no-first-run", "--no-default-browser-check",
-                f"--user-data-dir={profile_dir}", "--hide-scrollbars", "--mute-audio", "--disable-extensions",
-                "--use-angle=swiftshader", "--enable-unsafe-swiftshader", f"--window-size={width},{height}",
-                "--disable-background-timer-throttling", "--disable-renderer-backgrounding"]
+        args = [
+            binary,
+            "--headless",
+            "--remote-debugging-pipe",
+            "--no-first-run",
+            "--no-default-browser-check",
+            f"--user-data-dir={profile_dir}",
+            "--hide-scrollbars",
+            "--mute-audio",
+            "--disable-extensions",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            f"--window-size={width},{height}",
+            "--disable-background-timer-throttling",
+            "--disable-renderer-backgrounding",
+        ]
         if os.geteuid() == 0:
             args.append("--no-sandbox")  # Chromium refuses to run its sandbox as root
-        self.proc = subprocess.Popen(args + ["about:blank"], preexec_fn=fds, pass_fds=(3, 4),
-                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        self.proc = subprocess.Popen(
+            args + ["about:blank"],
+            preexec_fn=fds,
+            pass_fds=(3, 4),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
         os.close(to_chrome_r)
         os.close(from_chrome_w)
         self._id = 0
@@ -65,8 +83,14 @@ class Browser:
         self.session = self.send("Target.attachToTarget", targetId=target, flatten=True)["sessionId"]
         for domain in ("Page", "Runtime", "Log"):
             self.send(f"{domain}.enable", session=True)
-        self.send("Emulation.setDeviceMetricsOverride", session=True, width=width, height=height,
-                  deviceScaleFactor=1, mobile=False)
+        self.send(
+            "Emulation.setDeviceMetricsOverride",
+            session=True,
+            width=width,
+            height=height,
+            deviceScaleFactor=1,
+            mobile=False,
+        )
 
     # ------------------------------------------------------------ protocol
     def _read(self):
@@ -98,8 +122,10 @@ class Browser:
                 self.errors.append(f"console.{p['type']}: {text}")
         elif m == "Runtime.exceptionThrown":
             d = p.get("exceptionDetails", {})
-            self.errors.append(f"exception: {d.get('text')} {d.get('exception', {}).get('description', '')} "
-                               f"at {d.get('url', '')}:{d.get('lineNumber')}")
+            self.errors.append(
+                f"exception: {d.get('text')} {d.get('exception', {}).get('description', '')} "
+                f"at {d.get('url', '')}:{d.get('lineNumber')}"
+            )
         elif m == "Log.entryAdded":
             e = p.get("entry", {})
             self.console.append(f"log {e.get('level')} ({e.get('source')}): {e.get('text')}")
@@ -128,8 +154,9 @@ class Browser:
 
     # ------------------------------------------------------------ page
     def evaluate(self, expression: str, await_promise: bool = False):
-        r = self.send("Runtime.evaluate", session=True, expression=expression, returnByValue=True,
-                      awaitPromise=await_promise)
+        r = self.send(
+            "Runtime.evaluate", session=True, expression=expression, returnByValue=True, awaitPromise=await_promise
+        )
         if "exceptionDetails" in r:
             raise RuntimeError(f"page: {expression}: {r['exceptionDetails']}")
         return r["result"].get("value")
@@ -140,8 +167,9 @@ class Browser:
         if r.get("errorText"):
             raise RuntimeError(f"chromium: cannot open {url}: {r['errorText']}")
         # the new document, not the one before it
-        self.wait_for(f"location.href === {json.dumps(url)} && document.readyState === 'complete' && ({ready})",
-                      timeout)
+        self.wait_for(
+            f"location.href === {json.dumps(url)} && document.readyState === 'complete' && ({ready})", timeout
+        )
 
     def wait_for(self, expression: str, timeout: float | None = None) -> None:
         deadline = time.monotonic() + (timeout or self.timeout)
@@ -158,12 +186,19 @@ class Browser:
         """PNG of the element ``selector`` (CSS pixels = screen pixels) to ``path``; (H, W, 3) uint8 RGB."""
         import cv2
 
-        rect = self.evaluate(f"(() => {{ const r = document.querySelector({json.dumps(selector)})"
-                             ".getBoundingClientRect(); return [r.left + window.scrollX, r.top + window.scrollY, "
-                             "r.width, r.height]; })()")
+        rect = self.evaluate(
+            f"(() => {{ const r = document.querySelector({json.dumps(selector)})"
+            ".getBoundingClientRect(); return [r.left + window.scrollX, r.top + window.scrollY, "
+            "r.width, r.height]; })()"
+        )
         x, y, w, h = rect
-        r = self.send("Page.captureScreenshot", session=True, format="png", captureBeyondViewport=True,
-                      clip={"x": x, "y": y, "width": w, "height": h, "scale": 1})
+        r = self.send(
+            "Page.captureScreenshot",
+            session=True,
+            format="png",
+            captureBeyondViewport=True,
+            clip={"x": x, "y": y, "width": w, "height": h, "scale": 1},
+        )
         data = base64.b64decode(r["data"])
         Path(path).write_bytes(data)
         img = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)

@@ -1,7 +1,8 @@
-"""A dataset written out as a real capture would arrive (meshtrack.ingest's input): one mp4 per
+"""A dataset written out as a real capture would arrive (meshtrack.data.ingest's input): one mp4 per
 camera, the calibration as another tool writes it (an Anipose TOML in mm, or EasyMocap's
 intri/extri.yml without image sizes), optionally the clean plates and the scan. Used by
 tests/test_ingest.py, tests/test_capture_workflow.py and bench/bench_capture.py."""
+
 from __future__ import annotations
 
 import shutil
@@ -9,7 +10,6 @@ from pathlib import Path
 
 import cv2
 import numpy as np
-
 from test_calibration_formats import easymocap_write, write_toml
 
 
@@ -25,9 +25,14 @@ def write_anipose(path, cams, sizes=None):
     tables = {}
     for i, (n, cam) in enumerate(cams.items()):
         K, r, t = opencv_of(cam)
-        tables[f"cam_{i}"] = {"name": n, "size": list((sizes or {}).get(n, (cam.width, cam.height))),
-                              "matrix": K.tolist(), "distortions": [0.0] * 4, "rotation": r.tolist(),
-                              "translation": (t * 1000).tolist()}  # Anipose: board units, here mm
+        tables[f"cam_{i}"] = {
+            "name": n,
+            "size": list((sizes or {}).get(n, (cam.width, cam.height))),
+            "matrix": K.tolist(),
+            "distortions": [0.0] * 4,
+            "rotation": r.tolist(),
+            "translation": (t * 1000).tolist(),
+        }  # Anipose: board units, here mm
     write_toml(path, tables)
     return path
 
@@ -98,8 +103,12 @@ def write_capture(ds, out: Path, codec: str = "mp4v") -> Path:
     (out / "videos").mkdir(parents=True)
     (out / "plates").mkdir()
     for c in ds.camera_names:
-        write_video(out / "videos" / f"{c}.{'mkv' if codec == 'FFV1' else 'mp4'}",
-                    [ds.frame(c, t) for t in range(ds.num_frames)], ds.info.fps, codec)
+        write_video(
+            out / "videos" / f"{c}.{'mkv' if codec == 'FFV1' else 'mp4'}",
+            [ds.frame(c, t) for t in range(ds.num_frames)],
+            ds.info.fps,
+            codec,
+        )
         shutil.copy(ds.background_path(c), out / "plates" / f"{c}.png")
     write_anipose(out / "calibration.toml", ds.cameras)
     write_easymocap_no_size(out / "easymocap", ds.cameras)
@@ -111,15 +120,17 @@ def tree_state(root: Path) -> dict:
     """Every file under ``root``: (size, mtime_ns, sha of its bytes), to show a folder unchanged."""
     import hashlib
 
-    return {str(q.relative_to(root)): (q.stat().st_size, q.stat().st_mtime_ns,
-                                       hashlib.sha256(q.read_bytes()).hexdigest())
-            for q in sorted(Path(root).rglob("*")) if q.is_file()}
+    return {
+        str(q.relative_to(root)): (q.stat().st_size, q.stat().st_mtime_ns, hashlib.sha256(q.read_bytes()).hexdigest())
+        for q in sorted(Path(root).rglob("*"))
+        if q.is_file()
+    }
 
 
 def first_frames(ds, out: Path, n: int) -> Path:
     """A dataset folder of ``ds``'s first ``n`` frames (frames, plates, calibration, scan, true
-    vertices and silhouettes; no flow), written with meshtrack.dataset.DatasetWriter."""
-    from meshtrack.dataset import DatasetWriter
+    vertices and silhouettes; no flow), written with meshtrack.data.dataset.DatasetWriter."""
+    from meshtrack.data.dataset import DatasetWriter
 
     with DatasetWriter(out, ds.cameras, fps=ds.info.fps, frames=n, subject=ds.info.subject) as w:
         w.write_scan(*ds.scan)
@@ -134,10 +145,11 @@ def first_frames(ds, out: Path, n: int) -> Path:
 
 def surface_distances_mm(motion, faces, truth, truth_faces, n: int = 20000):
     """Per frame: mean distance of the tracked surface to the true one and of the true to the
-    tracked (from ``n`` area-weighted samples of each, meshtrack.align.surface_samples), mm. For a
+    tracked (from ``n`` area-weighted samples of each, meshtrack.alignment.align.surface_samples), mm. For a
     template whose vertices are not the scan's (the hull template)."""
     from scipy.spatial import cKDTree
-    from meshtrack.align import surface_samples
+
+    from meshtrack.alignment.align import surface_samples
 
     rng = np.random.default_rng(0)
     acc, comp = [], []

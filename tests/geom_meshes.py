@@ -1,4 +1,5 @@
 """Small test meshes for the geometry tests (generated, no files)."""
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,20 +43,31 @@ def tube(radius: float = 0.3, height: float = 1.0, n_around: int = 24, spacing: 
     h = 2 * np.pi * radius / n_around if spacing is None else spacing
     total = np.pi * radius + height
     n_rings = max(3, int(round(total / h)))
-    s = np.linspace(0, total, n_rings + 1)[1:-1]            # without the poles
+    s = np.linspace(0, total, n_rings + 1)[1:-1]  # without the poles
     q = np.pi * radius / 2
-    r = np.where(s < q, radius * np.sin(s / radius),
-                 np.where(s > q + height, radius * np.sin((total - s) / radius), radius))
-    z = np.where(s < q, radius - radius * np.cos(s / radius),
-                 np.where(s > q + height, radius + height + radius * np.cos((total - s) / radius),
-                          radius + (s - q)))
+    r = np.where(
+        s < q, radius * np.sin(s / radius), np.where(s > q + height, radius * np.sin((total - s) / radius), radius)
+    )
+    z = np.where(
+        s < q,
+        radius - radius * np.cos(s / radius),
+        np.where(s > q + height, radius + height + radius * np.cos((total - s) / radius), radius + (s - q)),
+    )
     a = 2 * np.pi * np.arange(n_around) / n_around
-    rings = [np.c_[ri * np.cos(a + 0.5 * k * 2 * np.pi / n_around),
-                   ri * np.sin(a + 0.5 * k * 2 * np.pi / n_around), np.full(n_around, zi)]
-             for k, (ri, zi) in enumerate(zip(r, z))]
+    rings = [
+        np.c_[
+            ri * np.cos(a + 0.5 * k * 2 * np.pi / n_around),
+            ri * np.sin(a + 0.5 * k * 2 * np.pi / n_around),
+            np.full(n_around, zi),
+        ]
+        for k, (ri, zi) in enumerate(zip(r, z))
+    ]
     V = np.vstack([[0, 0, 0]] + rings + [[0, 0, height + 2 * radius]]) - [0, 0, radius + height / 2]
     n, R = n_around, len(rings)
-    idx = lambda k, j: 1 + k * n + (j % n)
+
+    def idx(k, j):
+        return 1 + k * n + (j % n)
+
     F = [[0, idx(0, j + 1), idx(0, j)] for j in range(n)]
     for k in range(R - 1):
         for j in range(n):

@@ -1,4 +1,5 @@
 """Tiny test data the tests generate themselves: a textured ball seen by a ring of cameras."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,22 +7,33 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from meshtrack.cameras import Camera
-from meshtrack.dataset import DatasetWriter
-from meshtrack.render import MeshScene
-from meshtrack.synthetic.studio import random_rotation  # noqa: F401 (tests import it from here)
+from meshtrack.data.cameras import Camera
+from meshtrack.data.dataset import DatasetWriter
+from meshtrack.imaging.render import MeshScene
+from meshtrack.synthetic.studio import random_rotation
 
 
-def ring_cameras(n=4, width=160, height=120, radius=3.0, focal=180.0, model="PINHOLE",
-                 distortion=(), height_offset=0.3, center=(0.0, 0.0, 0.0), up=(0.0, 0.0, 1.0)):
+def ring_cameras(
+    n=4,
+    width=160,
+    height=120,
+    radius=3.0,
+    focal=180.0,
+    model="PINHOLE",
+    distortion=(),
+    height_offset=0.3,
+    center=(0.0, 0.0, 0.0),
+    up=(0.0, 0.0, 1.0),
+):
     """n cameras on a circle around ``center`` (z up), looking at it."""
     center, up = np.asarray(center, float), np.asarray(up, float)
     cams = {}
     for k in range(n):
         a = 2 * np.pi * k / n
         eye = center + radius * np.array([np.cos(a), np.sin(a), 0.0]) + height_offset * up
-        cams[f"cam{k:02d}"] = Camera.look_at(f"cam{k:02d}", eye, center, up, width, height, focal,
-                                             model=model, distortion=distortion)
+        cams[f"cam{k:02d}"] = Camera.look_at(
+            f"cam{k:02d}", eye, center, up, width, height, focal, model=model, distortion=distortion
+        )
     return cams
 
 
@@ -33,7 +45,7 @@ def ball(radius=0.5, subdivisions=3):
 def solid_texture(points: np.ndarray) -> np.ndarray:
     """RGB in [0, 255] of a 3D checker-and-stripes pattern at rest-frame points (N, 3)."""
     s = np.sin(points * 23.0).sum(axis=-1)
-    c = (np.floor(points * 8.0).sum(axis=-1) % 2)
+    c = np.floor(points * 8.0).sum(axis=-1) % 2
     r = 128 + 90 * np.tanh(s)
     g = 60 + 140 * c
     b = 128 - 80 * np.tanh(s) * c
@@ -71,17 +83,26 @@ def forward_flow(vertices_t, vertices_t1, faces, camera):
     return flow
 
 
-def make_ball_dataset(root: Path, n_cams=4, frames=3, width=160, height=120, model="PINHOLE",
-                      distortion=(), step=(0.03, 0.0, 0.0), binary=False, silhouettes=False,
-                      gt_flow=False):
+def make_ball_dataset(
+    root: Path,
+    n_cams=4,
+    frames=3,
+    width=160,
+    height=120,
+    model="PINHOLE",
+    distortion=(),
+    step=(0.03, 0.0, 0.0),
+    binary=False,
+    silhouettes=False,
+    gt_flow=False,
+):
     """Write a dataset of a ball translating by ``step`` per frame; returns (cameras, V, F, gt).
 
     ``gt_flow``: also write ground_truth/flow/<camera>/<frame>.exr for frames 0 .. F-2."""
     cams = ring_cameras(n_cams, width, height, model=model, distortion=distortion)
     V, F = ball()
     gt = np.stack([V + t * np.asarray(step) for t in range(frames)]).astype(np.float32)
-    with DatasetWriter(root, cams, fps=25, frames=frames, subject="test ball",
-                       binary_calibration=binary) as w:
+    with DatasetWriter(root, cams, fps=25, frames=frames, subject="test ball", binary_calibration=binary) as w:
         w.write_scan(V, F)
         w.write_gt_vertices(gt)
         for k, (name, cam) in enumerate(cams.items()):
@@ -100,7 +121,7 @@ def make_ball_dataset(root: Path, n_cams=4, frames=3, width=160, height=120, mod
 
 def ball_case(root: Path, frames: int, step=(0.03, 0.0, 0.0)):
     """A 4-camera 200x160 ball dataset (make_ball_dataset) read back: (Dataset, cameras, V, F, gt (F, V, 3))."""
-    from meshtrack.dataset import Dataset
+    from meshtrack.data.dataset import Dataset
 
     make_ball_dataset(root, n_cams=4, frames=frames, width=200, height=160, step=step)
     ds = Dataset(root)
@@ -111,6 +132,7 @@ def ball_case(root: Path, frames: int, step=(0.03, 0.0, 0.0)):
 # ---------------------------------------------------------------------------------------------
 # An asymmetric, person-sized subject for silhouettes, visual hull and alignment tests.
 
+
 def asymmetric_subject(sections: int = 12):
     """A 1.7 m "mannequin" of boxes, capsules and spheres with no symmetry.
 
@@ -119,6 +141,7 @@ def asymmetric_subject(sections: int = 12):
     frame: y up, feet at y = 0, facing +z. Parts overlap (not booleaned).
     Returns vertices (V, 3) float64, faces (T, 3) int32.
     """
+
     def box(size, at):
         m = trimesh.creation.box(size)
         m.apply_translation(at)
@@ -164,8 +187,11 @@ def four_cameras(model="PINHOLE", distortion=(), width=200, height=160, heights=
     for k in range(4):
         a = 2 * np.pi * k / 4 + 0.3
         eye = [3 * np.cos(a), 3 * np.sin(a), heights[k % 2]]
-        cams.append(Camera.look_at(f"cam{k:02d}", eye, [0, 0, 0], [0, 0, 1], width, height, focal,
-                                   model=model, distortion=distortion))
+        cams.append(
+            Camera.look_at(
+                f"cam{k:02d}", eye, [0, 0, 0], [0, 0, 1], width, height, focal, model=model, distortion=distortion
+            )
+        )
     return cams
 
 
@@ -222,9 +248,22 @@ def studio_plate(camera, seed):
     return np.clip(img, 0, 255).astype(np.uint8)
 
 
-def make_subject_dataset(root: Path, n_cams=6, frames=1, width=200, height=200, focal=240.0,
-                         noise=2.5, shadow=0.35, scan_scale=0.97, seed=0, model="PINHOLE",
-                         distortion=(), silhouettes=False, plate_noise=0.5):
+def make_subject_dataset(
+    root: Path,
+    n_cams=6,
+    frames=1,
+    width=200,
+    height=200,
+    focal=240.0,
+    noise=2.5,
+    shadow=0.35,
+    scan_scale=0.97,
+    seed=0,
+    model="PINHOLE",
+    distortion=(),
+    silhouettes=False,
+    plate_noise=0.5,
+):
     """The asymmetric subject in a ring of cameras, with noise and soft shadows.
 
     The world frame is arbitrary (tilted up axis, offset centre); frames hold
@@ -238,8 +277,18 @@ def make_subject_dataset(root: Path, n_cams=6, frames=1, width=200, height=200, 
     """
     rng = np.random.default_rng(seed)
     Wv, F, up, center = subject_world()
-    cams = ring_cameras(n_cams, width, height, radius=3.2, focal=focal, model=model,
-                        distortion=distortion, height_offset=0.4, center=center, up=up)
+    cams = ring_cameras(
+        n_cams,
+        width,
+        height,
+        radius=3.2,
+        focal=focal,
+        model=model,
+        distortion=distortion,
+        height_offset=0.4,
+        center=center,
+        up=up,
+    )
     R = random_rotation(rng)
     t = rng.uniform(-2, 2, 3)
     s = float(scan_scale)

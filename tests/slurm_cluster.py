@@ -20,6 +20,7 @@ configless cache). Here it would find nothing, so the cluster's bin/ directory,
 put first on PATH, holds an `srun` that sets SLURM_CONF back and execs the real
 srun.
 """
+
 from __future__ import annotations
 
 import ctypes
@@ -46,8 +47,10 @@ def why_unavailable() -> str | None:
         return "SLURM needs a POSIX system"
     missing = [exe for exe in DAEMONS + CLIENTS if shutil.which(exe, path=_sbin_path()) is None]
     if missing:
-        return (f"SLURM/munge not installed ({', '.join(missing)} not found); as root: "
-                "apt-get install slurm-wlm munge (make test does this)")
+        return (
+            f"SLURM/munge not installed ({', '.join(missing)} not found); as root: "
+            "apt-get install slurm-wlm munge (make test does this)"
+        )
     if os.geteuid() != 0:
         return "not root: a private SLURM cluster (munged, slurmctld, slurmd) needs root"
     return None
@@ -100,8 +103,11 @@ def node_hardware() -> dict:
     except (subprocess.SubprocessError, OSError, SlurmStartError):
         pass
     if "CPUs" not in hw or "RealMemory" not in hw:
-        mem_kb = next(int(line.split()[1]) for line in Path("/proc/meminfo").read_text().splitlines()
-                      if line.startswith("MemTotal:"))
+        mem_kb = next(
+            int(line.split()[1])
+            for line in Path("/proc/meminfo").read_text().splitlines()
+            if line.startswith("MemTotal:")
+        )
         hw = {"CPUs": str(os.cpu_count() or 1), "RealMemory": str(mem_kb // 1024)}
     return hw
 
@@ -142,7 +148,7 @@ class SlurmCluster:
         return env
 
     # ------------------------------------------------------------ start
-    def start(self, timeout: float = 90.0) -> "SlurmCluster":
+    def start(self, timeout: float = 90.0) -> SlurmCluster:
         try:
             self._start_munge(timeout)
             self._write_conf()
@@ -158,8 +164,15 @@ class SlurmCluster:
         log.parent.mkdir(exist_ok=True)
         self._logs[name] = log
         with open(log, "wb") as fh:
-            proc = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                    env=self.env(), cwd=self.root, preexec_fn=_die_with_parent)
+            proc = subprocess.Popen(
+                cmd,
+                stdout=fh,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                env=self.env(),
+                cwd=self.root,
+                preexec_fn=_die_with_parent,
+            )
         self.procs[name] = proc
         return proc
 
@@ -180,9 +193,18 @@ class SlurmCluster:
         key = d / "munge.key"
         key.write_bytes(os.urandom(1024))
         os.chmod(key, 0o600)
-        proc = self._spawn("munged", [_which("munged"), "--foreground", f"--key-file={key}",
-                                      f"--socket={self.munge_socket}", f"--pid-file={d / 'munged.pid'}",
-                                      f"--seed-file={d / 'munged.seed'}", f"--log-file={d / 'munged.log'}"])
+        proc = self._spawn(
+            "munged",
+            [
+                _which("munged"),
+                "--foreground",
+                f"--key-file={key}",
+                f"--socket={self.munge_socket}",
+                f"--pid-file={d / 'munged.pid'}",
+                f"--seed-file={d / 'munged.seed'}",
+                f"--log-file={d / 'munged.log'}",
+            ],
+        )
         munge, unmunge = shutil.which("munge"), shutil.which("unmunge")
 
         def ready():
@@ -191,8 +213,13 @@ class SlurmCluster:
             if not (munge and unmunge):
                 return True
             cred = subprocess.run([munge, "-n", "-S", str(self.munge_socket)], capture_output=True)
-            return cred.returncode == 0 and subprocess.run(
-                [unmunge, "-S", str(self.munge_socket)], input=cred.stdout, capture_output=True).returncode == 0
+            return (
+                cred.returncode == 0
+                and subprocess.run(
+                    [unmunge, "-S", str(self.munge_socket)], input=cred.stdout, capture_output=True
+                ).returncode
+                == 0
+            )
 
         self._wait("munged", ready, timeout, proc)
 
@@ -241,8 +268,10 @@ PartitionName={self.partition} Nodes={self.node} Default=YES MaxTime=INFINITE St
         (r / "plugstack.conf").write_text("")
         self.bin.mkdir(exist_ok=True)
         srun = self.bin / "srun"
-        srun.write_text(f'#!/bin/sh\n# See tests/slurm_cluster.py: the jobstep plugin strips SLURM_CONF.\n'
-                        f'SLURM_CONF="{self.conf}" exec "{_which("srun")}" "$@"\n')
+        srun.write_text(
+            f"#!/bin/sh\n# See tests/slurm_cluster.py: the jobstep plugin strips SLURM_CONF.\n"
+            f'SLURM_CONF="{self.conf}" exec "{_which("srun")}" "$@"\n'
+        )
         os.chmod(srun, 0o755)
 
     def _start_slurm(self, timeout):
@@ -253,8 +282,7 @@ PartitionName={self.partition} Nodes={self.node} Default=YES MaxTime=INFINITE St
 
     # ------------------------------------------------------------ queries
     def _client(self, exe: str, *args: str, timeout: float = 30) -> subprocess.CompletedProcess:
-        return subprocess.run([_which(exe), *args], capture_output=True, text=True, env=self.env(),
-                              timeout=timeout)
+        return subprocess.run([_which(exe), *args], capture_output=True, text=True, env=self.env(), timeout=timeout)
 
     def node_state(self) -> str:
         out = self._client("sinfo", "-h", "-N", "-n", self.node, "-o", "%T").stdout.strip()
@@ -283,14 +311,17 @@ PartitionName={self.partition} Nodes={self.node} Default=YES MaxTime=INFINITE St
         ctld = self.procs.get("slurmctld")
         if ctld is not None and ctld.poll() is None:
             try:
-                active = [j for j, v in self.jobs().items()
-                          if v["state"] in {"PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED"}]
+                active = [
+                    j
+                    for j, v in self.jobs().items()
+                    if v["state"] in {"PENDING", "RUNNING", "CONFIGURING", "COMPLETING", "SUSPENDED"}
+                ]
                 if active:
                     self._client("scancel", *active)
                     end = time.monotonic() + 20
                     while time.monotonic() < end and any(
-                            self.jobs().get(j, {}).get("state") in {"RUNNING", "COMPLETING", "CONFIGURING"}
-                            for j in active):
+                        self.jobs().get(j, {}).get("state") in {"RUNNING", "COMPLETING", "CONFIGURING"} for j in active
+                    ):
                         time.sleep(0.5)
             except (subprocess.SubprocessError, OSError):
                 pass

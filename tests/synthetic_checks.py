@@ -1,4 +1,5 @@
 """Checks every synthetic dataset must pass (shared by the test_synthetic*.py files)."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -6,14 +7,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from meshtrack.check import summarize
-from meshtrack.dataset import Dataset
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset_check import summarize
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene
 
 
 def assert_dataset_passes_check(ds: Dataset, seq) -> dict:
-    """meshtrack.check's summary of ``ds`` agrees with the Sequence ``seq`` it was made from; returns it."""
+    """meshtrack.data.dataset_check's summary of ``ds`` agrees with the Sequence ``seq`` it was made from; returns it."""
     s = summarize(ds, decode_all=True)
     assert s["has_ground_truth"] and s["has_background"] and not s["has_silhouettes"]
     assert s["frames"] == seq.p["frames"] and len(s["cameras"]) == seq.p["cameras"]["count"]
@@ -21,8 +22,9 @@ def assert_dataset_passes_check(ds: Dataset, seq) -> dict:
     assert s["scan"]["faces"] == len(seq.faces)
     W, H = seq.p["cameras"]["resolution"]
     assert s["image_sizes"] == [f"{W}x{H}"]
-    assert all(c["model"] == ("OPENCV" if seq.p["cameras"]["distortion"] == "opencv" else "PINHOLE")
-               for c in s["cameras"])
+    assert all(
+        c["model"] == ("OPENCV" if seq.p["cameras"]["distortion"] == "opencv" else "PINHOLE") for c in s["cameras"]
+    )
     assert ds.gt_vertices.dtype == np.float32
     return s
 
@@ -75,7 +77,7 @@ def assert_gt_vertices_inside_gt_silhouettes(ds: Dataset, partial: tuple[str, ..
                 vis = scene.visible(cam, X, n) & inside
                 ij = np.floor(uv[vis]).astype(int)
                 box = np.zeros_like(sil)
-                box[ij[:, 1].min():ij[:, 1].max() + 1, ij[:, 0].min():ij[:, 0].max() + 1] = True
+                box[ij[:, 1].min() : ij[:, 1].max() + 1, ij[:, 0].min() : ij[:, 0].max() + 1] = True
                 assert sil[box].mean() < 0.8
 
 
@@ -128,8 +130,9 @@ def _warp_residuals(ds: Dataset, offsets, min_motion: float = 1.0):
     return sums / max(moved, 1), np.concatenate(diffs), count
 
 
-def assert_gt_flow_explains_the_images(ds: Dataset, sigma: float, textured: bool = True,
-                                       photometric: bool = True) -> None:
+def assert_gt_flow_explains_the_images(
+    ds: Dataset, sigma: float, textured: bool = True, photometric: bool = True
+) -> None:
     """The GT flow is the motion: at every visible GT vertex's pixel it equals the vertex's
     projected displacement to the next frame (within the flow's change across a pixel), it is
     defined exactly on the GT silhouette, and there is none for the last frame.
@@ -161,8 +164,7 @@ def assert_gt_flow_explains_the_images(ds: Dataset, sigma: float, textured: bool
     e = np.concatenate(errs)
     # measured: median 0.001 px, 90th percentile 0.08-0.27 px (the flow varies within a pixel)
     assert np.median(e) < 0.05 and np.percentile(e, 90) < 0.5, (np.median(e), np.percentile(e, 90))
-    assert not (Path(ds.root) / "ground_truth" / "flow" / ds.camera_names[0] /
-                f"{ds.num_frames - 1:06d}.exr").exists()
+    assert not (Path(ds.root) / "ground_truth" / "flow" / ds.camera_names[0] / f"{ds.num_frames - 1:06d}.exr").exists()
     if not photometric:
         return
     offsets = [(0, 0), (0.5, 0), (-0.5, 0), (0, 0.5), (0, -0.5)]

@@ -1,18 +1,27 @@
 """Initial alignment of the scan: orientation candidates, similarity ICP, silhouette refinement, bad input."""
+
 import json
 import shutil
 
 import numpy as np
 import pytest
-
 from helpers import make_subject_dataset, random_rotation
-from meshtrack.align import (align_scan, apply, candidate_rotations, check_scale, icp_similarity,
-                             overlap_errors, principal_frame, similarity_matrix, split_similarity,
-                             surface_samples)
-from meshtrack.dataset import Dataset
+
+from meshtrack.alignment.align import (
+    align_scan,
+    apply,
+    candidate_rotations,
+    check_scale,
+    icp_similarity,
+    overlap_errors,
+    similarity_matrix,
+    split_similarity,
+    surface_samples,
+)
+from meshtrack.alignment.hull import visual_hull
+from meshtrack.data.dataset import Dataset
 from meshtrack.errors import MeshtrackError
-from meshtrack.hull import visual_hull
-from meshtrack.silhouette import CameraSilhouettes
+from meshtrack.imaging.silhouettes import CameraSilhouettes
 
 
 def test_candidate_rotations_are_the_24_proper_axis_maps():
@@ -31,7 +40,8 @@ def test_candidate_rotations_are_the_24_proper_axis_maps():
 
 def test_icp_with_scale_recovers_a_similarity():
     from helpers import asymmetric_subject
-    from meshtrack.align import rotation_from_vector
+
+    from meshtrack.alignment.align import rotation_from_vector
 
     rng = np.random.default_rng(3)
     V, F = asymmetric_subject()
@@ -102,8 +112,9 @@ def test_a_scan_in_millimetres_is_refused(aligned):
     V, F = ds.scan
     # a scan given in millimetres is refused, naming the file
     with pytest.raises(MeshtrackError, match=r"scan\.ply.*millimetres"):
-        align_scan(V * 1000.0, F, hull.vertices, hull.faces, cams, masks, {"refine": False},
-                   scan_path=ds.root / "scan.ply")
+        align_scan(
+            V * 1000.0, F, hull.vertices, hull.faces, cams, masks, {"refine": False}, scan_path=ds.root / "scan.ply"
+        )
 
 
 # ------------------------------------------------------------------ the workflow, end to end
@@ -120,9 +131,9 @@ def workflow_run(tmp_path_factory):
 
 @pytest.mark.slow
 def test_workflow_writes_silhouettes_hull_alignment_and_overlays(workflow_run):
-    from meshtrack.dataset import read_mask
-    from meshtrack.mesh import read_mesh
-    from meshtrack.silhouette import iou
+    from meshtrack.data.dataset import read_mask
+    from meshtrack.data.mesh import read_mesh
+    from meshtrack.imaging.silhouettes import iou
 
     work, cfg, info = workflow_run
     ds = Dataset(work / "data")
@@ -141,8 +152,9 @@ def test_workflow_writes_silhouettes_hull_alignment_and_overlays(workflow_run):
     assert np.linalg.norm(V - ds.gt_vertices[0], axis=1).mean() < 0.005
     tr = json.loads((res / "align/transform.json").read_text())
     assert tr["scale"] == pytest.approx(info["similarity"][0], rel=0.01)
-    assert np.allclose(apply(tr["scale"], np.array(tr["rotation"]), np.array(tr["translation"]), ds.scan[0]),
-                       V, atol=1e-5)  # float32 PLY
+    assert np.allclose(
+        apply(tr["scale"], np.array(tr["rotation"]), np.array(tr["translation"]), ds.scan[0]), V, atol=1e-5
+    )  # float32 PLY
     assert tr["overlap_error"] < 0.05 and set(tr["per_camera"]) == set(ds.camera_names)
     assert tr["hull"]["volume_m3"] == pytest.approx(hull_stats["volume_m3"])
     import cv2
@@ -164,8 +176,9 @@ def test_workflow_reruns_only_align_when_its_parameters_change(workflow_run):
     work, cfg, info = workflow_run
     dry = run_snakemake(work, cfg, "-n")
     assert "Nothing to be done" in dry.stdout + dry.stderr
-    cfg2 = write_config(work / "cfg2.yaml", {"sequences": {"subj": {"path": str(work / "data"),
-                                                                   "align": {"refine_levels": [64, 128]}}}})
+    cfg2 = write_config(
+        work / "cfg2.yaml", {"sequences": {"subj": {"path": str(work / "data"), "align": {"refine_levels": [64, 128]}}}}
+    )
     out = run_snakemake(work, cfg2, "-n")
     text = out.stdout + out.stderr
     assert "rule align:" in text and "rule align_overlay:" in text

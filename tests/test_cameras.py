@@ -2,7 +2,7 @@ import numpy as np
 import pycolmap
 import pytest
 
-from meshtrack.cameras import Camera, mean_up, scene_center
+from meshtrack.data.cameras import Camera, mean_up, scene_center
 
 MODELS = {
     "PINHOLE": [800.0, 780.0, 500.5, 480.25],
@@ -22,8 +22,15 @@ def random_rotation(rng):
 
 
 def make_camera(model, rng):
-    return Camera(name="cam", model=model, width=1004, height=960, params=MODELS[model],
-                  R=random_rotation(rng), t=rng.normal(size=3))
+    return Camera(
+        name="cam",
+        model=model,
+        width=1004,
+        height=960,
+        params=MODELS[model],
+        R=random_rotation(rng),
+        t=rng.normal(size=3),
+    )
 
 
 def points_in_view(cam, rng, n=500):
@@ -70,8 +77,7 @@ def test_jacobian_matches_finite_differences(model):
 
 def test_pixel_centre_convention():
     """The centre of the top-left pixel is (0.5, 0.5): a ray through it hits there."""
-    cam = Camera(name="c", model="PINHOLE", width=4, height=3, params=[2.0, 2.0, 2.0, 1.5],
-                 R=np.eye(3), t=np.zeros(3))
+    cam = Camera(name="c", model="PINHOLE", width=4, height=3, params=[2.0, 2.0, 2.0, 1.5], R=np.eye(3), t=np.zeros(3))
     # Principal point (2, 1.5) is the image centre: the optical axis projects there.
     uv, _ = cam.project(np.array([[0.0, 0.0, 5.0]]))
     np.testing.assert_allclose(uv[0], [2.0, 1.5])
@@ -118,8 +124,9 @@ def test_behind_camera_is_nan():
 def test_undistort_image_matches_pinhole_projection():
     """A point's pixel in the undistorted image is its pinhole projection."""
     rng = np.random.default_rng(5)
-    cam = Camera.look_at("c", [0, -3, 0], [0, 0, 0], [0, 0, 1], 320, 240, 300.0,
-                         model="OPENCV", distortion=[-0.2, 0.05, 0.001, 0.001])
+    cam = Camera.look_at(
+        "c", [0, -3, 0], [0, 0, 0], [0, 0, 1], 320, 240, 300.0, model="OPENCV", distortion=[-0.2, 0.05, 0.001, 0.001]
+    )
     pin = cam.undistorted()
     # an image that encodes its own pixel coordinates (column, row): linear, so bilinear is exact
     cols, rows = np.meshgrid(np.arange(320, dtype=np.float32), np.arange(240, dtype=np.float32))
@@ -153,5 +160,4 @@ def test_bad_parameters_raise():
     with pytest.raises(ValueError, match="takes 4 parameters"):
         Camera(name="c", model="PINHOLE", width=10, height=10, params=[1, 2, 3], R=np.eye(3), t=np.zeros(3))
     with pytest.raises(ValueError, match="rotation"):
-        Camera(name="c", model="PINHOLE", width=10, height=10, params=[1, 1, 5, 5], R=2 * np.eye(3),
-               t=np.zeros(3))
+        Camera(name="c", model="PINHOLE", width=10, height=10, params=[1, 1, 5, 5], R=2 * np.eye(3), t=np.zeros(3))

@@ -2,6 +2,7 @@
 (tests/capture_utils.py: one lossless FFV1 .mkv per camera, no clean plates), tracked with
 its scan from an Anipose TOML in mm, and without a scan from EasyMocap's intri/extri.yml (the
 template is then the visual hull of frame 0). Errors are bounded against the ground truth."""
+
 from __future__ import annotations
 
 from pathlib import Path
@@ -9,12 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from capture_utils import surface_distances_mm, tree_state, write_capture
-from meshtrack.dataset import Dataset
-from meshtrack.mesh import read_mesh
-from meshtrack.metrics import signed_volume
 from workflow_utils import run_snakemake, write_config
+
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.mesh import read_mesh
+from meshtrack.evaluation.metrics import signed_volume
 
 REPO = Path(__file__).resolve().parents[1]
 TAKE, TRACKED = 24, 6  # the plates are estimated from the whole take, the first 6 frames tracked
@@ -23,25 +24,40 @@ TAKE, TRACKED = 24, 6  # the plates are estimated from the whole take, the first
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     from meshtrack.synthetic import synthesize
-    from meshtrack.workflow_config import deep_merge
+    from meshtrack.workflow.config import deep_merge
 
     work = tmp_path_factory.mktemp("capturewf")
     tiny = yaml.safe_load((REPO / "config" / "tiny.yaml").read_text())
-    synthesize(work / "take", deep_merge(deep_merge(tiny["synthetic"], tiny["sequences"]["tiny"]["synthetic"]),
-                                         {"frames": TAKE}), report=False)
+    synthesize(
+        work / "take",
+        deep_merge(deep_merge(tiny["synthetic"], tiny["sequences"]["tiny"]["synthetic"]), {"frames": TAKE}),
+        report=False,
+    )
     take = Dataset(work / "take")
     cap = write_capture(take, work / "capture", "FFV1")
     before = tree_state(cap)
     part = {"stop": TRACKED}
-    seqs = {"capture": {"capture": {"videos": str(cap / "videos"), "frames": part, "scan": str(cap / "scan.ply"),
-                                    "calibration": {"file": str(cap / "calibration.toml"), "units": "mm"}}},
-            "capture_hull": {"capture": {"videos": str(cap / "videos"), "frames": part,
-                                         "calibration": {"file": str(cap / "easymocap")},
-                                         "template": {"faces": 3000}}}}
+    seqs = {
+        "capture": {
+            "capture": {
+                "videos": str(cap / "videos"),
+                "frames": part,
+                "scan": str(cap / "scan.ply"),
+                "calibration": {"file": str(cap / "calibration.toml"), "units": "mm"},
+            }
+        },
+        "capture_hull": {
+            "capture": {
+                "videos": str(cap / "videos"),
+                "frames": part,
+                "calibration": {"file": str(cap / "easymocap")},
+                "template": {"faces": 3000},
+            }
+        },
+    }
     cfg = write_config(work / "capture.yaml", {"sequences": seqs, "check": {"decode_all": True}})
     # the issue's "to a report": the capture with neither plates nor scan goes all the way
-    run_snakemake(work, cfg, *[f"results/{s}/dis/step_b/motion.npz" for s in seqs],
-                  "results/capture_hull/dis/report")
+    run_snakemake(work, cfg, *[f"results/{s}/dis/step_b/motion.npz" for s in seqs], "results/capture_hull/dis/report")
     return work, take, cap, before
 
 

@@ -1,5 +1,6 @@
 """Many sequences in one config: per-sequence stage overrides, their validation, and
 that a changed parameter re-runs that stage for that sequence only; resources per rule."""
+
 from __future__ import annotations
 
 import copy
@@ -7,10 +8,10 @@ import json
 
 import pytest
 from snakemake.utils import validate
+from workflow_utils import REPO, run_snakemake, write_config
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.workflow_config import WorkflowConfig, deep_merge
-from workflow_utils import REPO, run_snakemake, write_config
+from meshtrack.workflow.config import WorkflowConfig, deep_merge
 
 SCHEMA = REPO / "config/schema.yaml"
 
@@ -22,10 +23,16 @@ def workflow_config(cfg: dict) -> WorkflowConfig:
 
 
 def test_override_merges_over_the_top_level_section():
-    wf = workflow_config({"sequences": {"a": {"path": "/d/a"},
-                                        "b": {"path": "/d/b", "check": {"min_cameras": 3}},
-                                        "c": {"path": "/d/c", "check": {"decode_all": True}}},
-                          "check": {"decode_all": False}})
+    wf = workflow_config(
+        {
+            "sequences": {
+                "a": {"path": "/d/a"},
+                "b": {"path": "/d/b", "check": {"min_cameras": 3}},
+                "c": {"path": "/d/c", "check": {"decode_all": True}},
+            },
+            "check": {"decode_all": False},
+        }
+    )
     assert wf.sequences == ["a", "b", "c"]
     assert wf.stage_params("a", "check") == {"decode_all": False, "min_cameras": 2}
     assert wf.stage_params("b", "check") == {"decode_all": False, "min_cameras": 3}
@@ -43,11 +50,14 @@ def test_deep_merge_merges_nested_sections_and_replaces_the_rest():
     assert base == {"cameras": {"count": 8, "width": 1004}, "frames": 100, "lights": [1, 2]}
 
 
-@pytest.mark.parametrize("override, message", [
-    ({"min_cameras": 1}, "sequences.b.check.min_cameras: 1 is less than the minimum of 2"),
-    ({"decode_all": "yes"}, "sequences.b.check.decode_all: 'yes' is not of type 'boolean'"),
-    ({"decode": False}, "sequences.b.check.decode: unknown key (did you mean 'decode_all'?)"),
-])
+@pytest.mark.parametrize(
+    "override, message",
+    [
+        ({"min_cameras": 1}, "sequences.b.check.min_cameras: 1 is less than the minimum of 2"),
+        ({"decode_all": "yes"}, "sequences.b.check.decode_all: 'yes' is not of type 'boolean'"),
+        ({"decode": False}, "sequences.b.check.decode: unknown key (did you mean 'decode_all'?)"),
+    ],
+)
 def test_bad_override_names_sequence_stage_and_key(override, message):
     wf = workflow_config({"sequences": {"a": {"path": "/d/a"}, "b": {"path": "/d/b", "check": override}}})
     assert wf.stage_params("a", "check")["min_cameras"] == 2  # the other sequence is fine
@@ -59,16 +69,16 @@ def test_bad_override_names_sequence_stage_and_key(override, message):
 
 
 def test_resources_from_config_else_the_rules_default():
-    wf = workflow_config({"sequences": {"a": {"path": "/d/a"}},
-                          "resources": {"check": {"mem_mb": 4000, "threads": 2}}})
+    wf = workflow_config({"sequences": {"a": {"path": "/d/a"}}, "resources": {"check": {"mem_mb": 4000, "threads": 2}}})
     assert wf.resource("check", "mem_mb", 1000) == 4000
     assert wf.resource("check", "threads", 1) == 2
     assert wf.resource("check", "runtime", 10) == 10
     assert wf.resource("hull", "mem_mb", 3000) == 3000
     wf.check_resource_rules(["check", "hull", "all"])
     with pytest.raises(MeshtrackError, match="resources.chek: there is no rule 'chek'"):
-        workflow_config({"sequences": {"a": {"path": "/d/a"}},
-                         "resources": {"chek": {"mem_mb": 1}}}).check_resource_rules(["check", "all"])
+        workflow_config(
+            {"sequences": {"a": {"path": "/d/a"}}, "resources": {"chek": {"mem_mb": 1}}}
+        ).check_resource_rules(["check", "all"])
     with pytest.raises(Exception, match="memory"):  # the schema knows threads, mem_mb, runtime only
         workflow_config({"sequences": {"a": {"path": "/d/a"}}, "resources": {"check": {"memory": 1}}})
 
@@ -116,8 +126,15 @@ def test_a_changed_parameter_reruns_that_stage_for_that_sequence_only(ball_datas
 
 @pytest.mark.slow
 def test_bad_override_fails_before_anything_runs(ball_dataset, tmp_path):
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {
-        "a": {"path": str(ball_dataset)}, "b": {"path": str(ball_dataset), "check": {"min_cameras": 1}}}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {
+                "a": {"path": str(ball_dataset)},
+                "b": {"path": str(ball_dataset), "check": {"min_cameras": 1}},
+            }
+        },
+    )
     proc = run_snakemake(tmp_path, cfg, check=False)
     out = proc.stdout + proc.stderr
     assert proc.returncode != 0
@@ -128,7 +145,8 @@ def test_bad_override_fails_before_anything_runs(ball_dataset, tmp_path):
     proc = run_snakemake(tmp_path, cfg, "-n", check=False)
     assert proc.returncode != 0 and "chek" in proc.stdout + proc.stderr
     # so is a resources entry for a rule that does not exist
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"a": {"path": str(ball_dataset)}},
-                                               "resources": {"chek": {"mem_mb": 100}}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml", {"sequences": {"a": {"path": str(ball_dataset)}}, "resources": {"chek": {"mem_mb": 100}}}
+    )
     proc = run_snakemake(tmp_path, cfg, "-n", check=False)
     assert proc.returncode != 0 and "resources.chek: there is no rule 'chek'" in proc.stdout + proc.stderr

@@ -5,15 +5,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from helpers import make_ball_dataset, ring_cameras
-from meshtrack.dataset import Dataset, DatasetWriter, image_size
+
+from meshtrack.data.dataset import Dataset, DatasetWriter, image_size
 from meshtrack.errors import DatasetError
 
 
 def tree_digest(root: Path) -> dict:
-    return {str(p.relative_to(root)): (p.stat().st_mtime_ns, hashlib.md5(p.read_bytes()).hexdigest())
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): (p.stat().st_mtime_ns, hashlib.md5(p.read_bytes()).hexdigest())
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def copy(ball_dataset, tmp_path) -> Path:
@@ -23,8 +26,9 @@ def copy(ball_dataset, tmp_path) -> Path:
 
 
 def test_reads_back_what_was_written(tmp_path):
-    cams, V, F, gt = make_ball_dataset(tmp_path / "d", model="OPENCV", distortion=[-0.05, 0.01, 0.001, 0.0],
-                                       binary=True, silhouettes=True)
+    cams, V, F, gt = make_ball_dataset(
+        tmp_path / "d", model="OPENCV", distortion=[-0.05, 0.01, 0.001, 0.0], binary=True, silhouettes=True
+    )
     ds = Dataset(tmp_path / "d")
     assert ds.camera_names == list(cams) and ds.num_frames == 3 and ds.info.fps == 25
     for name, cam in cams.items():
@@ -68,13 +72,16 @@ def edit_yaml(root, **changes):
     p.write_text(yaml.safe_dump(d))
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"format": 2}, "unknown format version 2"),
-    ({"frames": 5}, "frame is missing"),
-    ({"frames": 2}, "frames count mismatch: sequence.yaml says 2 frames"),
-    ({"cameras": ["cam00", "cam01", "cam09"]}, "camera 'cam09' is listed in sequence.yaml but has no image"),
-    ({"units": "mm"}, "units must be 'm'"),
-])
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"format": 2}, "unknown format version 2"),
+        ({"frames": 5}, "frame is missing"),
+        ({"frames": 2}, "frames count mismatch: sequence.yaml says 2 frames"),
+        ({"cameras": ["cam00", "cam01", "cam09"]}, "camera 'cam09' is listed in sequence.yaml but has no image"),
+        ({"units": "mm"}, "units must be 'm'"),
+    ],
+)
 def test_bad_sequence_yaml(ball_dataset, tmp_path, change, message):
     root = copy(ball_dataset, tmp_path)
     edit_yaml(root, **change)
@@ -124,18 +131,24 @@ def test_bad_scans(ball_dataset, tmp_path):
     root = copy(ball_dataset, tmp_path)
     ds = Dataset(root)
     scan = root / "scan.ply"
-    scan.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                    "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n")
+    scan.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nend_header\n0 0 0\n1 0 0\n0 1 0\n"
+    )
     with pytest.raises(DatasetError, match="scan.ply: has no faces"):
         _ = Dataset(root).scan
-    scan.write_text("ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
-                    "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                    "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n")
+    scan.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"
+    )
     with pytest.raises(DatasetError, match="polygons other than triangles"):
         _ = Dataset(root).scan
-    scan.write_text("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
-                    "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
-                    "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n")
+    scan.write_text(
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+        "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n"
+        "0 0 0\nnan 0 0\n0 1 0\n3 0 1 2\n"
+    )
     with pytest.raises(DatasetError, match="NaN"):
         _ = Dataset(root).scan
     assert ds is not None
@@ -185,7 +198,7 @@ def test_image_size_jpeg(tmp_path):
 def test_outputs_get_normal_permissions(tmp_path):
     import os
 
-    from meshtrack.io import write_json
+    from meshtrack.data.atomic import write_json
 
     write_json(tmp_path / "a.json", {"x": 1})
     mask = os.umask(0)

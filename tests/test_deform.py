@@ -1,13 +1,14 @@
 """Step B deformation: rest pose, rigid motions (incl. large rotations in steps), twists,
 the A^T b weighting, and the marker rotations' sign continuity."""
+
 import numpy as np
 import pytest
-
 from geom_meshes import bumpy_sphere, tube
-from meshtrack import quaternion as Q
-from meshtrack.deform import LaplacianDeformer
+
 from meshtrack.errors import MeshtrackError
-from meshtrack.segmentation import segment
+from meshtrack.geometry import quaternion as Q
+from meshtrack.tracking.deformation import LaplacianDeformer
+from meshtrack.tracking.segmentation import segment
 
 # Rigid reconstructions are exact up to the direct solver's round-off: we require a max
 # vertex error below 1e-9 (mesh about 1.6 units long), observed ~1e-12.
@@ -16,7 +17,7 @@ RIGID_TOL = 1e-9
 
 @pytest.fixture(scope="module")
 def mesh():
-    V, F = tube(0.3, 1.0, 24)                       # 1.6 long, 578 vertices
+    V, F = tube(0.3, 1.0, 24)  # 1.6 long, 578 vertices
     # surface detail (ridges around and along), so that the differential coordinates matter
     ang = np.arctan2(V[:, 1], V[:, 0])
     V = V * (1 + 0.06 * np.cos(6 * ang) * np.cos(9 * V[:, 2]))[:, None] * [1, 1, 1]
@@ -34,8 +35,8 @@ def test_rest_targets_give_rest_mesh(deformer, mesh):
     V, F, m = mesh
     r = deformer.deform(V[m])
     assert np.abs(r.vertices - V).max() < RIGID_TOL
-    assert np.abs(np.abs(r.field[:, 0]) - 1).max() < 1e-12             # identity rotations
-    assert np.abs(deformer.reconstruct(V[m]) - V).max() < RIGID_TOL    # and unrotated deltas
+    assert np.abs(np.abs(r.field[:, 0]) - 1).max() < 1e-12  # identity rotations
+    assert np.abs(deformer.reconstruct(V[m]) - V).max() < RIGID_TOL  # and unrotated deltas
 
 
 def test_rigid_motion_gives_rigidly_moved_mesh(deformer, mesh):
@@ -51,15 +52,15 @@ def test_large_rotation_in_steps_stays_rigid(deformer, mesh):
     V, F, m = mesh
     axis = np.array([0.2, 1.0, 0.1])
     prev = None
-    for ang in np.radians(np.arange(15, 361, 15)):          # up to a full turn, past 180
+    for ang in np.radians(np.arange(15, 361, 15)):  # up to a full turn, past 180
         R = Q.to_matrix(Q.from_axis_angle(axis, ang))
         t = np.array([0.1, 0.0, -0.2]) * ang
         r = deformer.deform(V[m] @ R.T + t)
         assert np.abs(r.vertices - (V @ R.T + t)).max() < RIGID_TOL, np.degrees(ang)
         q = r.q_markers
-        if prev is not None:                                 # continuous over time
+        if prev is not None:  # continuous over time
             assert (np.sum(q * prev, axis=1) > 0).all()
-        e = deformer.tree                                    # and across MST neighbours
+        e = deformer.tree  # and across MST neighbours
         assert (np.sum(q[e[:, 0]] * q[e[:, 1]], axis=1) > 0).all()
         prev = q
 
@@ -69,13 +70,13 @@ def test_twist_through_180_degrees_in_steps(mesh):
     d = LaplacianDeformer(V, F, m, remove_global_rotation=False)
     z = (V[:, 2] - V[:, 2].min()) / np.ptp(V[:, 2])
     axis = np.tile([0.0, 0.0, 1.0], (len(V), 1))
-    for s in np.linspace(0, 1, 13)[1:]:                      # 150..210 degrees along z
+    for s in np.linspace(0, 1, 13)[1:]:  # 150..210 degrees along z
         q_true = Q.from_axis_angle(axis, s * np.radians(150 + 60 * z))
         target = Q.rotate(q_true, V)
         r = d.deform(target[m])
     err = np.linalg.norm(r.vertices - target, axis=1)
     # a twist is not in the span of rigid motions: the reconstruction follows it closely
-    assert err.max() < 0.025 and err.mean() < 0.005           # tube radius 0.3
+    assert err.max() < 0.025 and err.mean() < 0.005  # tube radius 0.3
     # the interpolated rotations follow the true ones although their angles cross 180
     assert np.abs(np.abs(np.sum(r.field * q_true, axis=1)) - 1).max() < 0.01
     assert not r.fallback.any()
@@ -89,15 +90,16 @@ def test_reconstruction_is_the_least_squares_minimiser(mesh):
     w = np.linspace(0.5, 4.0, len(m))
     d = LaplacianDeformer(V, F, m, weights=w)
     rng = np.random.default_rng(2)
-    c = V[m] + 0.05 * rng.standard_normal((len(m), 3))      # non-rigid targets
+    c = V[m] + 0.05 * rng.standard_normal((len(m), 3))  # non-rigid targets
     field = Q.identity(len(V))
     p = d.reconstruct(c, field)
 
     def energy(x):
         return np.sum((d.L @ x - d.delta) ** 2) + np.sum((w[:, None] * (x[m] - c)) ** 2)
+
     # the gradient of the energy vanishes: (L^T L + A^T A) p = L^T delta + A^T b, b = w c
     grad = d.L.T @ (d.L @ p - d.delta)
-    grad[m] += (w ** 2)[:, None] * (p[m] - c)
+    grad[m] += (w**2)[:, None] * (p[m] - c)
     assert np.abs(grad).max() < 1e-10
     e0 = energy(p)
     for _ in range(5):
@@ -118,7 +120,8 @@ def test_meyer_laplacian_also_exact_for_rigid_motion(mesh):
 
 def test_normal_offsets_and_state_reset(mesh):
     V, F, m = mesh
-    from meshtrack.mesh import vertex_normals
+    from meshtrack.data.mesh import vertex_normals
+
     d = LaplacianDeformer(V, F, m, normal_weight=1.0)
     R = Q.to_matrix(Q.from_axis_angle([0.0, 1.0, 1.0], 2.5))
     Vt = V @ R.T

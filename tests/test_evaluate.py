@@ -1,16 +1,26 @@
 """Evaluation of constructed motions against hand-computed values."""
+
 import json
 import math
 
 import numpy as np
 import pytest
 
-from meshtrack.dataset import Dataset
+from meshtrack.data.dataset import Dataset
 from meshtrack.errors import DatasetError, MeshtrackError
-from meshtrack.evaluate import (evaluate_motion, json_clean, load_motion,
-                                read_benchmark_seconds, read_per_frame_csv, silhouette_reader, timing,
-                                write_metrics_json, write_per_frame_csv, Motion)
-from meshtrack.render import MeshScene
+from meshtrack.evaluation.evaluate import (
+    Motion,
+    evaluate_motion,
+    json_clean,
+    load_motion,
+    read_benchmark_seconds,
+    read_per_frame_csv,
+    silhouette_reader,
+    timing,
+    write_metrics_json,
+    write_per_frame_csv,
+)
+from meshtrack.imaging.render import MeshScene
 
 
 @pytest.fixture(scope="module")
@@ -20,9 +30,12 @@ def ds(ball_dataset):
 
 def motion_of(vertices, faces, iterations=None):
     F = len(vertices)
-    return Motion(vertices=np.asarray(vertices, dtype=np.float32), faces=faces,
-                  overlap_error=np.linspace(0.01, 0.03, F),
-                  iterations=np.arange(F, dtype=float) if iterations is None else iterations)
+    return Motion(
+        vertices=np.asarray(vertices, dtype=np.float32),
+        faces=faces,
+        overlap_error=np.linspace(0.01, 0.03, F),
+        iterations=np.arange(F, dtype=float) if iterations is None else iterations,
+    )
 
 
 def gt_silhouettes(ds):
@@ -50,8 +63,9 @@ def test_a_mesh_shifted_by_d_has_error_d(ds, d):
     gt = np.asarray(ds.gt_vertices, dtype=np.float64)
     direction = np.array([2.0, -1.0, 2.0]) / 3.0  # unit length
     moved = gt + d * direction
-    summary, cols = evaluate_motion(motion_of(moved, ds.scan[1]), list(ds.cameras.values()),
-                                    gt_silhouettes(ds), gt=gt.astype(np.float32))
+    summary, cols = evaluate_motion(
+        motion_of(moved, ds.scan[1]), list(ds.cameras.values()), gt_silhouettes(ds), gt=gt.astype(np.float32)
+    )
     np.testing.assert_allclose(cols["error_mean_mm"], 1000 * d, rtol=1e-5)
     np.testing.assert_allclose(cols["error_max_mm"], 1000 * d, rtol=1e-5)
     assert summary["error"]["mean_mm"] == pytest.approx(1000 * d, rel=1e-5)
@@ -63,15 +77,16 @@ def test_scaled_mesh_volume_change_and_per_vertex_error(ds):
     scales = np.array([1.0, 1.1, 0.9])
     c = gt.mean(axis=1, keepdims=True)
     scaled = c + (gt - c) * scales[:, None, None]
-    _, cols = evaluate_motion(motion_of(scaled, ds.scan[1]), list(ds.cameras.values()), gt_silhouettes(ds),
-                              gt=gt.astype(np.float32))
-    np.testing.assert_allclose(cols["volume_change_pct"], 100 * np.abs(scales ** 3 - 1), rtol=1e-4, atol=1e-6)
+    _, cols = evaluate_motion(
+        motion_of(scaled, ds.scan[1]), list(ds.cameras.values()), gt_silhouettes(ds), gt=gt.astype(np.float32)
+    )
+    np.testing.assert_allclose(cols["volume_change_pct"], 100 * np.abs(scales**3 - 1), rtol=1e-4, atol=1e-6)
     # the ball (radius 0.5, centred) scaled by s: every vertex moves by 0.5 |s - 1|
     r = np.linalg.norm(gt[0] - c[0], axis=1)
     np.testing.assert_allclose(cols["error_mean_mm"], 1000 * r.mean() * np.abs(scales - 1), rtol=1e-4)
     np.testing.assert_allclose(cols["error_max_mm"], 1000 * r.max() * np.abs(scales - 1), rtol=1e-4)
     # the ball's volume, close to the analytic sphere's (an icosphere is slightly smaller)
-    assert cols["volume_l"][0] == pytest.approx(1000 * 4 / 3 * np.pi * 0.5 ** 3, rel=0.03)
+    assert cols["volume_l"][0] == pytest.approx(1000 * 4 / 3 * np.pi * 0.5**3, rel=0.03)
     # uniform scaling keeps the triangles' shapes
     np.testing.assert_allclose(cols["mqlt"], cols["mqlt"][0], rtol=1e-6)
 
@@ -156,8 +171,15 @@ def test_load_motion_reads_extras_and_rejects_bad_files(tmp_path, ds):
     V, Fc = ds.scan
     gt = np.asarray(ds.gt_vertices)
     p = tmp_path / "motion.npz"
-    np.savez(p, vertices=gt, faces=Fc, overlap_error=np.zeros(3), iterations=np.ones(3), seconds=np.ones(3),
-             markers=np.arange(5))
+    np.savez(
+        p,
+        vertices=gt,
+        faces=Fc,
+        overlap_error=np.zeros(3),
+        iterations=np.ones(3),
+        seconds=np.ones(3),
+        markers=np.arange(5),
+    )
     m = load_motion(p, n_vertices=len(V))
     assert m.num_frames == 3 and m.seconds.tolist() == [1, 1, 1] and list(m.extra) == ["markers"]
     cases = {
@@ -178,7 +200,7 @@ def test_load_motion_reads_extras_and_rejects_bad_files(tmp_path, ds):
 
 
 def test_silhouette_size_mismatch_names_the_file(tmp_path, ds):
-    from meshtrack.io import write_mask
+    from meshtrack.data.atomic import write_mask
 
     write_mask(tmp_path / "cam00" / "000000.png", np.zeros((10, 10), bool))
     read = silhouette_reader(tmp_path, ds.cameras)
@@ -195,8 +217,10 @@ def test_ground_truth_shape_mismatch_is_an_error(ds):
 
 
 def test_json_clean():
-    assert json_clean({"a": [np.float64("nan"), 1.5, np.int64(3)], "b": float("inf")}) == {"a": [None, 1.5, 3],
-                                                                                          "b": None}
+    assert json_clean({"a": [np.float64("nan"), 1.5, np.int64(3)], "b": float("inf")}) == {
+        "a": [None, 1.5, 3],
+        "b": None,
+    }
 
 
 def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball_dataset, tmp_path):
@@ -206,10 +230,18 @@ def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball
 
     gt = np.load(ball_dataset / "ground_truth" / "vertices.npy")
     np.savez(tmp_path / "bad.npz", vertices=gt[:, :10], faces=np.array([[0, 1, 2]], np.int32))
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {
-        "path": str(ball_dataset),
-        "evaluate": {"silhouettes": "ground_truth", "motions": {"brox/step_b": "bad.npz"}}}},
-                       "report": {"methods": ["brox"]}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {
+                "ball": {
+                    "path": str(ball_dataset),
+                    "evaluate": {"silhouettes": "ground_truth", "motions": {"brox/step_b": "bad.npz"}},
+                }
+            },
+            "report": {"methods": ["brox"]},
+        },
+    )
     dry = run_snakemake(tmp_path, cfg, "-n")
     out = dry.stdout + dry.stderr
     assert "results/ball/brox/step_b/metrics.json" in out and "results/ball/brox/report" in out
@@ -217,5 +249,6 @@ def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball
     assert proc.returncode != 0
     log = (tmp_path / "logs/ball/brox/step_b/evaluate.log").read_text()
     assert "bad.npz: has 10 vertices per frame but the scan has 642" in log and "Traceback" not in log
-    assert not (tmp_path / "results/ball/brox/step_b").exists() or \
-        not any((tmp_path / "results/ball/brox/step_b").iterdir())
+    assert not (tmp_path / "results/ball/brox/step_b").exists() or not any(
+        (tmp_path / "results/ball/brox/step_b").iterdir()
+    )

@@ -1,16 +1,27 @@
 """Exports of a tracked sequence: animated glTF binary, per-frame PLYs, NPZ."""
+
 import json
 import struct
 
 import numpy as np
 import pytest
 import trimesh
-
 from helpers import ball
+
+from meshtrack.data.mesh import read_mesh
 from meshtrack.errors import MeshtrackError
-from meshtrack.export import (GlbError, accessor_array, check_glb, glb_chunks, read_glb_json, up_to_y_transform,
-                              write_exports, write_glb, write_meshes, write_sequence_npz)
-from meshtrack.mesh import read_mesh
+from meshtrack.export.formats import (
+    GlbError,
+    accessor_array,
+    check_glb,
+    glb_chunks,
+    read_glb_json,
+    up_to_y_transform,
+    write_exports,
+    write_glb,
+    write_meshes,
+    write_sequence_npz,
+)
 
 
 def moving_ball(frames=5):
@@ -33,8 +44,14 @@ def test_glb_round_trip_frames_and_layout(tmp_path):
     verts, faces = moving_ball(5)
     path = tmp_path / "seq.glb"
     info = write_glb(path, verts, faces, fps=25, up=[0.0, 0.0, 1.0])
-    assert info == {"vertices": 642, "faces": 1280, "targets": 4, "keyframes": 5,
-                    "duration": pytest.approx(4 / 25), "animations": 1}
+    assert info == {
+        "vertices": 642,
+        "faces": 1280,
+        "targets": 4,
+        "keyframes": 5,
+        "duration": pytest.approx(4 / 25),
+        "animations": 1,
+    }
     # trimesh (as three.js / Blender would) reads the base mesh: frame 0, connectivity intact
     scene = trimesh.load(path)
     (mesh,) = scene.geometry.values()
@@ -63,8 +80,7 @@ def test_glb_round_trip_frames_and_layout(tmp_path):
     assert jlen % 4 == 0 and len(raw) % 4 == 0
     # the node puts world up (z) along glTF's +Y and the subject on the ground at the origin
     node = gltf["nodes"][0]
-    np.testing.assert_allclose(quat_rotate(np.array(node["rotation"]), np.array([0.0, 0, 1])), [0, 1, 0],
-                               atol=1e-12)
+    np.testing.assert_allclose(quat_rotate(np.array(node["rotation"]), np.array([0.0, 0, 1])), [0, 1, 0], atol=1e-12)
     placed = np.array([quat_rotate(np.array(node["rotation"]), p) for p in verts[0].astype(float)])
     placed += node["translation"]
     assert placed[:, 1].min() == pytest.approx(0.0, abs=1e-6)
@@ -100,18 +116,26 @@ def _rewrite_json(path, edit):
     js = json.dumps(gltf).encode()
     js += b" " * ((4 - len(js) % 4) % 4)
     total = 12 + 8 + len(js) + 8 + len(binary)
-    path.write_bytes(struct.pack("<III", 0x46546C67, 2, total) + struct.pack("<II", len(js), 0x4E4F534A) + js
-                     + struct.pack("<II", len(binary), 0x004E4942) + binary)
+    path.write_bytes(
+        struct.pack("<III", 0x46546C67, 2, total)
+        + struct.pack("<II", len(js), 0x4E4F534A)
+        + js
+        + struct.pack("<II", len(binary), 0x004E4942)
+        + binary
+    )
 
 
-@pytest.mark.parametrize("edit, message", [
-    (lambda g: g["accessors"][1].pop("min"), "only one of min/max"),
-    (lambda g: g["accessors"][1].update(min=[-9, -9, -9]), "min/max do not match"),
-    (lambda g: [g["accessors"][i].pop(k) for i in (1,) for k in ("min", "max")], "lacks min/max"),
-    (lambda g: g["meshes"][0].update(weights=[0.0]), "weights has 1 entries"),
-    (lambda g: g["bufferViews"][2].update(byteOffset=g["bufferViews"][2]["byteOffset"] + 2), "aligned"),
-    (lambda g: g["accessors"][-1].update(count=5), "5 weights for 3 keyframes"),
-])
+@pytest.mark.parametrize(
+    "edit, message",
+    [
+        (lambda g: g["accessors"][1].pop("min"), "only one of min/max"),
+        (lambda g: g["accessors"][1].update(min=[-9, -9, -9]), "min/max do not match"),
+        (lambda g: [g["accessors"][i].pop(k) for i in (1,) for k in ("min", "max")], "lacks min/max"),
+        (lambda g: g["meshes"][0].update(weights=[0.0]), "weights has 1 entries"),
+        (lambda g: g["bufferViews"][2].update(byteOffset=g["bufferViews"][2]["byteOffset"] + 2), "aligned"),
+        (lambda g: g["accessors"][-1].update(count=5), "5 weights for 3 keyframes"),
+    ],
+)
 def test_check_glb_catches_layout_errors(tmp_path, edit, message):
     verts, faces = moving_ball(3)
     path = tmp_path / "bad.glb"
@@ -173,18 +197,26 @@ def test_glb_chunks_ranges():
 def test_write_exports_every_format_reads_back(tmp_path):
     """Every format of one sequence, read back with its own reader; a long glb comes in chunks."""
     pytest.importorskip("pxr")
+    from helpers import ring_cameras
     from pxr import Usd, UsdGeom
 
-    from helpers import ring_cameras
-    from meshtrack.pointcache import read_mdd, read_pc2
+    from meshtrack.export.pointcache import read_mdd, read_pc2
 
     verts, faces = moving_ball(7)
     cams = ring_cameras(3)  # z up
     s = write_exports(tmp_path, verts, faces, fps=25, cameras=cams, params={"glb_max_frames": 3}, name="ball")
     listed = {f["path"] for f in s["files"]}
-    assert listed == {"glb/tracked_000000-000002.glb", "glb/tracked_000003-000005.glb",
-                      "glb/tracked_000006-000006.glb", "tracked.npz", "meshes", "tracked.obj", "tracked.pc2",
-                      "tracked.mdd", "tracked.usdc"}
+    assert listed == {
+        "glb/tracked_000000-000002.glb",
+        "glb/tracked_000003-000005.glb",
+        "glb/tracked_000006-000006.glb",
+        "tracked.npz",
+        "meshes",
+        "tracked.obj",
+        "tracked.pc2",
+        "tracked.mdd",
+        "tracked.usdc",
+    }
     assert all((tmp_path / p).exists() for p in listed)
     # glb: three standalone chunks, placed alike (the ground of frame 0), base + target = the frame
     g = s["glb"]
@@ -201,8 +233,7 @@ def test_write_exports_every_format_reads_back(tmp_path):
         for k, t in enumerate(prim.get("targets", []), start=1):
             d = accessor_array(gltf, binary, t["POSITION"])
             assert np.abs(base + d - verts[c["first"] + k]).max() < 1e-6  # float32 sum (measured 7.5e-9 m)
-    assert all(n["translation"] == nodes[0]["translation"] and n["rotation"] == nodes[0]["rotation"]
-               for n in nodes)
+    assert all(n["translation"] == nodes[0]["translation"] and n["rotation"] == nodes[0]["rotation"] for n in nodes)
     # the placement: z (the cameras' up) goes to +Y, the subject stands on y = 0 at the origin
     M = np.array(s["placement"])
     np.testing.assert_allclose(M[:3, :3] @ [0, 0, 1.0], [0, 1, 0], atol=1e-12)
@@ -223,8 +254,7 @@ def test_write_exports_every_format_reads_back(tmp_path):
     assert np.abs(got - verts).max() == 0.0
     assert sorted(c.GetName() for c in stage.GetPrimAtPath("/Tracked/cameras").GetChildren()) == list(cams)
     # a short sequence stays one tracked.glb; formats choose the files
-    s2 = write_exports(tmp_path / "short", verts[:3], faces, fps=25, cameras=cams,
-                       params={"formats": ["glb", "pc2"]})
+    s2 = write_exports(tmp_path / "short", verts[:3], faces, fps=25, cameras=cams, params={"formats": ["glb", "pc2"]})
     assert {f["path"] for f in s2["files"]} == {"tracked.glb", "tracked.obj", "tracked.pc2"}
     assert s2["glb"]["mode"] == "single" and "one file" in s2["glb"]["choice"]
     with pytest.raises(MeshtrackError, match=r"unknown format\(s\) \['fbx'\]"):
@@ -234,22 +264,31 @@ def test_write_exports_every_format_reads_back(tmp_path):
 def test_export_stage_alone_in_the_workflow(ball_dataset, tmp_path):
     """results/<seq>/<method>/export: the export files of a motion without evaluation or report."""
     pytest.importorskip("pxr")
-    from meshtrack.pointcache import read_pc2
     from workflow_utils import run_snakemake, write_config
+
+    from meshtrack.export.pointcache import read_pc2
 
     gt = np.load(ball_dataset / "ground_truth" / "vertices.npy")
     _, faces = read_mesh(ball_dataset / "scan.ply")
     np.savez(tmp_path / "gt.npz", vertices=gt, faces=faces)
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {
-        "path": str(ball_dataset), "evaluate": {"motions": {"brox/step_b": "gt.npz"}}}},
-        "export": {"formats": ["glb", "pc2", "usd"], "glb_max_frames": 2}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {"ball": {"path": str(ball_dataset), "evaluate": {"motions": {"brox/step_b": "gt.npz"}}}},
+            "export": {"formats": ["glb", "pc2", "usd"], "glb_max_frames": 2},
+        },
+    )
     run_snakemake(tmp_path, cfg, "results/ball/brox/export")
     out = tmp_path / "results/ball/brox/export"
     man = json.loads((out / "manifest.json").read_text())
     assert man["sequence"] == "ball" and man["formats"] == ["glb", "pc2", "usd"]
-    assert sorted(f["path"] for f in man["files"]) == ["glb/tracked_000000-000001.glb",
-                                                       "glb/tracked_000002-000002.glb", "tracked.obj",
-                                                       "tracked.pc2", "tracked.usdc"]
+    assert sorted(f["path"] for f in man["files"]) == [
+        "glb/tracked_000000-000001.glb",
+        "glb/tracked_000002-000002.glb",
+        "tracked.obj",
+        "tracked.pc2",
+        "tracked.usdc",
+    ]
     M = np.array(man["placement"])
     back = (read_pc2(out / "tracked.pc2")["vertices"].astype(np.float64) - M[:3, 3]) @ M[:3, :3]
     assert np.abs(back - gt).max() < 1e-5  # float32 of world-scale coordinates (measured 3.0e-8 m)

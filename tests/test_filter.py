@@ -1,12 +1,18 @@
 """Silhouette filter and the geodesic mesh Gaussian (the paper's step 5)."""
+
 import numpy as np
 import pytest
+from helpers import ball, ring_cameras
 from scipy.spatial import cKDTree
 
-from helpers import ball, ring_cameras
-from meshtrack.filter import (MeshGaussian, dilate_silhouettes, filter_displacements,
-                              inside_silhouettes, unfolded_edges)
-from meshtrack.render import MeshScene
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.sceneflow_filter import (
+    MeshGaussian,
+    dilate_silhouettes,
+    filter_displacements,
+    inside_silhouettes,
+    unfolded_edges,
+)
 
 METHODS = ["dijkstra", "diffusion"]
 
@@ -65,7 +71,7 @@ def euclidean_gaussian(V, f, sigma):
     tree = cKDTree(V)
     out = np.zeros_like(f)
     for i, nb in enumerate(tree.query_ball_point(V, 3 * sigma)):
-        w = np.exp(-np.sum((V[nb] - V[i]) ** 2, 1) / (2 * sigma ** 2))
+        w = np.exp(-np.sum((V[nb] - V[i]) ** 2, 1) / (2 * sigma**2))
         out[i] = w @ f[nb] / w.sum()
     return out
 
@@ -123,8 +129,15 @@ def test_constant_field_stays_constant(method):
     assert np.allclose(out, c, atol=1e-12)
 
 
-@pytest.mark.parametrize("method,jitter,lo,hi", [("dijkstra", 0.0, 0.85, 0.97), ("dijkstra", 0.3, 0.85, 0.97),
-                                                 ("diffusion", 0.0, 0.98, 1.02), ("diffusion", 0.3, 0.85, 1.05)])
+@pytest.mark.parametrize(
+    "method,jitter,lo,hi",
+    [
+        ("dijkstra", 0.0, 0.85, 0.97),
+        ("dijkstra", 0.3, 0.85, 0.97),
+        ("diffusion", 0.0, 0.98, 1.02),
+        ("diffusion", 0.3, 0.85, 1.05),
+    ],
+)
 def test_sigma_in_metres(method, jitter, lo, hi):
     """Smoothing x^2 with a 2D Gaussian of sigma adds sigma^2 (per-axis variance): measured in
     the interior of a flat grid, for two sigmas and two grid spacings (sigma is not in edges).
@@ -135,7 +148,7 @@ def test_sigma_in_metres(method, jitter, lo, hi):
         g = MeshGaussian(V, F, sigma, method=method)
         centre = np.linalg.norm(V[:, :2] - extent / 2, axis=1) < sigma
         f = np.stack([V[:, 0] ** 2, V[:, 1] ** 2], 1)
-        ratio = ((g.smooth(f) - f)[centre] / sigma ** 2).mean(axis=0)
+        ratio = ((g.smooth(f) - f)[centre] / sigma**2).mean(axis=0)
         assert (ratio > lo).all() and (ratio < hi).all(), (h, sigma, ratio)
 
 
@@ -228,8 +241,7 @@ def test_camera_tolerance_and_filling_unmeasured(silhouette_case):
     inner = 0.9 * V + d  # 4 cm inside the ball at t+1
     assert not inside_silhouettes(inner, cams, bad).any()
     assert inside_silhouettes(inner, cams, bad, camera_tolerance=1).all()
-    assert not inside_silhouettes(inner, cams, [np.zeros_like(s) for s in sil[:2]] + sil[2:],
-                                  camera_tolerance=1).any()
+    assert not inside_silhouettes(inner, cams, [np.zeros_like(s) for s in sil[:2]] + sil[2:], camera_tolerance=1).any()
     # vertices without a measurement take their neighbourhood's motion; measured
     # vertices that leave the silhouettes are zeroed
     g = MeshGaussian(V, F, 0.05)
@@ -238,8 +250,9 @@ def test_camera_tolerance_and_filling_unmeasured(silhouette_case):
     res = filter_displacements(V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0)
     assert np.allclose(res.displacement[:30], d, atol=1e-9) and res.moved[:30].all()
     assert not res.valid[:30].any()
-    off = filter_displacements(V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0,
-                               fill_unmeasured=False)
+    off = filter_displacements(
+        V, np.tile(d, (len(V), 1)), measured, cams, sil, g, tolerance_px=1.0, fill_unmeasured=False
+    )
     assert (off.displacement[:30] == 0).all()
 
 
@@ -252,13 +265,12 @@ def test_invalid_displacements_zeroed_by_the_paper_filled_by_default(silhouette_
     disp = np.tile(d, (len(V), 1))
     wild = np.zeros(len(V), bool)
     wild[:25] = True
-    disp[wild] = d + 0.5 * V[wild]            # flow outliers: 20 cm outwards, outside the silhouettes
+    disp[wild] = d + 0.5 * V[wild]  # flow outliers: 20 cm outwards, outside the silhouettes
     paper = filter_displacements(V, disp, np.ones(len(V), bool), cams, sil, g, tolerance_px=1.0)
     assert not paper.valid[wild].any() and (paper.displacement[wild] == 0).all()
-    filled = filter_displacements(V, disp, np.ones(len(V), bool), cams, sil, g, tolerance_px=1.0,
-                                  fill_invalid=True)
+    filled = filter_displacements(V, disp, np.ones(len(V), bool), cams, sil, g, tolerance_px=1.0, fill_invalid=True)
     assert not filled.valid[wild].any() and filled.moved[wild].all()
-    assert np.allclose(filled.displacement[wild], d, atol=1e-9)        # the neighbourhood's motion
+    assert np.allclose(filled.displacement[wild], d, atol=1e-9)  # the neighbourhood's motion
     assert np.allclose(filled.displacement[~wild], paper.displacement[~wild], atol=1e-12)
     # no valid vector within reach: nothing to fill from, the vertex stays
     none = filter_displacements(V, disp, np.zeros(len(V), bool), cams, sil, g, fill_invalid=True)

@@ -1,19 +1,34 @@
-"""meshtrack.flow: every method recovers a known smooth flow; masks, inputs, registry, scoring."""
+"""meshtrack.imaging.flow: every method recovers a known smooth flow; masks, inputs, registry, scoring."""
+
 import numpy as np
 import pytest
 import yaml
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.flow import (METHODS, compute_flow, flow_error_stats, method_params, summarize_errors,
-                            synthetic_pair)
+from meshtrack.imaging.flow import (
+    METHODS,
+    compute_flow,
+    flow_error_stats,
+    method_params,
+    summarize_errors,
+    synthetic_pair,
+)
 
 # Bounds on a 192x160 textured pair with a smooth non-rigid flow of up to 5 px,
 # images rounded to uint8, scored 8 px inside the border. Measured EPE on seeds
 # 0..2 (px): brox 0.05, deepflow 0.05, ba 0.03-0.06, lk 0.07-0.12,
 # dis 0.08-0.09, farneback 0.07-0.12, tvl1 0.03-0.06, rlof 0.07-0.12.
 # The bounds leave about 2x headroom; a wrong sign or scale gives several px.
-EPE_BOUND = {"brox": 0.15, "deepflow": 0.15, "ba": 0.15, "lk": 0.25, "dis": 0.2,
-             "farneback": 0.25, "tvl1": 0.15, "rlof": 0.25}
+EPE_BOUND = {
+    "brox": 0.15,
+    "deepflow": 0.15,
+    "ba": 0.15,
+    "lk": 0.25,
+    "dis": 0.2,
+    "farneback": 0.25,
+    "tvl1": 0.15,
+    "rlof": 0.25,
+}
 OUTLIER_BOUND = 0.002  # share of pixels with error > 3 px (measured: 0 to 0.0003)
 
 
@@ -78,7 +93,7 @@ def test_mask_restricts_flow_without_losing_accuracy(method, pair):
 @pytest.mark.parametrize("method", ["brox", "dis", "lk", "rlof"])
 def test_translation_sign_and_convention(method):
     """Content at pixel (x, y) of img0 shown at (x + 2, y - 1) in img1 is flow (2, -1)."""
-    from meshtrack.flow import synthetic_texture
+    from meshtrack.imaging.flow import synthetic_texture
 
     i0 = synthetic_texture(120, 140, seed=5)
     i1 = np.roll(i0, shift=(-1, 2), axis=(0, 1))
@@ -141,11 +156,11 @@ def test_registry_matches_config_schema(repo):
 
 def test_error_scoring_known_answer():
     gt = np.zeros((4, 5, 2), np.float32)
-    gt[0, 0] = np.nan                      # no ground truth: not scored
+    gt[0, 0] = np.nan  # no ground truth: not scored
     est = gt.copy()
-    est[1, :, 0] = 4.0                     # 5 pixels with error 4 (outliers)
-    est[2, 0] = (3.0, 4.0)                 # error 5
-    est[3, 0] = np.nan                     # missing estimate: outlier, not in the mean
+    est[1, :, 0] = 4.0  # 5 pixels with error 4 (outliers)
+    est[2, 0] = (3.0, 4.0)  # error 5
+    est[3, 0] = np.nan  # missing estimate: outlier, not in the mean
     region = np.ones((4, 5), bool)
     region[3, 4] = False
     s = flow_error_stats(est, gt, region)

@@ -1,9 +1,10 @@
-"""meshtrack.exr: flow fields survive a write and read bit for bit, NaN included."""
+"""meshtrack.data.flow_exr: flow fields survive a write and read bit for bit, NaN included."""
+
 import numpy as np
 import pytest
 
+from meshtrack.data.flow_exr import read_flow, write_flow
 from meshtrack.errors import DatasetError
-from meshtrack.exr import read_flow, write_flow
 
 
 def test_round_trip_is_bit_exact_with_nan(tmp_path):
@@ -43,8 +44,9 @@ def test_wrong_channels_are_rejected(tmp_path):
     import OpenEXR
 
     p = tmp_path / "rgb.exr"
-    with OpenEXR.File({"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage},
-                      {"R": np.zeros((3, 3), np.float32)}) as f:
+    with OpenEXR.File(
+        {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}, {"R": np.zeros((3, 3), np.float32)}
+    ) as f:
         f.write(str(p))
     with pytest.raises(DatasetError, match="channels 'u' and 'v'"):
         read_flow(p)

@@ -1,4 +1,5 @@
 """The flow stage through Snakemake on tiny data: files, scores, re-runs, failures."""
+
 import json
 import re
 import shutil
@@ -10,9 +11,9 @@ import numpy as np
 import pytest
 import yaml
 
-from meshtrack.dataset import Dataset
-from meshtrack.exr import read_flow
-from meshtrack.flow import METHODS
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.flow_exr import read_flow
+from meshtrack.imaging.flow import METHODS
 
 STEP = (0.02, 0.05, 0.02)  # ball motion per frame (m): 1.5-3 px of flow in both cameras
 # EPE inside the GT silhouettes of the 160x120 ball, whose flow averages 3.5 px over a
@@ -23,8 +24,18 @@ BALL_OUTLIER_BOUND = 0.03
 
 
 def snakemake(repo, workdir, *args, check=True):
-    cmd = [str(Path(sys.executable).parent / "snakemake"), "-s", str(repo / "Snakefile"), "--directory",
-           str(workdir), "--configfile", str(workdir / "cfg.yaml"), "--cores", "2", *args]
+    cmd = [
+        str(Path(sys.executable).parent / "snakemake"),
+        "-s",
+        str(repo / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "--configfile",
+        str(workdir / "cfg.yaml"),
+        "--cores",
+        "2",
+        *args,
+    ]
     res = subprocess.run(cmd, capture_output=True, text=True, cwd=workdir)
     if check and res.returncode != 0:
         raise AssertionError(f"snakemake failed ({res.returncode}):\n{res.stdout[-3000:]}\n{res.stderr[-5000:]}")
@@ -32,8 +43,7 @@ def snakemake(repo, workdir, *args, check=True):
 
 
 def write_cfg(workdir, data, flow):
-    (workdir / "cfg.yaml").write_text(yaml.safe_dump({"sequences": {"ball": {"path": str(data)}},
-                                                     "flow": flow}))
+    (workdir / "cfg.yaml").write_text(yaml.safe_dump({"sequences": {"ball": {"path": str(data)}}, "flow": flow}))
 
 
 @pytest.fixture(scope="module")
@@ -137,6 +147,6 @@ def test_undecodable_frame_fails_clearly_and_leaves_no_flow(repo, tmp_path):
     # the flow waits for the check stage, which decodes every frame and stops there
     log = (tmp_path / "logs/ball/check.log").read_text()
     assert "000002.png: cannot be decoded" in log and "Traceback" not in log
-    assert not (tmp_path / "logs/ball/flow").exists()      # no flow job started
+    assert not (tmp_path / "logs/ball/flow").exists()  # no flow job started
     assert not list((tmp_path / "results/ball").rglob("*.exr"))
     shutil.rmtree(tmp_path / ".snakemake", ignore_errors=True)

@@ -1,9 +1,10 @@
 """Edge geodesics, the marker minimum spanning tree and marker neighbourhoods."""
+
 import numpy as np
 import pytest
-
 from geom_meshes import icosphere
-from meshtrack import geodesic as G
+
+from meshtrack.geometry import geodesic as G
 
 
 def test_edge_geodesics_on_sphere_close_to_great_circle():
@@ -13,8 +14,8 @@ def test_edge_geodesics_on_sphere_close_to_great_circle():
     true = np.arccos(np.clip(V @ V[src[0]], -1, 1))
     far = true > 0.5
     ratio = D[far] / true[far]
-    assert ratio.min() > 0.995                     # chords of the polyhedron: barely shorter
-    assert np.median(ratio) < 1.08                 # and overestimate by a few percent
+    assert ratio.min() > 0.995  # chords of the polyhedron: barely shorter
+    assert np.median(ratio) < 1.08  # and overestimate by a few percent
 
 
 def test_mst_is_a_tree_and_minimal():
@@ -62,7 +63,7 @@ def test_neighbourhoods_have_three_non_collinear_offsets():
         assert mst_nb <= set(row.tolist())
         s = np.linalg.svd(V[markers][row] - V[markers][i], compute_uv=False)
         assert s[1] > 0.05 * s[0]
-    assert (deg == 1).any()                        # leaves exist and were augmented
+    assert (deg == 1).any()  # leaves exist and were augmented
 
 
 def test_collinear_markers_get_augmented():

@@ -1,12 +1,13 @@
 """Harmonic interpolation: basis properties, constants, maximum principle, quaternion field."""
+
 import numpy as np
 import pytest
-
 from geom_meshes import bumpy_sphere, icosphere
-from meshtrack import laplacian as lap
-from meshtrack import quaternion as Q
+
 from meshtrack.errors import MeshtrackError
-from meshtrack.harmonic import HarmonicInterpolator, harmonic_basis
+from meshtrack.geometry import laplacian as lap
+from meshtrack.geometry import quaternion as Q
+from meshtrack.geometry.harmonic import HarmonicInterpolator, harmonic_basis
 
 RNG = np.random.default_rng(11)
 
@@ -71,8 +72,7 @@ def test_quaternion_field_unit_and_equal_for_equal_markers(setup):
     field, fb = h.quaternions(np.tile(q, (len(markers), 1)))
     assert not fb.any()
     assert np.abs(field - q).max() < 1e-10
-    qm = Q.align_to(Q.normalize(Q.identity(len(markers)) + 0.3 * RNG.standard_normal((len(markers), 4))),
-                    Q.IDENTITY)
+    qm = Q.align_to(Q.normalize(Q.identity(len(markers)) + 0.3 * RNG.standard_normal((len(markers), 4))), Q.IDENTITY)
     field, _ = h.quaternions(qm)
     assert np.abs(np.linalg.norm(field, axis=1) - 1).max() < 1e-12
 
@@ -82,7 +82,7 @@ def test_quaternion_field_fallback_where_constraints_cancel():
     top, bottom = int(np.argmax(V[:, 2])), int(np.argmin(V[:, 2]))
     h = HarmonicInterpolator(V, F, [top, bottom])
     qa = Q.from_axis_angle([1.0, 0, 0], np.pi * 0.98)
-    qb = Q.from_axis_angle([-1.0, 0, 0], np.pi * 0.98)      # nearly antipodal components
+    qb = Q.from_axis_angle([-1.0, 0, 0], np.pi * 0.98)  # nearly antipodal components
     field, fb = h.quaternions(np.stack([qa, qb]), min_norm=0.3)
     assert fb.any()
     equator = np.abs(V[:, 2]) < 0.05
@@ -106,6 +106,7 @@ def test_sparse_basis_keeps_constants_and_range(setup):
     V, F, markers, h = setup
     hs = HarmonicInterpolator(V, F, markers, drop_tol=1e-3)
     import scipy.sparse as sp
+
     assert sp.issparse(hs.phi) and hs.phi.nnz < h.phi.size
     assert np.abs(np.asarray(hs.phi.sum(axis=1)).ravel() - 1).max() < 1e-12
     vals = RNG.uniform(-2, 5, len(markers))

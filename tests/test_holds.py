@@ -1,16 +1,17 @@
 """The tracker's hold on the subject (issue 13): the silhouette pull rows and the coarse rigid
-step (meshtrack.silhouette_fit), and the filter's fill of unseen vertices, on a small textured
+step (meshtrack.tracking.rim_constraints), and the filter's fill of unseen vertices, on a small textured
 ball seen by 4 cameras."""
+
 import numpy as np
 import pytest
 
-from meshtrack.deform import LaplacianDeformer
-from meshtrack.filter import outside_excess
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
-from meshtrack.silhouette_fit import outside_constraints, signed_distance
-from meshtrack.texture import sample_bilinear
-from meshtrack.tracking import DatasetFrames, FlowProvider, StepB, Tracker, TrackParams
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.deformation import LaplacianDeformer
+from meshtrack.tracking.loop import DatasetFrames, FlowProvider, StepB, Tracker, TrackParams
+from meshtrack.tracking.projective_texture import sample_bilinear
+from meshtrack.tracking.rim_constraints import outside_constraints, signed_distance
+from meshtrack.tracking.sceneflow_filter import outside_excess
 
 
 @pytest.fixture(scope="module")
@@ -29,27 +30,27 @@ def test_pull_rows_point_into_the_silhouette(ball):
     """Every pulled vertex's row moves it towards the silhouette by the distance it lies outside."""
     ds, cams, V, F, gt = ball
     sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
-    X = gt[0] + np.array([0.0, 0.0, 0.4])          # 0.4 m up: the top cap is outside everywhere
+    X = gt[0] + np.array([0.0, 0.0, 0.4])  # 0.4 m up: the top cap is outside everywhere
     rows = outside_constraints(X, cams, sdf, weight=0.5, min_px=1.0, camera_tolerance=1)
     excess = outside_excess(X, cams, sdf)
-    assert (rows.count[excess > 20] >= 2).all()    # far outside: pulled in >= 2 cameras
-    assert (rows.count[excess == 0] == 0).all()    # inside everywhere: no row
+    assert (rows.count[excess > 20] >= 2).all()  # far outside: pulled in >= 2 cameras
+    assert (rows.count[excess == 0] == 0).all()  # inside everywhere: no row
     k, v = np.nonzero(rows.weight)
-    uv = np.stack([cams[kk].project(X[vv:vv + 1])[0][0] for kk, vv in zip(k[:200], v[:200])])
+    uv = np.stack([cams[kk].project(X[vv : vv + 1])[0][0] for kk, vv in zip(k[:200], v[:200])])
     # the target lies inside the silhouette (within the 1 px of the distance's quantisation)
     t = rows.target[k[:200], v[:200]]
     s_t = np.array([sample_bilinear(sdf[kk], p[None])[0] for kk, p in zip(k[:200], t)]).ravel()
     s_u = np.array([sample_bilinear(sdf[kk], p[None])[0] for kk, p in zip(k[:200], uv)]).ravel()
-    assert (s_u > 1.0).all()                       # pulled only where more than min_px outside
-    assert (s_t < 1.5).all(), s_t.max()            # measured: max 1.0 px
+    assert (s_u > 1.0).all()  # pulled only where more than min_px outside
+    assert (s_t < 1.5).all(), s_t.max()  # measured: max 1.0 px
 
 
 def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
     """silhouette_fit.rigid_step on the rim and pull rows of a ball moved 0.12 m and turned
     10 degrees off its silhouettes: a few steps bring it back (a ball's turn about its own
     centre is invisible, so only the centre is checked)."""
-    from meshtrack.align import rotation_from_vector
-    from meshtrack.silhouette_fit import merge_constraints, rigid_step, rim_constraints
+    from meshtrack.alignment.align import rotation_from_vector
+    from meshtrack.tracking.rim_constraints import merge_constraints, rigid_step, rim_constraints
 
     ds, cams, V, F, gt = ball
     sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
@@ -58,12 +59,13 @@ def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
     X = (gt[0] - c) @ R.T + c + np.array([0.08, -0.06, 0.07])
     for _ in range(6):
         scene = MeshScene(X, F)
-        rows = rim_constraints(X, vertex_normals(X, F), cams, [scene.render(k) for k in cams], sdf,
-                               weight=1.0, max_px=24.0)
+        rows = rim_constraints(
+            X, vertex_normals(X, F), cams, [scene.render(k) for k in cams], sdf, weight=1.0, max_px=24.0
+        )
         rows = merge_constraints(rows, outside_constraints(X, cams, sdf, weight=1.0))
         X = rigid_step(X, cams, rows)
     off = np.linalg.norm(X.mean(axis=0) - c) * 1000
-    assert off < 6.0, off                           # measured: 2.0 mm (from 123 mm)
+    assert off < 6.0, off  # measured: 2.0 mm (from 123 mm)
     # rigid: the shape is untouched
     assert np.allclose(np.linalg.norm(X - X.mean(axis=0), axis=1), np.linalg.norm(gt[0] - c, axis=1), atol=1e-9)
 
@@ -78,25 +80,27 @@ def test_a_model_started_40_px_off_is_pulled_back(ball):
     ds, cams, V, F, gt = ball
     shift = np.array([0.0, 0.57, 0.52])
     X0 = gt[0] + shift
-    assert 38 < _offset_px(cams, X0, gt[0]) < 48    # measured: 40 px
+    assert 38 < _offset_px(cams, X0, gt[0]) < 48  # measured: 40 px
     markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
     frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
     out = {}
-    for name, params in [("default", TrackParams(cached_flow_first_iteration=False, predict=0.0)),
-                         ("pull only", TrackParams(cached_flow_first_iteration=False, predict=0.0,
-                                                   coarse_iterations=0)),
-                         ("paper", TrackParams.paper(cached_flow_first_iteration=False))]:
+    for name, params in [
+        ("default", TrackParams(cached_flow_first_iteration=False, predict=0.0)),
+        ("pull only", TrackParams(cached_flow_first_iteration=False, predict=0.0, coarse_iterations=0)),
+        ("paper", TrackParams.paper(cached_flow_first_iteration=False)),
+    ]:
         deform = StepB(LaplacianDeformer(V + shift, F, markers, dense_weight=0.1))
         res = Tracker(cams, F, frames, FlowProvider("dis"), params, rest_vertices=V + shift).run(
-            X0, deform, ds.num_frames)
+            X0, deform, ds.num_frames
+        )
         out[name] = (res.overlap_error, _offset_px(cams, res.vertices[-1], gt[-1]))
     print({k: (np.round(v[0], 3), round(v[1], 2)) for k, v in out.items()})
     (e, off), (e_pull, _), (e_paper, _) = out["default"], out["pull only"], out["paper"]
-    assert e[0] > 1.5                               # measured: 1.62 at the start
-    assert e[1] < 0.08, e                           # measured: 0.037 after one pair
-    assert (e[2:] < 0.04).all(), e                  # measured: 0.019 .. 0.017
-    assert off < 3.0, off                           # measured: 1.7 px at the last frame
-    assert e_pull[3] < 0.5 * e_pull[0], e_pull      # measured: 0.47 after 3 pairs
+    assert e[0] > 1.5  # measured: 1.62 at the start
+    assert e[1] < 0.08, e  # measured: 0.037 after one pair
+    assert (e[2:] < 0.04).all(), e  # measured: 0.019 .. 0.017
+    assert off < 3.0, off  # measured: 1.7 px at the last frame
+    assert e_pull[3] < 0.5 * e_pull[0], e_pull  # measured: 0.47 after 3 pairs
     assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
 
 
@@ -130,17 +134,17 @@ def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbou
         for c in cams:
             seen |= scene_t.visible(c, gt[t], nrm, 1e-3)
     hidden = ~seen
-    assert hidden.sum() >= 10                        # measured: 12 vertices never seen
+    assert hidden.sum() >= 10  # measured: 12 vertices never seen
     markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
     frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
-    res = Tracker(cams, F, frames, FlowProvider("dis"), TrackParams(cached_flow_first_iteration=False),
-                  rest_vertices=V).run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)),
-                                       ds.num_frames)
-    err = np.linalg.norm(res.vertices - gt, axis=2) * 1000          # (F, V) mm
-    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()        # measured: 7.8 mm after 0.45 m
-    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()    # measured: 41.4 mm
-    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()        # measured: 5.3 times
-    assert err.max() < 20 * err.mean(), err.max() / err.mean()      # measured: 15.8
+    res = Tracker(
+        cams, F, frames, FlowProvider("dis"), TrackParams(cached_flow_first_iteration=False), rest_vertices=V
+    ).run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)), ds.num_frames)
+    err = np.linalg.norm(res.vertices - gt, axis=2) * 1000  # (F, V) mm
+    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()  # measured: 7.8 mm after 0.45 m
+    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()  # measured: 41.4 mm
+    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()  # measured: 5.3 times
+    assert err.max() < 20 * err.mean(), err.max() / err.mean()  # measured: 15.8
 
 
 def test_the_reference_pass_sees_a_turn_the_silhouettes_cannot(ball):
@@ -149,7 +153,7 @@ def test_the_reference_pass_sees_a_turn_the_silhouettes_cannot(ball):
     flow cannot see it: the texture of frame 2 is taken from the turned model, so it agrees
     with the image of frame 2, and the pair only measures the motion to frame 3. The
     reference pass draws the model with the texture of frame 0 and finds the turn."""
-    from meshtrack.align import rotation_from_vector
+    from meshtrack.alignment.align import rotation_from_vector
 
     ds, cams, V, F, gt = ball
     markers = np.unique(np.linspace(0, len(V) - 1, 24).astype(int))
@@ -160,16 +164,17 @@ def test_the_reference_pass_sees_a_turn_the_silhouettes_cannot(ball):
     e_before = np.linalg.norm(X2 - gt[2], axis=1).mean() * 1000
     out = {}
     for every, gain in ((0, 0.0), (1, 0.0), (1, 3.0)):
-        params = TrackParams(cached_flow_first_iteration=False, predict=0.0, reference_every=every,
-                             reference_gain_sigma_px=gain)
+        params = TrackParams(
+            cached_flow_first_iteration=False, predict=0.0, reference_every=every, reference_gain_sigma_px=gain
+        )
         tracker = Tracker(cams, F, frames, FlowProvider("dis"), params, rest_vertices=V)
         deform = StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1))
-        tracker.run(gt[0], deform, 2)               # frame 0 gives the reference texture
+        tracker.run(gt[0], deform, 2)  # frame 0 gives the reference texture
         res, _ = tracker.track_pair(2, X2, deform)
         out[every, gain] = np.linalg.norm(res.vertices - gt[3], axis=1).mean() * 1000
     print(e_before, out)
-    assert e_before > 15.0                          # measured: 41.1 mm along the surface
-    assert out[0, 0.0] > 0.7 * e_before, out        # measured: 40.8 mm: the pair keeps the turn
-    assert out[1, 0.0] < 0.25 * e_before, out       # measured: 4.7 mm with the reference pass
+    assert e_before > 15.0  # measured: 41.1 mm along the surface
+    assert out[0, 0.0] > 0.7 * e_before, out  # measured: 40.8 mm: the pair keeps the turn
+    assert out[1, 0.0] < 0.25 * e_before, out  # measured: 4.7 mm with the reference pass
     # the shading gain (off by default) takes part of this smooth texture's misplacement too
-    assert out[1, 3.0] < 0.5 * e_before, out        # measured: 12.1 mm
+    assert out[1, 3.0] < 0.5 * e_before, out  # measured: 12.1 mm

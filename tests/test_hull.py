@@ -1,12 +1,13 @@
 """Visual hull by voxel carving: a sphere's hull against its exact shape, containment, bad input."""
+
 import numpy as np
 import open3d as o3d
 import pytest
+from helpers import ring_cameras, subject_world
 
-from helpers import asymmetric_subject, ring_cameras, subject_world
+from meshtrack.alignment.hull import bounding_box, mesh_volume, silhouette_consistency, visual_hull
 from meshtrack.errors import MeshtrackError
-from meshtrack.hull import bounding_box, mesh_volume, silhouette_consistency, visual_hull
-from meshtrack.render import MeshScene
+from meshtrack.imaging.render import MeshScene
 
 CENTER = np.array([0.3, -0.2, 0.5])
 UP = (0.1, 0.2, 0.97)  # the world frame is arbitrary: tilted up axis, offset centre
@@ -21,7 +22,7 @@ def sphere_masks(cams, center=CENTER, radius=R_SPHERE):
         d = c.pixel_directions.reshape(-1, 3).astype(np.float64)
         d /= np.linalg.norm(d, axis=1, keepdims=True)
         v = center - c.center
-        out.append(((v @ v) - (d @ v) ** 2 < radius ** 2).reshape(c.height, c.width))
+        out.append(((v @ v) - (d @ v) ** 2 < radius**2).reshape(c.height, c.width))
     return out
 
 
@@ -58,7 +59,7 @@ def test_sphere_hull_contains_the_sphere_and_matches_the_exact_visual_hull(spher
     and the half pixel of margin), so V_sphere <= V_hull <= 1.07 V_sphere."""
     cams, masks = sphere_setup
     hull = visual_hull(cams, masks, {"resolution": 0.01, "tolerance": 0})
-    v_sphere = 4 / 3 * np.pi * R_SPHERE ** 3
+    v_sphere = 4 / 3 * np.pi * R_SPHERE**3
     v_exact = exact_hull_volume(cams, margin_px=0.5)
     assert hull.stats["volume_m3"] == pytest.approx(v_exact, rel=0.015)
     assert v_sphere <= hull.stats["volume_m3"] <= 1.07 * v_sphere
@@ -89,8 +90,7 @@ def test_bounding_box_is_tight_around_the_sphere(sphere_setup):
 @pytest.fixture(scope="module")
 def subject_setup():
     V, F, up, center = subject_world()
-    cams = list(ring_cameras(6, 200, 200, radius=3.2, focal=240.0, height_offset=0.4, center=center,
-                             up=up).values())
+    cams = list(ring_cameras(6, 200, 200, radius=3.2, focal=240.0, height_offset=0.4, center=center, up=up).values())
     scene = MeshScene(V, F)
     masks = [scene.render(c).mask for c in cams]
     return V, F, cams, masks
@@ -100,7 +100,7 @@ def test_hull_contains_the_subject(subject_setup):
     V, F, cams, masks = subject_setup
     hull = visual_hull(cams, masks, {"tolerance": 0})
     rng = np.random.default_rng(0)
-    from meshtrack.align import surface_samples
+    from meshtrack.alignment.align import surface_samples
 
     pts = surface_samples(V, F, 20000, rng)
     sd = signed_distance(hull.vertices, hull.faces, pts)
@@ -123,7 +123,7 @@ def test_tolerance_keeps_what_one_bad_mask_carves_away(subject_setup):
     bad = [m.copy() for m in masks]
     bad[2][:, : bad[2].shape[1] // 2 + 10] = False  # cam02 loses the left part of the subject
     rng = np.random.default_rng(0)
-    from meshtrack.align import surface_samples
+    from meshtrack.alignment.align import surface_samples
 
     pts = surface_samples(V, F, 5000, rng)
     strict = visual_hull(cams, bad, {"tolerance": 0})
@@ -171,9 +171,12 @@ def test_speckled_silhouettes_that_open_the_cones_are_named(sphere_setup):
     bad = [m.copy() for m in masks]
     for m in bad:
         m[0, :3] = True  # a speck on the top-left corner of every view
-    with pytest.raises(MeshtrackError, match=r"max_voxels = 1,000,000: the silhouettes' cones barely constrain "
-                                             r"it; the silhouettes of frame 0 are at fault: cam00 touches the "
-                                             r"top/left border and is in 2 pieces, cam01 ") as exc:
+    with pytest.raises(
+        MeshtrackError,
+        match=r"max_voxels = 1,000,000: the silhouettes' cones barely constrain "
+        r"it; the silhouettes of frame 0 are at fault: cam00 touches the "
+        r"top/left border and is in 2 pieces, cam01 ",
+    ) as exc:
         visual_hull(cams, bad, {"max_voxels": 1_000_000})
     assert "\n" not in str(exc.value)
     with pytest.raises(MeshtrackError, match=r"max_voxels = 10,000: .*it; the calibration is likely wrong"):

@@ -1,6 +1,7 @@
-"""Captures in (meshtrack.ingest): a tiny synthetic ball sequence written out as one mp4 per
+"""Captures in (meshtrack.data.ingest): a tiny synthetic ball sequence written out as one mp4 per
 camera and as image folders with odd names, its calibration as an Anipose TOML (mm) or an
 EasyMocap intri/extri.yml without image sizes, ingested and compared with the original."""
+
 from __future__ import annotations
 
 import json
@@ -10,11 +11,11 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-
-from helpers import make_ball_dataset
 from capture_utils import write_anipose, write_easymocap_no_size, write_video, write_video_av
-from meshtrack import ingest as ig
-from meshtrack.dataset import Dataset, read_mask
+from helpers import make_ball_dataset
+
+from meshtrack.data import ingest as ig
+from meshtrack.data.dataset import Dataset
 from meshtrack.errors import MeshtrackError
 
 FRAMES = 16
@@ -43,9 +44,11 @@ def capture(tmp_path_factory):
 
 
 def params(root, **over):
-    p = {"videos": str(root / "videos"),
-         "calibration": {"file": str(root / "calibration.toml"), "units": "mm"},
-         "scan": str(root / "truth" / "scan.ply")}
+    p = {
+        "videos": str(root / "videos"),
+        "calibration": {"file": str(root / "calibration.toml"), "units": "mm"},
+        "scan": str(root / "truth" / "scan.ply"),
+    }
     p.update(over)
     return p
 
@@ -57,8 +60,8 @@ def projection_error(a, b, scale=(1.0, 1.0)):
 
 # ------------------------------------------------------------------ configuration
 def test_schema_documents_every_default():
-    from test_synthetic import _schema_defaults
     from conftest import REPO
+    from test_synthetic import _schema_defaults
 
     schema = yaml.safe_load((REPO / "config" / "schema.yaml").read_text())
     assert _schema_defaults(schema["properties"]["capture"]) == ig.DEFAULTS
@@ -77,7 +80,7 @@ def test_videos_in(capture, tmp_path):
         a = np.stack(frames[c]).astype(float)
         b = np.stack([out.frame(c, t) for t in range(FRAMES)]).astype(float)
         assert b.shape == a.shape  # 16 frames of 160x120
-        psnr = 10 * np.log10(255 ** 2 / ((a - b) ** 2).mean())
+        psnr = 10 * np.log10(255**2 / ((a - b) ** 2).mean())
         assert psnr > 23.0  # mp4v at OpenCV's default bitrate on this noisy texture: measured 25.3-25.8 dB
         assert np.abs(a - b).mean() < 11.0  # measured 8.6-9.1 (0-255)
         assert projection_error(out.cameras[c], ds.cameras[c]) <= TOL_PX  # measured ~1e-13 px
@@ -110,8 +113,10 @@ def test_rotation_metadata_is_applied(capture, tmp_path, ext, rotation):
         b = np.stack([out.frame(c, t) for t in range(FRAMES)]).astype(int)
         assert b.shape == a.shape  # upright, 160x120
         assert np.abs(a - b).max() == 0  # lossless (FFV1, x264 RGB qp 0): measured 0 (0-255)
-        assert any(f"{c}.{ext} carries rotation metadata of {rotation} degrees; its frames were rotated" in w
-                   for w in r["warnings"]), r["warnings"]
+        assert any(
+            f"{c}.{ext} carries rotation metadata of {rotation} degrees; its frames were rotated" in w
+            for w in r["warnings"]
+        ), r["warnings"]
 
 
 def test_rotated_video_against_a_calibration_of_the_stored_frames(capture, tmp_path):
@@ -123,10 +128,13 @@ def test_rotated_video_against_a_calibration_of_the_stored_frames(capture, tmp_p
     for c, fr in frames.items():
         write_video_av(vids / f"{c}.mkv", fr, rotation=90)
     calib = write_anipose(tmp_path / "calibration.toml", ds.cameras, sizes={"cam00": (120, 160)})
-    _fails(tmp_path, params(root, videos=str(vids), calibration={"file": str(calib), "units": "mm"}),
-           r"videos/cam00\.mkv: camera cam00: the frames are 160x120 but the calibration .*calibration\.toml says "
-           r"120x160 .*; the frames are the calibration's size turned by 90 degrees \(the video's rotation "
-           r"metadata says 90 degrees, applied when reading\)")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids), calibration={"file": str(calib), "units": "mm"}),
+        r"videos/cam00\.mkv: camera cam00: the frames are 160x120 but the calibration .*calibration\.toml says "
+        r"120x160 .*; the frames are the calibration's size turned by 90 degrees \(the video's rotation "
+        r"metadata says 90 degrees, applied when reading\)",
+    )
 
 
 STEP_MS = 40.0  # 25 fps
@@ -175,17 +183,21 @@ def test_one_camera_with_a_dropped_frame(capture, tmp_path):
     vids.mkdir()
     for c, fr in frames.items():
         write_video_av(vids / f"{c}.mp4", fr, times_ms=VFR["a dropped frame"] if c == "cam02" else CFR["constant"])
-    _fails(tmp_path, params(root, videos=str(vids)),
-           r"videos/cam02\.mp4: camera cam02: 23\.5294 fps, but camera cam00 \(.*cam00\.mp4\) has 25 fps "
-           r"\(-1\.47 fps\); the cameras must run at one rate; camera cam02's video has a variable frame rate "
-           r"\(frame intervals 40\.0-80\.0 ms\), its fps is an average$")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids)),
+        r"videos/cam02\.mp4: camera cam02: 23\.5294 fps, but camera cam00 \(.*cam00\.mp4\) has 25 fps "
+        r"\(-1\.47 fps\); the cameras must run at one rate; camera cam02's video has a variable frame rate "
+        r"\(frame intervals 40\.0-80\.0 ms\), its fps is an average$",
+    )
 
 
 # ------------------------------------------------------------------ image folders and plates
 def test_image_folders_and_estimated_plates(capture, tmp_path):
     root, ds, frames = capture
-    p = params(root, videos=None, images=str(root / "images"),
-               calibration={"file": str(root / "easymocap")})  # no sizes in intri.yml: from the frames
+    p = params(
+        root, videos=None, images=str(root / "images"), calibration={"file": str(root / "easymocap")}
+    )  # no sizes in intri.yml: from the frames
     r = ig.ingest(tmp_path / "ds", p)
     out = Dataset(tmp_path / "ds")
     assert out.info.fps == 25.0 and r["warnings"]  # image folders: 25 fps assumed, and said
@@ -232,8 +244,16 @@ def test_offsets_range_step_and_resize(capture, tmp_path):
     shutil.copytree(root / "images", imgs)
     for k in range(2):  # cam01 started recording two frames early
         cv2.imwrite(str(imgs / "cam01" / f"IMG_0{k}.png"), np.zeros((120, 160, 3), np.uint8))
-    p = params(root, videos=None, images=str(imgs), offsets={"cam01": 2}, cameras=["cam00", "cam01"],
-               frames={"start": 1, "stop": 14, "step": 3}, resize=0.5, plates=None)
+    p = params(
+        root,
+        videos=None,
+        images=str(imgs),
+        offsets={"cam01": 2},
+        cameras=["cam00", "cam01"],
+        frames={"start": 1, "stop": 14, "step": 3},
+        resize=0.5,
+        plates=None,
+    )
     r = ig.ingest(tmp_path / "ds", p)
     out = Dataset(tmp_path / "ds")
     assert out.camera_names == ["cam00", "cam01"] and out.num_frames == 5  # source frames 1, 4, 7, 10, 13
@@ -258,15 +278,18 @@ def test_given_plates_are_used_and_checked(capture, tmp_path):
     assert np.array_equal(out.background("cam02"), ds.background("cam02"))
     assert r["per_camera"]["cam02"]["plate"] == {"source": str(plates / "cam02.png")}
     cv2.imwrite(str(plates / "cam02.png"), np.zeros((100, 160, 3), np.uint8))
-    with pytest.raises(MeshtrackError, match=r"plates/cam02\.png: camera cam02: the clean plate is 160x100, "
-                                             r"its frames 160x120"):
+    with pytest.raises(
+        MeshtrackError,
+        match=r"plates/cam02\.png: camera cam02: the clean plate is 160x100, "
+        r"its frames 160x120",
+    ):
         ig.ingest(tmp_path / "ds2", params(root, videos=None, images=str(root / "images"), plates=str(plates)))
     assert not (tmp_path / "ds2").exists()
 
 
 # ------------------------------------------------------------------ without a scan
 def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
-    from meshtrack.hull import mesh_volume
+    from meshtrack.alignment.hull import mesh_volume
     from meshtrack.synthetic.body import mesh_topology
 
     root, ds, frames = capture
@@ -274,8 +297,7 @@ def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
     plates.mkdir()
     for c in ds.camera_names:
         shutil.copy(ds.background_path(c), plates / f"{c}.png")
-    p = params(root, videos=None, images=str(root / "images"), scan=None, plates=str(plates),
-               template={"faces": 1500})
+    p = params(root, videos=None, images=str(root / "images"), scan=None, plates=str(plates), template={"faces": 1500})
     r = ig.ingest(tmp_path / "ds", p, hull={"resolution": 0.02})
     V, F = Dataset(tmp_path / "ds").scan
     topo = mesh_topology(F, len(V))
@@ -283,7 +305,7 @@ def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
     assert topo["euler"] == 2  # a sphere's topology, as the ball's
     assert abs(len(F) / 1500 - 1) < 0.1  # measured 1508 faces
     # four cameras in a ring carve a 1 m ball into a rounded box: bigger than the ball, not smaller
-    ball = 4 / 3 * np.pi * 0.5 ** 3
+    ball = 4 / 3 * np.pi * 0.5**3
     assert 1.2 * ball < mesh_volume(V, F) < 1.7 * ball  # measured 1.46 x the ball (1.47 x from the true masks)
     assert r["template"]["source"] == "visual hull of frame 0"
 
@@ -301,11 +323,17 @@ def test_frame_counts_disagree(capture, tmp_path):
     vids = tmp_path / "videos"
     shutil.copytree(root / "videos", vids)
     write_video(vids / "cam02.mp4", frames["cam02"][:13])
-    _fails(tmp_path, params(root, videos=str(vids)),
-           r"videos/cam02\.mp4: camera cam02: 13 frames \(offset 0\), but camera cam00 \(.*cam00\.mp4\) has 16 "
-           r"\(offset 0\): 3 frame\(s\) fewer; set capture\.frames\.stop \(at most 13\)")
-    _fails(tmp_path, params(root, videos=str(vids), frames={"stop": 15}),
-           r"cam02\.mp4: camera cam02: 13 frames \(offset 0\), 2 short of capture\.frames\.stop = 15")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids)),
+        r"videos/cam02\.mp4: camera cam02: 13 frames \(offset 0\), but camera cam00 \(.*cam00\.mp4\) has 16 "
+        r"\(offset 0\): 3 frame\(s\) fewer; set capture\.frames\.stop \(at most 13\)",
+    )
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids), frames={"stop": 15}),
+        r"cam02\.mp4: camera cam02: 13 frames \(offset 0\), 2 short of capture\.frames\.stop = 15",
+    )
 
 
 def test_fps_disagree(capture, tmp_path):
@@ -313,16 +341,22 @@ def test_fps_disagree(capture, tmp_path):
     vids = tmp_path / "videos"
     shutil.copytree(root / "videos", vids)
     write_video(vids / "cam03.mp4", frames["cam03"], fps=30.0)
-    _fails(tmp_path, params(root, videos=str(vids)),
-           r"videos/cam03\.mp4: camera cam03: 30 fps, but camera cam00 \(.*\) has 25 fps \(\+5 fps\)")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids)),
+        r"videos/cam03\.mp4: camera cam03: 30 fps, but camera cam00 \(.*\) has 25 fps \(\+5 fps\)",
+    )
 
 
 def test_calibration_size_disagrees_with_the_frames(capture, tmp_path):
     root, ds, frames = capture
     calib = write_anipose(tmp_path / "calibration.toml", ds.cameras, sizes={"cam01": (160, 128)})
-    _fails(tmp_path, params(root, calibration={"file": str(calib), "units": "mm"}),
-           r"videos/cam01\.mp4: camera cam01: the frames are 160x120 but the calibration .*calibration\.toml "
-           r"says 160x128 \(\+0 px wide, \+8 px high\)")
+    _fails(
+        tmp_path,
+        params(root, calibration={"file": str(calib), "units": "mm"}),
+        r"videos/cam01\.mp4: camera cam01: the frames are 160x120 but the calibration .*calibration\.toml "
+        r"says 160x128 \(\+0 px wide, \+8 px high\)",
+    )
 
 
 def test_missing_and_stray_videos(capture, tmp_path):
@@ -330,22 +364,32 @@ def test_missing_and_stray_videos(capture, tmp_path):
     vids = tmp_path / "videos"
     shutil.copytree(root / "videos", vids)
     (vids / "cam03.mp4").unlink()
-    _fails(tmp_path, params(root, videos=str(vids)),
-           r"videos: camera cam03 of the calibration .*calibration\.toml has no video here")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids)),
+        r"videos: camera cam03 of the calibration .*calibration\.toml has no video here",
+    )
     shutil.copy(root / "videos" / "cam03.mp4", vids / "take1_cam03.mp4")  # matched by its name's end
     shutil.copy(root / "videos" / "cam03.mp4", vids / "cam09.mp4")
-    _fails(tmp_path, params(root, videos=str(vids)),
-           r"videos/cam09\.mp4: this video matches no camera of the calibration")
+    _fails(
+        tmp_path, params(root, videos=str(vids)), r"videos/cam09\.mp4: this video matches no camera of the calibration"
+    )
     (vids / "cam09.mp4").unlink()
     assert ig.plan(params(root, videos=str(vids))).sources["cam03"].path.name == "take1_cam03.mp4"
-    _fails(tmp_path, params(root, videos=str(vids), cameras=["cam00", "cam07"]),
-           r"calibration\.toml: capture\.cameras names camera cam07, which this calibration does not have")
+    _fails(
+        tmp_path,
+        params(root, videos=str(vids), cameras=["cam00", "cam07"]),
+        r"calibration\.toml: capture\.cameras names camera cam07, which this calibration does not have",
+    )
 
 
 def test_wrong_units_and_unwritable_places(capture, tmp_path):
     root, ds, frames = capture
-    _fails(tmp_path, params(root, calibration={"file": str(root / "calibration.toml"), "units": "m"}),
-           r"calibration\.toml: the cameras are .* m apart with units: m.*did you mean units: mm\?")
+    _fails(
+        tmp_path,
+        params(root, calibration={"file": str(root / "calibration.toml"), "units": "m"}),
+        r"calibration\.toml: the cameras are .* m apart with units: m.*did you mean units: mm\?",
+    )
     with pytest.raises(MeshtrackError, match="would be written into"):
         ig.ingest(root / "images" / "ds", params(root, videos=None, images=str(root / "images")))
     assert not (root / "images" / "ds").exists()
@@ -356,9 +400,22 @@ def test_ingest_and_check_through_snakemake(capture, tmp_path):
     from workflow_utils import run_snakemake, write_config
 
     root, ds, frames = capture
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"take": {"capture": params(
-        root, videos=None, images=str(root / "images"), cameras=["cam00", "cam01", "cam02"],
-        frames={"stop": 8})}}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {
+                "take": {
+                    "capture": params(
+                        root,
+                        videos=None,
+                        images=str(root / "images"),
+                        cameras=["cam00", "cam01", "cam02"],
+                        frames={"stop": 8},
+                    )
+                }
+            }
+        },
+    )
     run_snakemake(tmp_path, cfg, "results/take/check.json")
     summary = json.loads((tmp_path / "results/take/check.json").read_text())
     assert summary["frames"] == 8 and [c["name"] for c in summary["cameras"]] == ["cam00", "cam01", "cam02"]
@@ -378,14 +435,18 @@ def write_masks(folder, ds, n=FRAMES):
         m = {c: ds.gt_silhouette(c, t) for c in ds.camera_names}
         cv2.imwrite(str(folder / "cam00" / f"mask_{t + 1}.png"), np.where(m["cam00"], 255, 0).astype(np.uint8))
         cv2.imwrite(str(folder / "cam01" / f"{t:04d}.png"), m["cam01"].astype(np.uint8))
-        rgba = np.dstack([cv2.cvtColor(ds.frame("cam02", t), cv2.COLOR_RGB2BGR).astype(np.uint16) * 257,
-                          np.where(m["cam02"], 65535, 0).astype(np.uint16)])
+        rgba = np.dstack(
+            [
+                cv2.cvtColor(ds.frame("cam02", t), cv2.COLOR_RGB2BGR).astype(np.uint16) * 257,
+                np.where(m["cam02"], 65535, 0).astype(np.uint16),
+            ]
+        )
         cv2.imwrite(str(folder / "cam02" / f"cut_{t}.png"), rgba)
         cv2.imwrite(str(folder / "cam03" / f"bg_{t:03d}.jpg"), np.where(m["cam03"], 0, 255).astype(np.uint8))
 
 
 def test_masks_from_another_tool_become_the_silhouettes(capture, tmp_path):
-    from meshtrack.silhouette import use_dataset_silhouettes
+    from meshtrack.imaging.silhouettes import use_dataset_silhouettes
 
     root, ds, frames = capture
     write_masks(tmp_path / "masks", ds)
@@ -406,8 +467,17 @@ def test_masks_from_another_tool_become_the_silhouettes(capture, tmp_path):
     assert m["cam00"]["plate"] == {"none": "masks given"}
     assert "0/1" in (tmp_path / "ds" / "ingest" / "report.md").read_text()
 
-    r = ig.ingest(tmp_path / "inv", params(root, videos=None, images=str(root / "images"), cameras=["cam03"],
-                                           masks={"cam03": str(tmp_path / "masks" / "cam03")}, mask_invert=True))
+    r = ig.ingest(
+        tmp_path / "inv",
+        params(
+            root,
+            videos=None,
+            images=str(root / "images"),
+            cameras=["cam03"],
+            masks={"cam03": str(tmp_path / "masks" / "cam03")},
+            mask_invert=True,
+        ),
+    )
     out = Dataset(tmp_path / "inv")
     for t in range(FRAMES):
         a, b = out.silhouette("cam03", t), ds.gt_silhouette("cam03", t)
@@ -417,8 +487,13 @@ def test_masks_from_another_tool_become_the_silhouettes(capture, tmp_path):
 def test_masks_follow_offsets_steps_and_resize(capture, tmp_path):
     root, ds, frames = capture
     write_masks(tmp_path / "masks", ds)
-    p = params(root, cameras=["cam00", "cam02"], masks=str(tmp_path / "masks"),
-               frames={"start": 1, "stop": 14, "step": 3}, resize=0.5)
+    p = params(
+        root,
+        cameras=["cam00", "cam02"],
+        masks=str(tmp_path / "masks"),
+        frames={"start": 1, "stop": 14, "step": 3},
+        resize=0.5,
+    )
     ig.ingest(tmp_path / "ds", p)
     out = Dataset(tmp_path / "ds")
     for c in out.camera_names:
@@ -428,19 +503,21 @@ def test_masks_follow_offsets_steps_and_resize(capture, tmp_path):
 
 
 def test_masks_make_the_hull_template(capture, tmp_path):
-    from meshtrack.hull import mesh_volume
+    from meshtrack.alignment.hull import mesh_volume
 
     root, ds, frames = capture
     write_masks(tmp_path / "masks", ds)
     shutil.rmtree(tmp_path / "masks" / "cam03")  # the same for every camera: cam03 not inverted here
     (tmp_path / "masks" / "cam03").mkdir()
     for t in range(FRAMES):
-        cv2.imwrite(str(tmp_path / "masks" / "cam03" / f"{t}.png"),
-                    np.where(ds.gt_silhouette("cam03", t), 255, 0).astype(np.uint8))
+        cv2.imwrite(
+            str(tmp_path / "masks" / "cam03" / f"{t}.png"),
+            np.where(ds.gt_silhouette("cam03", t), 255, 0).astype(np.uint8),
+        )
     p = params(root, masks=str(tmp_path / "masks"), scan=None, template={"faces": 1500})
     r = ig.ingest(tmp_path / "ds", p, hull={"resolution": 0.02})
     V, F = Dataset(tmp_path / "ds").scan
-    ball = 4 / 3 * np.pi * 0.5 ** 3
+    ball = 4 / 3 * np.pi * 0.5**3
     # the true masks' hull: the rounded box of the plates' case (1.46 x against estimated plates)
     assert 1.3 * ball < mesh_volume(V, F) < 1.6 * ball, mesh_volume(V, F) / ball  # measured 1.46
     assert r["template"]["source"] == "visual hull of frame 0" and not (tmp_path / "ds" / "background").exists()
@@ -451,16 +528,27 @@ def test_bad_masks(capture, tmp_path):
     write_masks(tmp_path / "masks", ds)
     base = dict(videos=None, images=str(root / "images"), masks=str(tmp_path / "masks"))
     shutil.rmtree(tmp_path / "masks" / "cam03")
-    _fails(tmp_path, params(root, **base), r"masks: camera cam03 of the calibration .*calibration\.toml has no "
-                                           r"mask folder here")
+    _fails(
+        tmp_path,
+        params(root, **base),
+        r"masks: camera cam03 of the calibration .*calibration\.toml has no "
+        r"mask folder here",
+    )
     write_masks(tmp_path / "m2", ds, n=FRAMES - 1)
-    _fails(tmp_path, params(root, **{**base, "masks": str(tmp_path / "m2")}),
-           r"m2/cam00: camera cam00: 15 masks, but its image folder .*images/cam00 has 16 frames \(-1\)")
+    _fails(
+        tmp_path,
+        params(root, **{**base, "masks": str(tmp_path / "m2")}),
+        r"m2/cam00: camera cam00: 15 masks, but its image folder .*images/cam00 has 16 frames \(-1\)",
+    )
     (tmp_path / "masks" / "cam03").mkdir()
     for t in range(FRAMES):
         cv2.imwrite(str(tmp_path / "masks" / "cam03" / f"{t}.png"), np.zeros((120 if t != 7 else 100, 160), np.uint8))
-    _fails(tmp_path, params(root, **base), r"masks/cam03/7\.png: camera cam03: the mask is 160x100 but the "
-                                           r"camera's frames are 160x120 \(\+0 px wide, -20 px high\)")
+    _fails(
+        tmp_path,
+        params(root, **base),
+        r"masks/cam03/7\.png: camera cam03: the mask is 160x100 but the "
+        r"camera's frames are 160x120 \(\+0 px wide, -20 px high\)",
+    )
     _fails(tmp_path, params(root, **{**base, "mask_threshold": 1.0}), r"mask_threshold .* in \(0, 1\)")
 
 
@@ -482,15 +570,19 @@ def test_the_hull_template_keeps_its_largest_piece(caplog):
 def test_an_open_hull_template_says_so(monkeypatch):
     """Where even the largest piece is not closed, one line says so and what to do."""
     from geom_meshes import icosphere
-    from meshtrack import hull as hull_mod
+
+    from meshtrack.alignment import hull as hull_mod
     from meshtrack.synthetic import body
 
     V, F = icosphere(2)
     open_ = F[V[F].mean(axis=1)[:, 2] > -0.5]  # a sphere with its bottom cut off
     monkeypatch.setattr(hull_mod, "visual_hull", lambda *a, **k: hull_mod.Hull(V, open_, {}))
     monkeypatch.setattr(body, "_isotropic", lambda V, F, faces: (V, F))
-    with pytest.raises(MeshtrackError, match=r"the largest piece of the hull template is not one closed oriented "
-                                             r"manifold: .*'boundary_edges': [1-9].*give capture\.scan, or larger "
-                                             r"frames") as exc:
+    with pytest.raises(
+        MeshtrackError,
+        match=r"the largest piece of the hull template is not one closed oriented "
+        r"manifold: .*'boundary_edges': [1-9].*give capture\.scan, or larger "
+        r"frames",
+    ) as exc:
         ig.template_from_hull([], [], [], [], 1000, masks=[])
     assert "\n" not in str(exc.value)

@@ -1,17 +1,18 @@
 """Cotangent Laplacian against libigl and against known identities."""
+
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from geom_meshes import box, bumpy_sphere, icosphere
 
-from geom_meshes import bumpy_sphere, box, icosphere
-from meshtrack import laplacian as lap
+from meshtrack.geometry import laplacian as lap
 
 igl = pytest.importorskip("igl")
 
 
 def _open_mesh():
     V, F = bumpy_sphere(2, seed=3)
-    keep = V[F].mean(axis=1)[:, 2] < 0.6          # cut a hole: boundary edges
+    keep = V[F].mean(axis=1)[:, 2] < 0.6  # cut a hole: boundary edges
     return V, F[keep]
 
 
@@ -40,7 +41,7 @@ def test_mixed_area_matches_igl_voronoi_massmatrix(mesh):
 def test_clamping_keeps_weights_in_range_and_symmetric():
     V, F = bumpy_sphere(2, seed=1)
     V = V.copy()
-    V[0] += 0.4 * V[0]                               # make obtuse triangles (negative cot)
+    V[0] += 0.4 * V[0]  # make obtuse triangles (negative cot)
     W0 = lap.cotangent_weights(V, F)
     assert W0.data.min() < 0
     W = lap.cotangent_weights(V, F, clamp=(1e-3, 1e3))
@@ -51,7 +52,7 @@ def test_clamping_keeps_weights_in_range_and_symmetric():
 def test_normalized_laplacian_rows_and_units():
     V, F = icosphere(3, radius=2.0)
     L = lap.normalized_laplacian(V, F)
-    assert np.abs(L @ np.ones(len(V))).max() < 1e-12        # translations in the null space
+    assert np.abs(L @ np.ones(len(V))).max() < 1e-12  # translations in the null space
     assert np.allclose(L.diagonal(), 1.0)
     d = L @ V
     # delta_i = x_i - weighted mean of neighbours: on a sphere it points outwards, and it
@@ -65,7 +66,7 @@ def test_normalized_laplacian_rows_and_units():
 def test_laplace_beltrami_gives_mean_curvature_on_sphere():
     r = 1.5
     V, F = icosphere(4, radius=r)
-    hn = lap.laplace_beltrami(V, F) @ V                      # = -2 H n
+    hn = lap.laplace_beltrami(V, F) @ V  # = -2 H n
     n = V / r
     H = -0.5 * np.einsum("ij,ij->i", hn, n)
     assert np.median(H) == pytest.approx(1.0 / r, rel=0.01)
@@ -79,7 +80,7 @@ def test_components_and_boundary():
     V = np.vstack([V1, V2 + 5])
     F = np.vstack([F1, F2 + len(V1)])
     n, labels = lap.connected_components(F, len(V))
-    assert n == 2 and (labels[:len(V1)] == labels[0]).all() and labels[-1] != labels[0]
+    assert n == 2 and (labels[: len(V1)] == labels[0]).all() and labels[-1] != labels[0]
     assert not lap.boundary_vertices(F, len(V)).any()
     Vo, Fo = _open_mesh()
     be = lap.boundary_edges(Fo)

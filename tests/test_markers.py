@@ -1,9 +1,10 @@
 """Marker selection (eqs. 1 and 2) on constructed motions."""
+
 import numpy as np
 import pytest
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.markers import mov, select_markers, tsc
+from meshtrack.tracking.markers import mov, select_markers, tsc
 
 NF, NV = 6, 40
 
@@ -45,8 +46,9 @@ def test_tsc_counts_frames_and_cameras_outside():
     M = motion_with_outliers()
     K = 4
 
-    def inside(k, t, pts):                    # camera k sees the half-space x < 0.2 k + 0.1 t
+    def inside(k, t, pts):  # camera k sees the half-space x < 0.2 k + 0.1 t
         return pts[:, 0] < 0.2 * k + 0.1 * t - 0.5
+
     cands = np.arange(NV)
     got = tsc(M, cands, inside, K)
     exp = np.zeros(NV)
@@ -61,11 +63,12 @@ def test_select_markers_verdicts():
     M = motion_with_outliers()
     cands = np.array([0, 1, 2, 3, 7, 9])
 
-    def inside(k, t, pts):                    # vertex 9 leaves camera 1's silhouette
+    def inside(k, t, pts):  # vertex 9 leaves camera 1's silhouette
         ok = np.ones(len(pts), bool)
         if k == 1:
             ok &= ~np.all(np.isclose(pts, M[t, 9]), axis=1)
         return ok
+
     sel = select_markers(M, cands, inside, 3, tr_tsc=0.2, tr_mov=0.02, min_markers=3)
     v = dict(zip(sel.candidates.tolist(), sel.verdict))
     assert v[0] == v[1] == v[2] == "marker"
@@ -74,8 +77,12 @@ def test_select_markers_verdicts():
     assert sel.tsc[cands.tolist().index(9)] == pytest.approx(1 / 3)
     assert np.array_equal(sel.markers, [0, 1, 2])
     rec = sel.as_records()
-    assert rec[5] == {"vertex": 9, "tsc": pytest.approx(1 / 3), "mov": pytest.approx(sel.mov[5]),
-                      "verdict": "rejected: tsc"}
+    assert rec[5] == {
+        "vertex": 9,
+        "tsc": pytest.approx(1 / 3),
+        "mov": pytest.approx(sel.mov[5]),
+        "verdict": "rejected: tsc",
+    }
 
 
 def test_too_few_markers_error_names_criteria_and_fix():
@@ -83,7 +90,8 @@ def test_too_few_markers_error_names_criteria_and_fix():
     cands = np.arange(10)
 
     def inside(k, t, pts):
-        return pts[:, 1] < 0.0                # about half the candidates are outside always
+        return pts[:, 1] < 0.0  # about half the candidates are outside always
+
     n_in = int((M[0, cands, 1] < 0).sum())
     with pytest.raises(MeshtrackError) as err:
         select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=n_in + 2, too_few="error")
@@ -103,7 +111,8 @@ def test_too_few_markers_by_default_keeps_the_best_of_the_rest_and_says_why():
     cands = np.arange(10)
 
     def inside(k, t, pts):
-        return pts[:, 1] < 0.0                # about half the candidates are outside always
+        return pts[:, 1] < 0.0  # about half the candidates are outside always
+
     n_in = int((M[0, cands, 1] < 0).sum())
     sel = select_markers(M, cands, inside, 2, tr_tsc=0.1, tr_mov=1.0, min_markers=n_in + 2)
     assert len(sel.markers) == n_in + 2
@@ -129,20 +138,20 @@ def test_inside_shape_is_checked():
 
 def test_advised_thresholds_keep_the_minimum():
     import re
+
     M = motion_with_outliers()
     rng = np.random.default_rng(3)
     cands = np.arange(NV)
 
-    def inside(k, t, pts):                    # a noisy silhouette test
+    def inside(k, t, pts):  # a noisy silhouette test
         return rng.random(len(pts)) < 0.8
+
     with pytest.raises(MeshtrackError) as err:
         select_markers(M, cands, inside, 3, tr_tsc=0.05, tr_mov=0.001, min_markers=15, too_few="error")
-    nums = re.search(r"tr_tsc to more than ([0-9.e+-]+) and markers\.tr_mov to more than ([0-9.e+-]+)",
-                     str(err.value))
+    nums = re.search(r"tr_tsc to more than ([0-9.e+-]+) and markers\.tr_mov to more than ([0-9.e+-]+)", str(err.value))
     t_need, m_need = float(nums.group(1)), float(nums.group(2))
-    rng = np.random.default_rng(3)            # the same silhouette answers again
-    sel = select_markers(M, cands, inside, 3, tr_tsc=t_need * 1.001, tr_mov=m_need * 1.001,
-                         min_markers=15)
+    rng = np.random.default_rng(3)  # the same silhouette answers again
+    sel = select_markers(M, cands, inside, 3, tr_tsc=t_need * 1.001, tr_mov=m_need * 1.001, min_markers=15)
     assert len(sel.markers) >= 15
 
 
@@ -156,6 +165,7 @@ def test_every_component_keeps_its_least_bad_candidate():
 
     def inside(k, t, pts):
         return np.ones(len(pts), bool)
+
     sel = select_markers(M, cands, inside, 3, tr_tsc=0.2, tr_mov=0.02, components=comp)
     v = dict(zip(sel.candidates.tolist(), sel.verdict))
     assert sel.mov[3] < sel.mov[4]
@@ -166,11 +176,11 @@ def test_every_component_keeps_its_least_bad_candidate():
 
 
 def test_frames_after_step_a_lost_the_subject_are_not_judged():
-    from meshtrack.pipeline import judged_frames
+    from meshtrack.workflow.stages import judged_frames
 
     eov = np.array([0.01, 0.05, 0.2, 0.6, 0.3, 0.9])
-    assert judged_frames(eov, 0.5, 6) == 3          # frames 0..2; frame 3 is the first past 0.5
-    assert judged_frames(eov, None, 6) == 6         # the paper: all frames
+    assert judged_frames(eov, 0.5, 6) == 3  # frames 0..2; frame 3 is the first past 0.5
+    assert judged_frames(eov, None, 6) == 6  # the paper: all frames
     assert judged_frames(eov, 1.0, 6) == 6
     assert judged_frames(np.array([0.0, 0.7, 0.8]), 0.5, 3) == 2  # never fewer than two frames
-    assert judged_frames(None, 0.5, 4) == 4         # a motion without E_ov (made elsewhere)
+    assert judged_frames(None, 0.5, 4) == 4  # a motion without E_ov (made elsewhere)

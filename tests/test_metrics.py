@@ -1,16 +1,17 @@
 """Evaluation measures against hand-computed values."""
+
 import numpy as np
 import pytest
 import trimesh
-
 from geom_meshes import box, icosphere
-from meshtrack import metrics as M
+
 from meshtrack.errors import MeshtrackError
+from meshtrack.evaluation import metrics as M
 
 
 def unit_cube():
     b = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
-    return np.asarray(b.vertices, float) + 0.5, np.asarray(b.faces, np.int64)   # [0, 1]^3
+    return np.asarray(b.vertices, float) + 0.5, np.asarray(b.faces, np.int64)  # [0, 1]^3
 
 
 def test_unit_cube_volume_is_one():
@@ -23,7 +24,7 @@ def test_unit_cube_volume_is_one():
 def test_unit_cube_with_hole_capped_is_one_and_origin_free():
     V, F = box((1.0, 1.0, 1.0), 0.25)
     top = V[F].mean(axis=1)[:, 2] > 0.5 - 1e-9
-    Fo = F[~top]                                      # remove the whole top face
+    Fo = F[~top]  # remove the whole top face
     cv = M.CappedVolume(Fo, len(V))
     assert len(cv.loops) == 1 and len(cv.loops[0]) == 16
     assert cv(V) == pytest.approx(1.0, abs=1e-12)
@@ -35,7 +36,7 @@ def test_unit_cube_with_hole_capped_is_one_and_origin_free():
 def test_two_holes_and_moving_caps():
     V, F = box((2.0, 1.0, 1.0), 0.25)
     c = V[F].mean(axis=1)
-    Fo = F[(c[:, 0] < 1 - 1e-9) & (c[:, 0] > -1 + 1e-9)]      # both end faces removed
+    Fo = F[(c[:, 0] < 1 - 1e-9) & (c[:, 0] > -1 + 1e-9)]  # both end faces removed
     cv = M.CappedVolume(Fo, len(V))
     assert len(cv.loops) == 2
     assert cv(V) == pytest.approx(2.0, abs=1e-12)
@@ -71,8 +72,8 @@ def test_known_triangle_qualities_and_clamp():
     V = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [2, 0, 0], [3, 0, 0]], float)
     F = np.array([[0, 1, 2], [0, 1, 3], [0, 3, 4]])
     q = M.triangle_quality(V, F)
-    assert q[0] == pytest.approx(2 / np.sqrt(3) - 1, abs=1e-12)   # right isosceles
-    assert q[1] == M.Q_MAX and q[2] == M.Q_MAX                        # degenerate
+    assert q[0] == pytest.approx(2 / np.sqrt(3) - 1, abs=1e-12)  # right isosceles
+    assert q[1] == M.Q_MAX and q[2] == M.Q_MAX  # degenerate
     mq = M.mesh_quality(np.stack([V[:3], V[:3] * [1, 2, 1]]), F[:1])
     # right triangle with legs 1, 2: (1 + 4 + 5) / (4 sqrt(3) * 1) - 1
     assert mq["mqlt"] == pytest.approx([2 / np.sqrt(3) - 1, 10 / (4 * np.sqrt(3)) - 1])
@@ -82,7 +83,7 @@ def test_known_triangle_qualities_and_clamp():
 
 def test_shifted_mesh_has_error_exactly_d():
     V, F = icosphere(2)
-    d = np.array([0.003, -0.004, 0.012])              # |d| = 0.013
+    d = np.array([0.003, -0.004, 0.012])  # |d| = 0.013
     motion = np.stack([V, V + d, V + 2 * d])
     truth = np.stack([V, V, V])
     mean, mx = M.position_error(motion, truth)
@@ -90,7 +91,7 @@ def test_shifted_mesh_has_error_exactly_d():
     assert np.allclose(mx, mean, atol=1e-15)
     out = M.motion_metrics(motion, F, truth)
     assert out["error"] == pytest.approx(0.013) and out["error_peak"] == pytest.approx(0.026)
-    assert out["volchg"] == pytest.approx(0.0, abs=1e-9)            # a shift keeps volume
+    assert out["volchg"] == pytest.approx(0.0, abs=1e-9)  # a shift keeps volume
     assert out["mqlt_delta"] == pytest.approx(0.0, abs=1e-12)
     with pytest.raises(MeshtrackError, match="shape"):
         M.position_error(motion, truth[:2])
@@ -98,13 +99,13 @@ def test_shifted_mesh_has_error_exactly_d():
 
 def test_overlap_error():
     a = np.zeros((20, 30), bool)
-    a[5:15, 5:15] = True                              # 100 px
+    a[5:15, 5:15] = True  # 100 px
     b = np.zeros((20, 30), bool)
-    b[5:15, 18:28] = True                             # disjoint 100 px
+    b[5:15, 18:28] = True  # disjoint 100 px
     assert M.overlap_error([a, b], [a, b]) == 0.0
     assert M.overlap_error([a], [b]) == pytest.approx(2.0)
     half = a.copy()
-    half[5:10] = False                                # 50 px inside a
+    half[5:10] = False  # 50 px inside a
     assert M.overlap_error([half, b], [a, b]) == pytest.approx(50 / 200)
     # different camera sizes are fine; sums run over all cameras
     c = np.ones((4, 5), bool)

@@ -1,15 +1,16 @@
 """Templates of several connected pieces (a body and a separate skirt or hair piece, a
 stray bit): segmentation, marker selection, the Step-B deformation and refine."""
+
 import numpy as np
 import pytest
-
 from geom_meshes import box, icosphere
 from helpers import asymmetric_subject, background_plate, ball, render_textured, ring_cameras
-from meshtrack import segmentation as S
-from meshtrack.deform import LaplacianDeformer
+
 from meshtrack.errors import MeshtrackError
-from meshtrack.laplacian import connected_components, mixed_voronoi_area
-from meshtrack.markers import select_markers
+from meshtrack.geometry.laplacian import connected_components, mixed_voronoi_area
+from meshtrack.tracking import segmentation as S
+from meshtrack.tracking.deformation import LaplacianDeformer
+from meshtrack.tracking.markers import select_markers
 
 
 def join(*meshes):
@@ -41,9 +42,9 @@ def check_segmentation(V, F, seg, L):
     assert len(seg.candidates) == L and len(seg.sizes) == L
     assert np.array_equal(np.bincount(seg.labels, minlength=L), seg.sizes) and (seg.sizes > 0).all()
     assert seg.candidates.min() >= 0 and seg.candidates.max() < len(V)
-    assert np.array_equal(seg.labels[seg.candidates], np.arange(L))      # each inside its patch
+    assert np.array_equal(seg.labels[seg.candidates], np.arange(L))  # each inside its patch
     assert len(np.unique(seg.candidates)) == L
-    assert S.patches_connected(F, seg.labels).all()                       # never straddles pieces
+    assert S.patches_connected(F, seg.labels).all()  # never straddles pieces
     per_piece = np.array([len(np.unique(seg.labels[comp == c])) for c in range(ncomp)])
     assert (per_piece >= 1).all() and per_piece.sum() == L
     return comp, per_piece
@@ -51,9 +52,11 @@ def check_segmentation(V, F, seg, L):
 
 # imbalance bounds, measured 0.145 / 0.095 / 0.75 (the subject's 8-vertex hips box holds 7
 # patches of 1-2 vertices: 0.75 is the best there is)
-@pytest.mark.parametrize("mesh,L,tol", [(two_pieces(), 150, 0.2), (three_pieces(), 60, 0.15),
-                                        (asymmetric_subject(), 40, 0.75 + 1e-9)],
-                         ids=["sphere+box", "three", "subject9"])
+@pytest.mark.parametrize(
+    "mesh,L,tol",
+    [(two_pieces(), 150, 0.2), (three_pieces(), 60, 0.15), (asymmetric_subject(), 40, 0.75 + 1e-9)],
+    ids=["sphere+box", "three", "subject9"],
+)
 def test_every_piece_gets_its_share_of_non_empty_patches(mesh, L, tol):
     V, F = mesh
     seg = S.segment(V, F, L)
@@ -72,7 +75,7 @@ def test_every_piece_gets_its_share_of_non_empty_patches(mesh, L, tol):
     lifted = quota < 1
     assert (~lifted & ~capped).sum() >= 2 and np.abs(per_piece - quota)[~lifted].max() < 1.0
     assert (per_piece[lifted] == 1).all() and (per_piece[capped] == nvc[capped]).all()
-    assert seg.imbalance <= tol          # per piece, against the piece's own mean patch size
+    assert seg.imbalance <= tol  # per piece, against the piece's own mean patch size
     # pieces of >= 100 vertices: measured at most 0.145 / 0.095 / 0.14
     piece_of = comp[seg.candidates]
     for c in np.flatnonzero(nvc >= 100):
@@ -82,7 +85,7 @@ def test_every_piece_gets_its_share_of_non_empty_patches(mesh, L, tol):
 
 def test_a_tiny_piece_is_one_patch_of_its_own():
     V, F = three_pieces()
-    seg = S.segment(V, F, 60)            # mean patch of 46 vertices; the icosahedron has 12
+    seg = S.segment(V, F, 60)  # mean patch of 46 vertices; the icosahedron has 12
     tiny = np.arange(len(V) - 12, len(V))
     assert len(np.unique(seg.labels[tiny])) == 1
     k = seg.labels[tiny[0]]
@@ -92,7 +95,7 @@ def test_a_tiny_piece_is_one_patch_of_its_own():
 def test_patches_per_piece_known_answers():
     comp = np.repeat([0, 1, 2], [1000, 100, 10])
     area = np.ones(len(comp))
-    assert S.patches_per_piece(comp, area, 10).tolist() == [8, 1, 1]        # lifted pieces take from the big
+    assert S.patches_per_piece(comp, area, 10).tolist() == [8, 1, 1]  # lifted pieces take from the big
     assert S.patches_per_piece(comp, area, 111).tolist() == [100, 10, 1]
     # a piece of zero area (a stray vertex) still gets one; vertex counts cap the share
     area2 = np.r_[np.ones(1000), np.ones(100) * 50, np.zeros(10)]
@@ -120,19 +123,20 @@ def test_select_markers_keeps_a_marker_on_every_piece():
     t = np.arange(nf)[:, None, None]
     motion = V[None] + 0.02 * t * np.array([1.0, 0.0, 0.0])
     box_v = comp == 1
-    motion[:, box_v] += 0.3 * t * np.array([0.0, 0.0, 1.0])     # the box flies off ...
+    motion[:, box_v] += 0.3 * t * np.array([0.0, 0.0, 1.0])  # the box flies off ...
     cams = 3
 
-    def inside(k, t, pts):                                     # ... out of every silhouette
+    def inside(k, t, pts):  # ... out of every silhouette
         return pts[:, 0] < 1.5
+
     sel = select_markers(motion, seg.candidates, inside, cams, tr_tsc=0.2, tr_mov=0.05, components=comp)
     on = comp[sel.markers]
     assert set(on.tolist()) == {0, 1}
     box_cand = comp[seg.candidates] == 1
-    assert box_cand.sum() == 2                                 # the box's area share of 80 (1.99)
+    assert box_cand.sum() == 2  # the box's area share of 80 (1.99)
     verdicts = np.array(sel.verdict)[box_cand]
     assert (verdicts == "marker: best of its component").sum() == 1
-    assert (on == 0).sum() == 78                               # every sphere candidate passes
+    assert (on == 0).sum() == 78  # every sphere candidate passes
 
 
 def rigid(X, angle=0.4, t=(0.3, -0.2, 0.5)):
@@ -166,10 +170,10 @@ def test_a_piece_without_a_marker_is_reported_not_solved_singular():
 def test_refine_runs_on_a_two_piece_mesh():
     """refine_alignment (the library entry of the refine stage) on a ball with a small
     separate ball: the true subject has the small one moved by 2 cm."""
-    from meshtrack.flow import compute_flow
-    from meshtrack.metrics import overlap_error
-    from meshtrack.refine import refine_alignment
-    from meshtrack.render import MeshScene
+    from meshtrack.alignment.refine import refine_alignment
+    from meshtrack.evaluation.metrics import overlap_error
+    from meshtrack.imaging.flow import compute_flow
+    from meshtrack.imaging.render import MeshScene
 
     Vb, Fb = ball(0.5, 3)
     Vs, Fs = ball(0.15, 2)
@@ -188,16 +192,33 @@ def test_refine_runs_on_a_two_piece_mesh():
         sils.append(mask)
     seg = S.segment(V, F, 30)
     assert set(comp[seg.candidates].tolist()) == {0, 1}
-    params = {"iterations": 3, "min_improvement": 0.0, "marker_weight": 1.0, "dense_weight": 0.1,
-              "filter_sigma": 0.03, "silhouette_weight": 0.5, "tolerance_px": 2.0, "camera_tolerance": 1,
-              "step": 1.0}
-    res = refine_alignment(V, F, cams, images, sils, plates,
-                           lambda a, b, mask: compute_flow("dis", a, b, None, mask=mask), seg.candidates, params)
+    params = {
+        "iterations": 3,
+        "min_improvement": 0.0,
+        "marker_weight": 1.0,
+        "dense_weight": 0.1,
+        "filter_sigma": 0.03,
+        "silhouette_weight": 0.5,
+        "tolerance_px": 2.0,
+        "camera_tolerance": 1,
+        "step": 1.0,
+    }
+    res = refine_alignment(
+        V,
+        F,
+        cams,
+        images,
+        sils,
+        plates,
+        lambda a, b, mask: compute_flow("dis", a, b, None, mask=mask),
+        seg.candidates,
+        params,
+    )
     assert res.vertices.shape == V.shape and np.isfinite(res.vertices).all()
     assert res.iterations >= 1
-    assert res.overlap_after < 0.75 * res.overlap_before          # measured 0.0092 -> 0.0053
+    assert res.overlap_after < 0.75 * res.overlap_before  # measured 0.0092 -> 0.0053
     err = np.linalg.norm(res.vertices - truth, axis=1) * 1000
-    assert err[comp == 1].mean() < 14.0                             # the small piece: 20 -> 10.0 mm
-    assert err[comp == 0].mean() < 2.0                              # the ball stays put (measured 0.99)
+    assert err[comp == 1].mean() < 14.0  # the small piece: 20 -> 10.0 mm
+    assert err[comp == 0].mean() < 2.0  # the ball stays put (measured 0.99)
     before = overlap_error([MeshScene(V, F).render(c).mask for c in cams], sils)
     assert res.history[0] == pytest.approx(before) and before > 0

@@ -1,6 +1,7 @@
 """Plausibility (issue 16): an alignment that says when its best fit is poor and names the
 cameras that disagree, a coarse search that does not take a back-to-front pose fitting worse
 than the front one, and a sequence.yaml listing fewer cameras than its calibration."""
+
 from __future__ import annotations
 
 import hashlib
@@ -11,19 +12,22 @@ import cv2
 import numpy as np
 import pytest
 import yaml
-
 from helpers import make_subject_dataset
-from meshtrack.align import align_scan, fit_verdict, overlap_errors, rotation_angle, rotation_from_vector
-from meshtrack.cameras import Camera, scene_center
-from meshtrack.check import summarize
-from meshtrack.dataset import Dataset
+
+from meshtrack.alignment.align import align_scan, fit_verdict, overlap_errors, rotation_angle, rotation_from_vector
+from meshtrack.alignment.hull import camera_outliers, visual_hull
+from meshtrack.data.cameras import Camera, scene_center
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset_check import summarize
 from meshtrack.errors import MeshtrackError
-from meshtrack.hull import camera_outliers, visual_hull
 
 
 def digest(root: Path) -> dict:
-    return {str(p.relative_to(root)): hashlib.md5(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(root)): hashlib.md5(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 def pose_error_degrees(V, gt) -> float:
@@ -58,7 +62,7 @@ def test_a_jpeg_camera_no_longer_turns_the_scan_back_to_front(tiny, tmp_path):
     against the hull ends the front pose (3.8 deg off) at overlap 0.459, the pose turned 180 deg
     at 0.451, and the old search took the latter (finalists: 1: 177.7 deg, 342 mm mean error);
     refined, the front one fits at 0.227, the turned one at 0.305."""
-    from meshtrack.silhouette import CameraSilhouettes
+    from meshtrack.imaging.silhouettes import CameraSilhouettes
 
     root = tmp_path / "tiny_jpeg"
     shutil.copytree(tiny, root)
@@ -108,8 +112,9 @@ def test_asymmetric_subject_with_one_degraded_camera_keeps_its_pose(tmp_path, ba
 def turned(cam: Camera, degrees: float, about: np.ndarray, up: np.ndarray) -> Camera:
     """``cam`` turned by ``degrees`` about the axis ``up`` through ``about`` (a pose that is off)."""
     Rw = rotation_from_vector(np.radians(degrees) * up / np.linalg.norm(up))
-    return Camera(cam.name, cam.model, cam.width, cam.height, cam.params, cam.R @ Rw.T,
-                  cam.t + cam.R @ (about - Rw.T @ about))
+    return Camera(
+        cam.name, cam.model, cam.width, cam.height, cam.params, cam.R @ Rw.T, cam.t + cam.R @ (about - Rw.T @ about)
+    )
 
 
 def test_a_camera_pose_30_degrees_off_stops_the_alignment_naming_it(tiny):
@@ -191,10 +196,10 @@ def test_a_marker_shortfall_names_the_camera_30_degrees_off(tiny, tmp_path):
     hulls) before the thresholds' advice."""
     from snakemake.utils import validate
 
-    from meshtrack.dataset import write_calibration
-    from meshtrack.io import write_mask
-    from meshtrack.mesh import write_ply
-    from meshtrack.pipeline import run_markers
+    from meshtrack.data.atomic import write_mask
+    from meshtrack.data.dataset import write_calibration
+    from meshtrack.data.mesh import write_ply
+    from meshtrack.workflow.stages import run_markers
 
     root = tmp_path / "turned"
     shutil.copytree(tiny, root)
@@ -215,12 +220,14 @@ def test_a_marker_shortfall_names_the_camera_30_degrees_off(tiny, tmp_path):
     validate(cfg, str(Path(__file__).parents[1] / "config" / "schema.yaml"))
     params = {**cfg["markers"], "min_markers": 60}
     with pytest.raises(MeshtrackError) as exc:
-        run_markers(root, tmp_path / "aligned.ply", tmp_path / "motion.npz", tmp_path / "sil",
-                    {**params, "too_few": "error"})
+        run_markers(
+            root, tmp_path / "aligned.ply", tmp_path / "motion.npz", tmp_path / "sil", {**params, "too_few": "error"}
+        )
     msg = str(exc.value)
     assert "\n" not in msg, msg
-    assert msg.startswith("markers: the selection falls short of markers.min_markers 60; camera cam01 "
-                          "disagrees with the others"), msg
+    assert msg.startswith(
+        "markers: the selection falls short of markers.min_markers 60; camera cam01 disagrees with the others"
+    ), msg
     assert msg.index("cam01") < msg.index("raise markers.tr_tsc"), msg
     assert "Fix camera cam01's calibration or silhouettes before changing thresholds" in msg
     # with too_few: best the run goes on, markers.json says the same
@@ -230,5 +237,6 @@ def test_a_marker_shortfall_names_the_camera_30_degrees_off(tiny, tmp_path):
     others = [c["outside_silhouette"][n] for n in ds.camera_names if n != "cam01"]
     # measured 0.61 against 0.06..0.15 (vertices on the outline fall on either side of it)
     assert c["outside_silhouette"]["cam01"] > 3 * max(others), c
-    assert c["overlap_error"]["cam01"] > 1.0 and max(c["overlap_error"][n] for n in ds.camera_names
-                                                     if n != "cam01") < 0.01, c  # measured 1.12, 0.0
+    assert (
+        c["overlap_error"]["cam01"] > 1.0 and max(c["overlap_error"][n] for n in ds.camera_names if n != "cam01") < 0.01
+    ), c  # measured 1.12, 0.0

@@ -4,6 +4,7 @@ The browser tests open index.html of a tiny generated report from file:// (no se
 network) with Debian's chromium driven over the DevTools protocol (tests/browser.py) and
 leave their screenshots in the test's temporary folder.
 """
+
 import base64
 import json
 import re
@@ -13,15 +14,15 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-
 from browser import Browser, chromium_binary
 from helpers import make_ball_dataset, ring_cameras
-from meshtrack.cameras import Camera
-from meshtrack.dataset import Dataset
-from meshtrack.evaluate import write_per_frame_csv
-from meshtrack.player import clip_range, find_bundle, frame_step, gl_camera_matrix, gl_projection
-from meshtrack.render import MeshScene
-from meshtrack.report import build_report
+
+from meshtrack.data.cameras import Camera
+from meshtrack.data.dataset import Dataset
+from meshtrack.evaluation.evaluate import write_per_frame_csv
+from meshtrack.imaging.render import MeshScene
+from meshtrack.report.page import build_report
+from meshtrack.report.player import clip_range, find_bundle, frame_step, gl_camera_matrix, gl_projection
 
 CLEAR_RGB = np.array([0x1C, 0x1C, 0x20])  # the player's background (assets/player.js CLEAR)
 
@@ -50,13 +51,12 @@ def test_frame_step_keeps_data_under_the_budget():
 
 
 def test_without_the_bundle_the_page_says_why(tmp_path, monkeypatch):
-    import meshtrack.player as player
+    import meshtrack.report.player as player
 
     monkeypatch.setattr(player, "bundle_dir", lambda: tmp_path / "nothing")
     cams = ring_cameras(2, 32, 24)
     V = np.zeros((2, 3, 3))
-    res = player.write_player(tmp_path / "r", V, np.array([[0, 1, 2]]), cams, None, 25, {}, np.array([0, 0, 1.0]),
-                              {})
+    res = player.write_player(tmp_path / "r", V, np.array([[0, 1, 2]]), cams, None, 25, {}, np.array([0, 0, 1.0]), {})
     assert not res["available"] and "envs/bootstrap.sh" in res["reason"] and not (tmp_path / "r").exists()
     assert "No 3D player in this report" in player.player_html(res) and "<script" not in player.player_html(res)
 
@@ -75,18 +75,51 @@ def report(tmp_path_factory):
     rng = np.random.default_rng(1)
     verts = gt + rng.normal(0, 0.002, gt.shape)  # 2 mm of noise: error colours, no visible change
     F = len(verts)
-    cols = {"frame": np.arange(F, dtype=float), "error_mean_mm": np.array([3.1, 3.2, 3.3, 3.4]),
-            "error_max_mm": np.full(F, 8.0), "volume_change_pct": np.zeros(F), "mqlt": np.full(F, 0.04),
-            "eov_pct": np.array([1.25, 1.5, 1.75, 2.0])}
+    cols = {
+        "frame": np.arange(F, dtype=float),
+        "error_mean_mm": np.array([3.1, 3.2, 3.3, 3.4]),
+        "error_max_mm": np.full(F, 8.0),
+        "volume_change_pct": np.zeros(F),
+        "mqlt": np.full(F, 0.04),
+        "eov_pct": np.array([1.25, 1.5, 1.75, 2.0]),
+    }
     write_per_frame_csv(tmp / "pf.csv", cols)
-    metrics = {"sequence": "ball", "method": "dis", "variant": "step_b", "has_ground_truth": True,
-               "error": {"mean_mm": 3.25}, "volume": {}, "mqlt": {}, "eov": {"mean_pct": 1.6}, "time": {}}
+    metrics = {
+        "sequence": "ball",
+        "method": "dis",
+        "variant": "step_b",
+        "has_ground_truth": True,
+        "error": {"mean_mm": 3.25},
+        "volume": {},
+        "mqlt": {},
+        "eov": {"mean_pct": 1.6},
+        "time": {},
+    }
     out = tmp / "report"
-    params = {"frames": [0], "cameras": ["cam00"], "video": False, "preview_width": 0, "glb_normals": False,
-              "player": True, "player_frame_width": 160, "player_max_mb": 64}
-    man = build_report(out, title="ball: dis / step_b", vertices=verts.astype(np.float32), faces=ds.scan[1],
-                       cameras=ds.cameras, frame=ds.frame, fps=25, metrics=metrics, per_frame_csv=tmp / "pf.csv",
-                       params=params, export_params={"formats": ["npz"]}, gt_vertices=gt)
+    params = {
+        "frames": [0],
+        "cameras": ["cam00"],
+        "video": False,
+        "preview_width": 0,
+        "glb_normals": False,
+        "player": True,
+        "player_frame_width": 160,
+        "player_max_mb": 64,
+    }
+    man = build_report(
+        out,
+        title="ball: dis / step_b",
+        vertices=verts.astype(np.float32),
+        faces=ds.scan[1],
+        cameras=ds.cameras,
+        frame=ds.frame,
+        fps=25,
+        metrics=metrics,
+        per_frame_csv=tmp / "pf.csv",
+        params=params,
+        export_params={"formats": ["npz"]},
+        gt_vertices=gt,
+    )
     return {"out": out, "manifest": man, "ds": ds, "verts": verts, "gt": gt, "root": root, "tmp": tmp}
 
 
@@ -112,16 +145,17 @@ def test_report_writes_the_player_and_its_data_decodes(report):
     ref = np.linalg.norm(report["verts"] - report["gt"], axis=2) * 1000
     assert np.abs(err / 255 * d["error_max_mm"] - ref).max() <= d["error_max_mm"] / 255  # quantisation
     assert d["eov_pct"] == [1.25, 1.5, 1.75, 2.0] and d["error_mean_mm"] == [3.1, 3.2, 3.3, 3.4]
-    assert sorted(p.name for p in (out / "player" / "frames" / "cam02").iterdir()) == [
-        f"{i:06d}.jpg" for i in range(4)]
+    assert sorted(p.name for p in (out / "player" / "frames" / "cam02").iterdir()) == [f"{i:06d}.jpg" for i in range(4)]
 
 
 # ------------------------------------------------------------------ in the browser
 @pytest.fixture(scope="module")
 def browser(report):
     if chromium_binary() is None:
-        pytest.skip("Debian's chromium is not installed (make test installs it when run as root: "
-                    "MESHTRACK_EXTRA_PKGS in the Makefile)")
+        pytest.skip(
+            "Debian's chromium is not installed (make test installs it when run as root: "
+            "MESHTRACK_EXTRA_PKGS in the Makefile)"
+        )
     b = Browser(report["tmp"] / "chromium-profile", width=1000, height=900)
     yield b
     b.close()
@@ -156,8 +190,11 @@ def test_page_opens_from_file_without_errors_and_draws(browser, report):
     _open(browser, report, "")
     assert browser.errors == []
     img = browser.screenshot("#mt-canvas", _shots(report) / "free_orbit.png")
-    assert img.shape == (int(round(browser.evaluate("document.getElementById('mt-canvas').clientHeight"))),
-                         int(round(browser.evaluate("document.getElementById('mt-canvas').clientWidth"))), 3)
+    assert img.shape == (
+        int(round(browser.evaluate("document.getElementById('mt-canvas').clientHeight"))),
+        int(round(browser.evaluate("document.getElementById('mt-canvas').clientWidth"))),
+        3,
+    )
     mask = _mesh_mask(img)
     print(f"free orbit: mesh covers {mask.mean():.3f} of the canvas, std {img[mask].std():.1f}")
     assert 0.02 < mask.mean() < 0.6  # the ball drawn, not blank, not everything (measured 0.062)
@@ -166,8 +203,10 @@ def test_page_opens_from_file_without_errors_and_draws(browser, report):
     assert label == "frame 0 / 3 \u00b7 E_ov 1.25 % \u00b7 mean vertex error 3.10 mm"
     assert browser.evaluate("document.querySelectorAll('button.mt-cam').length") == 4  # free + 3 cameras
     # the slider moves the frame and the label follows
-    browser.evaluate("(() => { const s = document.getElementById('mt-slider'); s.value = '2';"
-                     " s.dispatchEvent(new Event('input')); })()")
+    browser.evaluate(
+        "(() => { const s = document.getElementById('mt-slider'); s.value = '2';"
+        " s.dispatchEvent(new Event('input')); })()"
+    )
     browser.wait_for("document.getElementById('mt-label').textContent.startsWith('frame 2 / 3')")
     assert "E_ov 1.75 %" in browser.evaluate("document.getElementById('mt-label').textContent")
     assert browser.errors == []
@@ -196,9 +235,11 @@ def test_frames_differ_where_the_mesh_moved_and_nowhere_else(browser, report):
     k = np.ones((5, 5), np.uint8)
     near_mesh = cv2.dilate((m0 | m3).astype(np.uint8), k) > 0
     moved = cv2.erode((m0 ^ m3).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    print(f"frames 0/3: xor {moved.sum()} px, changed there {changed[moved].mean():.4f}, changed away from "
-          f"the mesh {changed[~near_mesh].mean():.5f} ({changed[~near_mesh].sum()} px), changed in all "
-          f"{changed.sum()} px")
+    print(
+        f"frames 0/3: xor {moved.sum()} px, changed there {changed[moved].mean():.4f}, changed away from "
+        f"the mesh {changed[~near_mesh].mean():.5f} ({changed[~near_mesh].sum()} px), changed in all "
+        f"{changed.sum()} px"
+    )
     assert moved.sum() > 200  # the ball moved by ~14 px (measured 998 px of xor)
     assert changed[moved].mean() > 0.97  # where it moved, the picture changed (measured 1.0)
     assert changed[~near_mesh].mean() < 0.001  # away from it, nothing did (measured 0.0)
@@ -209,8 +250,9 @@ def test_camera_button_view_lines_up_with_the_silhouette(browser, report):
     cam = ds.cameras["cam02"]
     _open(browser, report, f"?frame=2&bg=0&width={cam.width}")
     browser.evaluate("document.querySelector('button.mt-cam[data-camera=cam02]').click()")
-    browser.wait_for("window.meshtrackPlayer.state.camera === 2 && "
-                     "document.getElementById('mt-canvas').clientHeight === 120")
+    browser.wait_for(
+        "window.meshtrackPlayer.state.camera === 2 && document.getElementById('mt-canvas').clientHeight === 120"
+    )
     browser.evaluate("new Promise(r => requestAnimationFrame(() => requestAnimationFrame(r)))", await_promise=True)
     img = browser.screenshot("#mt-canvas", _shots(report) / "cam02_button_frame2.png")
     assert img.shape == (cam.height, cam.width, 3)
@@ -251,16 +293,26 @@ def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
 def test_distorted_camera_view_lines_up_with_the_undistorted_silhouette(browser, tmp_path):
     """A camera with lens distortion: the player shows its pinhole part over the undistorted frame."""
     root = tmp_path / "ball"
-    make_ball_dataset(root, n_cams=2, frames=2, width=160, height=120, model="OPENCV",
-                      distortion=(-0.25, 0.08, 0.002, -0.001))
+    make_ball_dataset(
+        root, n_cams=2, frames=2, width=160, height=120, model="OPENCV", distortion=(-0.25, 0.08, 0.002, -0.001)
+    )
     ds = Dataset(root)
     gt = np.asarray(ds.gt_vertices, dtype=np.float64)
     write_per_frame_csv(tmp_path / "pf.csv", {"frame": np.arange(2.0), "eov_pct": np.ones(2)})
     out = tmp_path / "report"
-    build_report(out, title="distorted", vertices=gt.astype(np.float32), faces=ds.scan[1], cameras=ds.cameras,
-                 frame=ds.frame, fps=25, metrics={"has_ground_truth": False}, per_frame_csv=tmp_path / "pf.csv",
-                 params={"frames": [0], "cameras": ["cam00"], "video": False, "player_frame_width": 160},
-                 export_params={"formats": ["npz"]})
+    build_report(
+        out,
+        title="distorted",
+        vertices=gt.astype(np.float32),
+        faces=ds.scan[1],
+        cameras=ds.cameras,
+        frame=ds.frame,
+        fps=25,
+        metrics={"has_ground_truth": False},
+        per_frame_csv=tmp_path / "pf.csv",
+        params={"frames": [0], "cameras": ["cam00"], "video": False, "player_frame_width": 160},
+        export_params={"formats": ["npz"]},
+    )
     cam = ds.cameras["cam01"]
     browser.errors.clear()
     browser.open((out / "index.html").resolve().as_uri() + f"?frame=1&camera=cam01&bg=0&width={cam.width}", READY)

@@ -1,11 +1,19 @@
 """PC2 / MDD point caches and the OBJ template they play on."""
+
 import numpy as np
 import pytest
 import trimesh
-
 from helpers import ball
-from meshtrack.pointcache import (PointCacheError, loose_vertices, read_mdd, read_pc2, write_mdd, write_obj,
-                                  write_pc2)
+
+from meshtrack.export.pointcache import (
+    PointCacheError,
+    loose_vertices,
+    read_mdd,
+    read_pc2,
+    write_mdd,
+    write_obj,
+    write_pc2,
+)
 
 # Two frames of two vertices whose float32 bytes are easy to state:
 # frame 0: (0, 1, 2), (3, 4, 5); frame 1: (-1, 0.5, 0.25), (8, 16, 2).
@@ -13,18 +21,20 @@ TWO = np.array([[[0, 1, 2], [3, 4, 5]], [[-1, 0.5, 0.25], [8, 16, 2]]], dtype=np
 # float32 little-endian: 0 = 00000000, 1 = 0000803f, 2 = 00000040, 3 = 00004040, 4 = 00008040,
 # 5 = 0000a040, -1 = 000080bf, 0.5 = 0000003f, 0.25 = 0000803e, 8 = 00000041, 16 = 00008041.
 PC2_BYTES = bytes.fromhex(
-    "504f494e54434143484532 00"          # "POINTCACHE2\0"
-    "01000000 02000000"                  # version 1, 2 points
-    "00000000 0000803f"                  # start frame 0.0, sample rate 1.0
-    "02000000"                           # 2 samples
+    "504f494e54434143484532 00"  # "POINTCACHE2\0"
+    "01000000 02000000"  # version 1, 2 points
+    "00000000 0000803f"  # start frame 0.0, sample rate 1.0
+    "02000000"  # 2 samples
     "00000000 0000803f 00000040  00004040 00008040 0000a040"
-    "000080bf 0000003f 0000803e  00000041 00008041 00000040".replace(" ", ""))
+    "000080bf 0000003f 0000803e  00000041 00008041 00000040".replace(" ", "")
+)
 # MDD is big-endian: 1 = 3f800000, 0.5 = 3f000000, ...; times f / fps at fps = 2: 0.0, 0.5.
 MDD_BYTES = bytes.fromhex(
-    "00000002 00000002"                  # 2 frames, 2 points
-    "00000000 3f000000"                  # times 0.0 s, 0.5 s
+    "00000002 00000002"  # 2 frames, 2 points
+    "00000000 3f000000"  # times 0.0 s, 0.5 s
     "00000000 3f800000 40000000  40400000 40800000 40a00000"
-    "bf800000 3f000000 3e800000  41000000 41800000 40000000".replace(" ", ""))
+    "bf800000 3f000000 3e800000  41000000 41800000 40000000".replace(" ", "")
+)
 
 
 def test_two_frame_files_hold_exactly_the_stated_bytes(tmp_path):
@@ -45,7 +55,7 @@ def test_two_frame_files_hold_exactly_the_stated_bytes(tmp_path):
 def test_every_vertex_of_every_frame_reads_back_exactly(tmp_path):
     V, faces = ball()
     rng = np.random.default_rng(3)
-    verts = (V[None] * (1 + 0.1 * rng.standard_normal((30, 1, 3))) + rng.normal(0, 0.01, (30, len(V), 3)))
+    verts = V[None] * (1 + 0.1 * rng.standard_normal((30, 1, 3))) + rng.normal(0, 0.01, (30, len(V), 3))
     verts = verts.astype(np.float32)
     write_pc2(tmp_path / "s.pc2", verts)
     write_mdd(tmp_path / "s.mdd", verts, fps=25)

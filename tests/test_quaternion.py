@@ -1,8 +1,9 @@
 """Quaternion algebra, Shepperd conversion, rotation fitting and sign alignment."""
+
 import numpy as np
 import pytest
 
-from meshtrack import quaternion as Q
+from meshtrack.geometry import quaternion as Q
 
 RNG = np.random.default_rng(7)
 
@@ -15,16 +16,16 @@ def test_rotating_differential_coordinates_by_q_equals_its_matrix():
     q = random_q(500)
     delta = RNG.standard_normal((500, 3))
     pure = np.concatenate([np.zeros((500, 1)), delta], axis=1)
-    sandwich = Q.multiply(Q.multiply(q, pure), Q.inverse(q))      # q (0, d) q^-1
+    sandwich = Q.multiply(Q.multiply(q, pure), Q.inverse(q))  # q (0, d) q^-1
     R = Q.to_matrix(q)
     by_matrix = np.einsum("nij,nj->ni", R, delta)
-    assert np.abs(sandwich[:, 0]).max() < 1e-12                     # stays a pure quaternion
+    assert np.abs(sandwich[:, 0]).max() < 1e-12  # stays a pure quaternion
     assert np.abs(sandwich[:, 1:] - by_matrix).max() < 1e-12
     assert np.abs(Q.rotate(q, delta) - by_matrix).max() < 1e-12
 
 
 def test_unnormalised_sandwich_scales_by_norm_squared():
-    # the pitfall of docs/METHOD.md 4c: why the field is renormalised before rotating
+    # the pitfall of docs/METHODS.md 4c: why the field is renormalised before rotating
     q = 0.7 * random_q(1)
     d = np.array([[1.0, 2.0, 3.0]])
     s = Q.multiply(Q.multiply(q, np.c_[np.zeros(1), d]), Q.conjugate(q))[:, 1:]
@@ -73,7 +74,7 @@ def test_kabsch_and_horn_recover_rotation_with_weights_and_noise():
 
 def test_kabsch_reflection_guard():
     a = RNG.standard_normal((10, 5, 3))
-    mirrored = a * np.array([1.0, 1.0, -1.0])            # no rotation maps a onto this
+    mirrored = a * np.array([1.0, 1.0, -1.0])  # no rotation maps a onto this
     R, _ = Q.kabsch(a, mirrored)
     assert np.allclose(np.linalg.det(R), 1.0)
     assert np.abs(R @ np.swapaxes(R, 1, 2) - np.eye(3)).max() < 1e-12
@@ -81,7 +82,7 @@ def test_kabsch_reflection_guard():
 
 def test_collinear_offsets_are_flagged_by_singular_values():
     d = RNG.standard_normal(3)
-    a = np.stack([np.outer([1.0, 2.0, -1.5], d)])           # three collinear offsets
+    a = np.stack([np.outer([1.0, 2.0, -1.5], d)])  # three collinear offsets
     _, S = Q.kabsch(a, a)
     assert S[0, 1] / S[0, 0] < 1e-12
 
@@ -107,11 +108,12 @@ def test_temporal_alignment_and_tree_alignment():
 
 
 def test_tree_alignment_on_random_trees_matches_sequential_walk():
-    from scipy.sparse.csgraph import breadth_first_order
     import scipy.sparse as sp
-    for trial in range(5):
+    from scipy.sparse.csgraph import breadth_first_order
+
+    for _trial in range(5):
         n = 60
-        parent = np.r_[0, [RNG.integers(0, i) for i in range(1, n)]]     # random tree
+        parent = np.r_[0, [RNG.integers(0, i) for i in range(1, n)]]  # random tree
         edges = np.stack([np.arange(1, n), parent[1:]], axis=1)
         q = random_q(n)
         out = Q.align_tree(q, edges, root=0)

@@ -1,9 +1,9 @@
 """The flow-driven Laplacian correction of the aligned scan at frame 0 (paper 3.1)."""
+
 import json
 
 import numpy as np
 import pytest
-
 from workflow_utils import run_snakemake, write_config
 
 
@@ -11,11 +11,17 @@ from workflow_utils import run_snakemake, write_config
 def jittered(tmp_path_factory):
     """A tiny synthetic walk whose scan pose differs from frame 0 by a few degrees per joint."""
     work = tmp_path_factory.mktemp("refine")
-    cfg = write_config(work / "cfg.yaml", {
-        "sequences": {"jit": {"synthetic": {"motion": "walk", "clothing": "none", "seed": 3,
-                                            "scan": {"pose_jitter_deg": 6.0}}}},
-        "synthetic": {"frames": 2, "template": {"faces": 3000}, "cameras": {"count": 6, "resolution": [200, 200]}},
-    })
+    cfg = write_config(
+        work / "cfg.yaml",
+        {
+            "sequences": {
+                "jit": {
+                    "synthetic": {"motion": "walk", "clothing": "none", "seed": 3, "scan": {"pose_jitter_deg": 6.0}}
+                }
+            },
+            "synthetic": {"frames": 2, "template": {"faces": 3000}, "cameras": {"count": 6, "resolution": [200, 200]}},
+        },
+    )
     run_snakemake(work, cfg, "results/jit/align/refine.json")
     return work
 
@@ -29,7 +35,7 @@ def test_refine_corrects_subtle_pose_differences(jittered):
 
 
 def test_refined_mesh_keeps_the_scans_vertices(jittered):
-    from meshtrack.mesh import read_mesh
+    from meshtrack.data.mesh import read_mesh
 
     Va, Fa = read_mesh(jittered / "results/jit/align/scan_aligned.ply")
     Vr, Fr = read_mesh(jittered / "results/jit/align/scan_refined.ply")

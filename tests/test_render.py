@@ -2,9 +2,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from meshtrack.cameras import Camera
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene, render_all
+from meshtrack.data.cameras import Camera
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene, render_all
 
 R_SPHERE = 0.5
 DIST = 3.0
@@ -17,8 +17,9 @@ def sphere():
 
 
 def cam_on_axis(model="PINHOLE", distortion=(), size=400, focal=500.0):
-    return Camera.look_at("c", [0, -DIST, 0], [0, 0, 0], [0, 0, 1], size, size, focal,
-                          model=model, distortion=distortion)
+    return Camera.look_at(
+        "c", [0, -DIST, 0], [0, 0, 0], [0, 0, 1], size, size, focal, model=model, distortion=distortion
+    )
 
 
 def analytic_depth(cam, d):
@@ -26,7 +27,7 @@ def analytic_depth(cam, d):
     c = cam.center
     a = np.einsum("ij,ij->i", d, d)
     b = 2 * d @ c
-    cc = c @ c - R_SPHERE ** 2
+    cc = c @ c - R_SPHERE**2
     disc = b * b - 4 * a * cc
     with np.errstate(invalid="ignore"):
         t = (-b - np.sqrt(disc)) / (2 * a)
@@ -38,8 +39,8 @@ def test_sphere_silhouette_area_and_depth(sphere):
     cam = cam_on_axis()
     r = MeshScene(V, F).render(cam)
     f = cam.focal[0]
-    radius_px = f * R_SPHERE / np.sqrt(DIST ** 2 - R_SPHERE ** 2)
-    area = np.pi * radius_px ** 2
+    radius_px = f * R_SPHERE / np.sqrt(DIST**2 - R_SPHERE**2)
+    area = np.pi * radius_px**2
     # the polygonal sphere is inscribed in the true one: slightly smaller, within 1 %
     assert r.mask.sum() == pytest.approx(area, rel=0.01)
     assert r.mask.sum() < area
@@ -122,8 +123,10 @@ def test_window_matches_full_render(sphere):
 
 def test_render_all_cameras(sphere):
     V, F = sphere
-    cams = [Camera.look_at(f"c{k}", [3 * np.cos(a), 3 * np.sin(a), 0.5], [0, 0, 0], [0, 0, 1], 120, 100, 150.0)
-            for k, a in enumerate(np.linspace(0, 2 * np.pi, 5)[:-1])]
+    cams = [
+        Camera.look_at(f"c{k}", [3 * np.cos(a), 3 * np.sin(a), 0.5], [0, 0, 0], [0, 0, 1], 120, 100, 150.0)
+        for k, a in enumerate(np.linspace(0, 2 * np.pi, 5)[:-1])
+    ]
     renders = render_all(V, F, cams)
     areas = [r.mask.sum() for r in renders]
     assert len(renders) == 4 and max(areas) - min(areas) <= 0.01 * max(areas)
@@ -140,8 +143,18 @@ def test_batched_casts_match_one_camera_at_a_time(sphere):
     casting camera by camera (what render and visible did before), bit for bit."""
     V, F = sphere
     V = V * [1.0, 0.6, 1.4] + [0.1, 0.0, 0.05]  # not symmetric: every camera sees another view
-    cams = [Camera.look_at(f"c{k}", [DIST * np.cos(a), DIST * np.sin(a), 0.4 * (k % 2)], [0, 0, 0], [0, 0, 1],
-                           160 + 40 * k, 120 + 20 * k, 200.0) for k, a in enumerate(np.linspace(0, 5, 4))]
+    cams = [
+        Camera.look_at(
+            f"c{k}",
+            [DIST * np.cos(a), DIST * np.sin(a), 0.4 * (k % 2)],
+            [0, 0, 0],
+            [0, 0, 1],
+            160 + 40 * k,
+            120 + 20 * k,
+            200.0,
+        )
+        for k, a in enumerate(np.linspace(0, 5, 4))
+    ]
     cams.append(Camera.look_at("away", [0, -DIST, 0], [0, -2 * DIST, 0], [0, 0, 1], 100, 80, 200.0))
     scene = MeshScene(V, F)
     normals = vertex_normals(V, F)
@@ -153,8 +166,9 @@ def test_batched_casts_match_one_camera_at_a_time(sphere):
         tri = np.full((cam.height, cam.width), -1, np.int32)
         depth = np.full((cam.height, cam.width), np.inf, np.float32)
         if x1 > x0 and y1 > y0:
-            t_hit, t_id, _ = scene.cast(cam.center.astype(np.float32),
-                                        cam.pixel_directions[y0:y1, x0:x1].reshape(-1, 3))
+            t_hit, t_id, _ = scene.cast(
+                cam.center.astype(np.float32), cam.pixel_directions[y0:y1, x0:x1].reshape(-1, 3)
+            )
             tri[y0:y1, x0:x1] = t_id.reshape(y1 - y0, x1 - x0)
             depth[y0:y1, x0:x1] = t_hit.reshape(y1 - y0, x1 - x0)
         assert np.array_equal(renders[k].tri, tri)

@@ -1,19 +1,29 @@
 """The report: pictures (shading, outlines, Fig.-7 panels), videos, and the whole folder."""
+
 import json
 import re
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
-
 from helpers import ball, ring_cameras
-from meshtrack.dataset import Dataset
-from meshtrack.evaluate import silhouette_reader, write_per_frame_csv
-from meshtrack.export import check_glb
-from meshtrack.report import (BACKGROUND_RGB, CONTOUR_RGB, SILHOUETTE_RGB, VideoSink, build_report,
-                              choose_frames, draw_overlay, fig7_panel, mask_outline, shade_mesh)
-from meshtrack.render import MeshScene
+
+from meshtrack.data.dataset import Dataset
+from meshtrack.evaluation.evaluate import silhouette_reader, write_per_frame_csv
+from meshtrack.export.formats import check_glb
+from meshtrack.imaging.render import MeshScene
+from meshtrack.report.page import (
+    BACKGROUND_RGB,
+    CONTOUR_RGB,
+    SILHOUETTE_RGB,
+    VideoSink,
+    build_report,
+    choose_frames,
+    draw_overlay,
+    fig7_panel,
+    mask_outline,
+    shade_mesh,
+)
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +50,7 @@ def test_shading_covers_exactly_the_rendered_mesh(scene):
 
 def test_outline_is_the_inner_border_band():
     yy, xx = np.mgrid[:100, :100]
-    disk = (yy - 50) ** 2 + (xx - 50) ** 2 <= 30 ** 2
+    disk = (yy - 50) ** 2 + (xx - 50) ** 2 <= 30**2
     for t in (1, 3):
         band = mask_outline(disk, t)
         assert band.any() and not (band & ~disk).any()
@@ -105,22 +115,52 @@ def test_build_report_writes_a_complete_folder(tmp_path):
     gt = np.asarray(ds.gt_vertices)
     verts = gt + np.float32(0.002)
     F = len(verts)
-    cols = {"frame": np.arange(F, dtype=float), "error_mean_mm": np.full(F, 3.46),
-            "error_max_mm": np.full(F, 3.46), "volume_change_pct": np.zeros(F), "mqlt": np.full(F, 0.04),
-            "eov_pct": np.full(F, 1.5)}
+    cols = {
+        "frame": np.arange(F, dtype=float),
+        "error_mean_mm": np.full(F, 3.46),
+        "error_max_mm": np.full(F, 3.46),
+        "volume_change_pct": np.zeros(F),
+        "mqlt": np.full(F, 0.04),
+        "eov_pct": np.full(F, 1.5),
+    }
     write_per_frame_csv(tmp_path / "pf.csv", cols)
-    metrics = {"sequence": "ball", "method": "brox", "variant": "step_b", "has_ground_truth": True,
-               "error": {"mean_mm": 3.46, "max_mm": 3.46, "peak_mean_mm": 3.46}, "volume": {"volchg_pct": 0.0},
-               "mqlt": {"mean": 0.04, "frame0": 0.04}, "eov": {"mean_pct": 1.5}, "time": {}}
+    metrics = {
+        "sequence": "ball",
+        "method": "brox",
+        "variant": "step_b",
+        "has_ground_truth": True,
+        "error": {"mean_mm": 3.46, "max_mm": 3.46, "peak_mean_mm": 3.46},
+        "volume": {"volchg_pct": 0.0},
+        "mqlt": {"mean": 0.04, "frame0": 0.04},
+        "eov": {"mean_pct": 1.5},
+        "time": {},
+    }
     out = tmp_path / "report"
-    params = {"frames": [1, -1], "cameras": ["cam00", "cam02"], "video": True, "preview_width": 48,
-              "glb_normals": True, "video_scale": 1.0}
-    man = build_report(out, title="ball: brox / step_b", vertices=verts, faces=ds.scan[1], cameras=ds.cameras,
-                       frame=ds.frame, fps=25, metrics=metrics, per_frame_csv=tmp_path / "pf.csv", params=params,
-                       silhouette=silhouette_reader(root / "ground_truth" / "silhouettes", ds.cameras))
+    params = {
+        "frames": [1, -1],
+        "cameras": ["cam00", "cam02"],
+        "video": True,
+        "preview_width": 48,
+        "glb_normals": True,
+        "video_scale": 1.0,
+    }
+    man = build_report(
+        out,
+        title="ball: brox / step_b",
+        vertices=verts,
+        faces=ds.scan[1],
+        cameras=ds.cameras,
+        frame=ds.frame,
+        fps=25,
+        metrics=metrics,
+        per_frame_csv=tmp_path / "pf.csv",
+        params=params,
+        silhouette=silhouette_reader(root / "ground_truth" / "silhouettes", ds.cameras),
+    )
     # panels: chosen frames x chosen cameras, each three input frames wide
-    assert sorted(p["path"] for p in man["panels"]) == [f"panels/{t:06d}_{c}.png" for t in (1, 3)
-                                                        for c in ("cam00", "cam02")]
+    assert sorted(p["path"] for p in man["panels"]) == [
+        f"panels/{t:06d}_{c}.png" for t in (1, 3) for c in ("cam00", "cam02")
+    ]
     for p in man["panels"]:
         img = cv2.imread(str(out / p["path"]))
         assert img.shape == (72, 3 * 96, 3)

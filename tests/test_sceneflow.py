@@ -1,13 +1,14 @@
 """Scene flow from 2D flows: translation, rotation, conditioning, NaN flows, weighting."""
+
 import numpy as np
 import pytest
-
-from helpers import ball, ring_cameras
+from helpers import ball
 from helpers import four_cameras as helpers_four_cameras
-from meshtrack.cameras import Camera
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
-from meshtrack.sceneflow import (project_all, scene_flow, solve_scene_flow, viewing_cosines)
+
+from meshtrack.data.cameras import Camera
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.sceneflow import project_all, scene_flow, solve_scene_flow, viewing_cosines
 
 
 def rotation(axis, deg):
@@ -109,8 +110,10 @@ def test_rotation_with_gauss_newton(ballcase):
 def test_nearly_parallel_cameras_invalid(ballcase):
     V, F, n = ballcase
     eye = np.array([0.0, -3.0, 0.2])
-    pair = [Camera.look_at("a", eye, [0, 0, 0], [0, 0, 1], 160, 120, 150.0),
-            Camera.look_at("b", eye + [0.005, 0, 0], [0, 0, 0], [0, 0, 1], 160, 120, 150.0)]
+    pair = [
+        Camera.look_at("a", eye, [0, 0, 0], [0, 0, 1], 160, 120, 150.0),
+        Camera.look_at("b", eye + [0.005, 0, 0], [0, 0, 0], [0, 0, 1], 160, 120, 150.0),
+    ]
     wide = [pair[0], Camera.look_at("c", [3.0, 0.0, 0.2], [0, 0, 0], [0, 0, 1], 160, 120, 150.0)]
     d = np.array([0.01, 0.01, 0.01])
     for cams, expect in [(pair, False), (wide, True)]:
@@ -184,9 +187,11 @@ def test_occluded_cameras_not_used():
     b, Fb = ball(radius=0.15, subdivisions=2)
     V = np.vstack([a, b + [0.0, -0.6, 0.0]])  # small ball in front of the big one for camera 0
     F = np.vstack([Fa, Fb + len(a)])
-    cams = [Camera.look_at("front", [0, -3, 0.0], [0, 0, 0], [0, 0, 1], 160, 120, 150.0),
-            Camera.look_at("side", [3, -0.5, 0.3], [0, -0.3, 0], [0, 0, 1], 160, 120, 150.0),
-            Camera.look_at("top", [0.3, -1.0, 3.0], [0, -0.3, 0], [0, 1, 0], 160, 120, 150.0)]
+    cams = [
+        Camera.look_at("front", [0, -3, 0.0], [0, 0, 0], [0, 0, 1], 160, 120, 150.0),
+        Camera.look_at("side", [3, -0.5, 0.3], [0, -0.3, 0], [0, 0, 1], 160, 120, 150.0),
+        Camera.look_at("top", [0.3, -1.0, 3.0], [0, -0.3, 0], [0, 1, 0], 160, 120, 150.0),
+    ]
     d = np.zeros_like(V)
     d[: len(a)] = [0.02, 0.0, 0.0]  # the big ball moves, the small one does not
     flows = flow_images(cams, V, V + d, F)
@@ -221,7 +226,7 @@ def test_depth_aware_flow_sampling_at_occlusion_edges():
     cams[0] = Camera.look_at("front", [0.2, -3, 0.1], [0, 0, 0], [0, 0, 1], 160, 120, 150.0)
     d = np.zeros_like(V)
     d[: len(a)] = [0.02, 0.0, 0.01]
-    d[len(a):] = [-0.03, 0.0, 0.0]  # the occluder moves the other way
+    d[len(a) :] = [-0.03, 0.0, 0.0]  # the occluder moves the other way
     flows = flow_images(cams, V, V + d, F)
     renders = [MeshScene(V, F).render(c) for c in cams]
     plain = scene_flow(V, F, cams, flows, gauss_newton=2)

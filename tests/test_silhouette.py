@@ -1,13 +1,21 @@
 """Background subtraction: the colour model, adaptive thresholds, clean-up, accuracy, bad input."""
+
 import numpy as np
 import pytest
 import yaml
-
 from helpers import make_subject_dataset, studio_plate
-from meshtrack.dataset import Dataset
+
+from meshtrack.data.dataset import Dataset
 from meshtrack.errors import MeshtrackError
-from meshtrack.silhouette import (DEFAULTS, CameraSilhouettes, check_mask, clean_mask, distortions,
-                                  estimate_thresholds, iou, raw_foreground)
+from meshtrack.imaging.silhouettes import (
+    CameraSilhouettes,
+    check_mask,
+    clean_mask,
+    distortions,
+    estimate_thresholds,
+    iou,
+    raw_foreground,
+)
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +26,7 @@ def subject_dataset(tmp_path_factory):
 
 
 def _plate(h=120, w=160, seed=0):
-    from meshtrack.cameras import Camera
+    from meshtrack.data.cameras import Camera
 
     cam = Camera.look_at("c", [3, 0, 0], [0, 0, 0], [0, 0, 1], w, h, 100.0)
     return studio_plate(cam, seed)
@@ -110,8 +118,10 @@ def test_dark_shadows_with_the_weak_darkness_cue_off(tmp_path):
     root = tmp_path / "dark"
     make_subject_dataset(root, n_cams=4, frames=1, noise=2.5, shadow=0.45, seed=5)
     ds = Dataset(root)
-    off = [iou(CameraSilhouettes(ds, c, {"shadow_weak_brightness": None})(0), ds.gt_silhouette(c, 0))
-           for c in ds.camera_names]
+    off = [
+        iou(CameraSilhouettes(ds, c, {"shadow_weak_brightness": None})(0), ds.gt_silhouette(c, 0))
+        for c in ds.camera_names
+    ]
     assert np.mean(off) >= 0.985 and min(off) >= 0.975, off
 
 
@@ -157,7 +167,7 @@ def test_empty_silhouette_names_the_camera(subject_dataset):
     ds = Dataset(subject_dataset)
     sil = CameraSilhouettes(ds, "cam03", {})
     plate = ds.background("cam03")
-    from meshtrack.silhouette import silhouette
+    from meshtrack.imaging.silhouettes import silhouette
 
     m = silhouette(plate, plate, sil.thresholds)  # a frame that is its own plate: no subject
     with pytest.raises(MeshtrackError, match=r"camera cam03, frame 000004 .*is empty"):
@@ -176,7 +186,7 @@ def test_a_plate_from_another_camera_is_an_error_naming_the_camera(subject_datas
 
 def test_whole_image_silhouette_names_the_camera_and_the_likely_cause(subject_dataset):
     """With fixed thresholds a wrong plate gives a silhouette over the whole frame."""
-    from meshtrack.silhouette import silhouette
+    from meshtrack.imaging.silhouettes import silhouette
 
     ds = Dataset(subject_dataset)
     img, wrong_plate = ds.frame("cam02", 0), ds.background("cam00")
@@ -186,7 +196,8 @@ def test_whole_image_silhouette_names_the_camera_and_the_likely_cause(subject_da
 
 
 def test_schema_defaults_match_the_library(repo):
-    from meshtrack import align, hull, silhouette
+    from meshtrack.alignment import align, hull
+    from meshtrack.imaging import silhouettes as silhouette
 
     schema = yaml.safe_load((repo / "config/schema.yaml").read_text())["properties"]
     for name, mod in (("silhouettes", silhouette), ("hull", hull), ("align", align)):

@@ -1,10 +1,10 @@
 import numpy as np
-
 from helpers import ball, ring_cameras
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
-from meshtrack.sceneflow import solve_scene_flow
-from meshtrack.silhouette_fit import rim_constraints, signed_distance
+
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.rim_constraints import rim_constraints, signed_distance
+from meshtrack.tracking.sceneflow import solve_scene_flow
 
 
 def setup(shift):
@@ -13,8 +13,7 @@ def setup(shift):
     truth = [MeshScene(V, F).render(c).mask for c in cams]
     X = V + shift
     renders = [MeshScene(X, F).render(c) for c in cams]
-    lines = rim_constraints(X, vertex_normals(X, F), cams, renders, [signed_distance(m) for m in truth],
-                            weight=1.0)
+    lines = rim_constraints(X, vertex_normals(X, F), cams, renders, [signed_distance(m) for m in truth], weight=1.0)
     return cams, V, F, X, lines
 
 

@@ -5,6 +5,7 @@ Tiny synthetic walks (config/tiny.yaml: 4 cameras 160x160, 6 frames) whose light
 as JPEG: silhouette IoU against the ground truth, before (compensation off, JPEG treated as
 lossless) and after. The measured figures are beside each bound.
 """
+
 from __future__ import annotations
 
 import shutil
@@ -15,10 +16,10 @@ import numpy as np
 import pytest
 import yaml
 
-from meshtrack.dataset import Dataset
-from meshtrack.silhouette import CameraSilhouettes, compensate_plate, iou, jpeg_like
+from meshtrack.data.dataset import Dataset
+from meshtrack.imaging.silhouettes import CameraSilhouettes, compensate_plate, iou, jpeg_like
 from meshtrack.synthetic import synthesize
-from meshtrack.workflow_config import deep_merge
+from meshtrack.workflow.config import deep_merge
 
 REPO = Path(__file__).resolve().parents[1]
 OFF = {"lighting_compensation": "none", "match_jpeg": False}  # the subtraction before this change
@@ -67,15 +68,18 @@ def test_no_lighting_change_gives_the_same_silhouettes(walks):
     assert after.min() > 0.91  # measured 0.918
 
 
-@pytest.mark.parametrize("case, mean_before, mean_after, min_after", [
-    # measured: before mean 0.733 (last frame 0.14-0.38), after mean 0.957, min 0.929
-    ("brighter", 0.80, 0.94, 0.91),
-    # measured: before mean 0.947 (a darker frame is a shadow: explained), after 0.948, min 0.897
-    ("darker", 1.0, 0.935, 0.88),
-    # measured: before mean 0.785 (min 0.235), after mean 0.931, min 0.769 (the field is smooth
-    # across the wall's foot, where the turned light brightens the wall and not the floor)
-    ("turned", 0.82, 0.91, 0.72),
-])
+@pytest.mark.parametrize(
+    "case, mean_before, mean_after, min_after",
+    [
+        # measured: before mean 0.733 (last frame 0.14-0.38), after mean 0.957, min 0.929
+        ("brighter", 0.80, 0.94, 0.91),
+        # measured: before mean 0.947 (a darker frame is a shadow: explained), after 0.948, min 0.897
+        ("darker", 1.0, 0.935, 0.88),
+        # measured: before mean 0.785 (min 0.235), after mean 0.931, min 0.769 (the field is smooth
+        # across the wall's foot, where the turned light brightens the wall and not the floor)
+        ("turned", 0.82, 0.91, 0.72),
+    ],
+)
 def test_lighting_drift_is_compensated(walks, case, mean_before, mean_after, min_after):
     before, after = _ious(walks[case], OFF), _ious(walks[case], {})
     assert before.mean() < mean_before, before.mean()
@@ -110,10 +114,13 @@ def jpeg_walks(walks, tmp_path_factory):
     return {q: _jpeg_copy(walks["still"], base / f"q{q}", q) for q in (95, 80)}
 
 
-@pytest.mark.parametrize("quality, before_max, after_min, after_mean", [
-    (95, 0.65, 0.90, 0.91),  # measured: before 0.54-0.61, after 0.91-0.93 (mean 0.92)
-    (80, 0.55, 0.64, 0.72),  # measured: before 0.45-0.52, after 0.68-0.79 (mean 0.74)
-])
+@pytest.mark.parametrize(
+    "quality, before_max, after_min, after_mean",
+    [
+        (95, 0.65, 0.90, 0.91),  # measured: before 0.54-0.61, after 0.91-0.93 (mean 0.92)
+        (80, 0.55, 0.64, 0.72),  # measured: before 0.45-0.52, after 0.68-0.79 (mean 0.74)
+    ],
+)
 def test_jpeg_frames_of_one_camera(jpeg_walks, walks, quality, before_max, after_min, after_mean):
     root = jpeg_walks[quality]
     before, after = _ious(root, OFF, ["cam00"])[0], _ious(root, {}, ["cam00"])[0]

@@ -10,6 +10,7 @@ directory. Skipped, with the reason, where a cluster cannot be started (not
 root, slurm-wlm/munge not installed); MESHTRACK_KEEP_SLURM=1 keeps the
 cluster's directory (slurm.conf, daemon logs) for a post-mortem.
 """
+
 from __future__ import annotations
 
 import json
@@ -22,7 +23,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from helpers import make_ball_dataset
 from slurm_cluster import SlurmCluster, SlurmStartError, why_unavailable
 from workflow_utils import REPO, SNAKEMAKE, write_config
@@ -60,11 +60,18 @@ def two_sequences(tmp_path_factory) -> Path:
     data = tmp_path_factory.mktemp("slurm-data")
     make_ball_dataset(data / "ball_a", n_cams=3, frames=2)
     make_ball_dataset(data / "ball_b", n_cams=4, frames=2, step=(0.0, 0.02, 0.0))
-    return write_config(data / "two.yaml", {"sequences": {
-        "ball_a": {"path": str(data / "ball_a")},
-        # a per-sequence stage override travels to the cluster job like any parameter
-        "ball_b": {"path": str(data / "ball_b"), "check": {"decode_all": False}},
-    }, "flow": {"methods": ["dis"]}, "report": {"methods": ["dis"]}})
+    return write_config(
+        data / "two.yaml",
+        {
+            "sequences": {
+                "ball_a": {"path": str(data / "ball_a")},
+                # a per-sequence stage override travels to the cluster job like any parameter
+                "ball_b": {"path": str(data / "ball_b"), "check": {"decode_all": False}},
+            },
+            "flow": {"methods": ["dis"]},
+            "report": {"methods": ["dis"]},
+        },
+    )
 
 
 @pytest.fixture(scope="module")
@@ -76,21 +83,48 @@ def local_run(two_sequences, tmp_path_factory) -> Path:
 
 
 def snakemake(workdir: Path, configfile: Path, *args: str, env=None, timeout=900):
-    cmd = [*SNAKEMAKE, "-s", str(REPO / "Snakefile"), "--directory", str(workdir),
-           "--configfile", str(configfile), *args]
-    return subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-                          timeout=timeout, cwd=workdir, env=dict(env or os.environ, PYTHONDONTWRITEBYTECODE="1"))
+    cmd = [
+        *SNAKEMAKE,
+        "-s",
+        str(REPO / "Snakefile"),
+        "--directory",
+        str(workdir),
+        "--configfile",
+        str(configfile),
+        *args,
+    ]
+    return subprocess.run(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        timeout=timeout,
+        cwd=workdir,
+        env=dict(env or os.environ, PYTHONDONTWRITEBYTECODE="1"),
+    )
 
 
 def run_on_slurm(cluster: SlurmCluster, workdir: Path, configfile: Path, *extra: str):
     """snakemake --profile profiles/slurm, sized to the one node, checking status quickly."""
     return snakemake(
-        workdir, configfile, "--profile", str(REPO / "profiles/slurm"),
+        workdir,
+        configfile,
+        "--profile",
+        str(REPO / "profiles/slurm"),
         # the cluster is one node: no job may ask for more than it has
-        "--cores", str(cluster.cpus), "--resources", f"mem_mb={cluster.memory_mb}",
+        "--cores",
+        str(cluster.cpus),
+        "--resources",
+        f"mem_mb={cluster.memory_mb}",
         # tiny jobs: poll every few seconds instead of the profile's 40 s
-        "--slurm-init-seconds-before-status-checks", "2", "--seconds-between-status-checks", "2",
-        "--slurm-keep-successful-logs", *extra, env=cluster.env())
+        "--slurm-init-seconds-before-status-checks",
+        "2",
+        "--seconds-between-status-checks",
+        "2",
+        "--slurm-keep-successful-logs",
+        *extra,
+        env=cluster.env(),
+    )
 
 
 # ---------------------------------------------------------------- log parsing
@@ -129,7 +163,7 @@ def check_went_through_slurm(cluster: SlurmCluster, proc) -> list[tuple[str, str
         assert known[s]["state"] == "COMPLETED" and known[s]["name"] == run_id, known[s]
     # every job the workflow ran, ran inside one of those SLURM jobs
     inside = set()
-    for _, s, path in subs:
+    for _, _s, path in subs:
         assert path.is_file(), f"SLURM log {path} missing"
         inside |= planned_jobs(path.read_text())
     planned = planned_jobs(log)
@@ -173,14 +207,16 @@ def same_content(a: Path, wa: Path, b: Path, wb: Path) -> bool:
     if a.suffix == ".npz":
         with np.load(a) as x, np.load(b) as y:
             return sorted(x.files) == sorted(y.files) and all(
-                np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind in "fc") for k in x.files
-                if not _is_timing(k))
+                np.array_equal(x[k], y[k], equal_nan=x[k].dtype.kind in "fc") for k in x.files if not _is_timing(k)
+            )
     if a.suffix == ".csv":  # per-frame tables: all but the run-time columns
         import csv
 
         ra, rb = (list(csv.DictReader(p.open())) for p in (a, b))
-        return len(ra) == len(rb) and all({k: v for k, v in x.items() if not _is_timing(k)} ==
-                                          {k: v for k, v in y.items() if not _is_timing(k)} for x, y in zip(ra, rb))
+        return len(ra) == len(rb) and all(
+            {k: v for k, v in x.items() if not _is_timing(k)} == {k: v for k, v in y.items() if not _is_timing(k)}
+            for x, y in zip(ra, rb)
+        )
     if a.name == "index.html":  # the report page shows the run times: its other files are compared
         return True
     ba, bb = a.read_bytes(), b.read_bytes()
@@ -202,7 +238,7 @@ def assert_same_results(local: Path, remote: Path, subset: bool = False):
     if subset:
         assert set(lb) <= set(la), sorted(set(lb) - set(la))
         la = {k: la[k] for k in lb}
-    assert sorted(la) == sorted(lb), (sorted(set(la) ^ set(lb)))
+    assert sorted(la) == sorted(lb), sorted(set(la) ^ set(lb))
     differ = [k for k in la if not same_content(la[k], local, lb[k], remote)]
     assert not differ, f"outputs differ between the local and the SLURM run: {differ}"
 
@@ -230,20 +266,28 @@ def test_grouped_jobs_on_slurm_equal_local_run(slurm, two_sequences, local_run, 
     groups = [g for g in profile.get("groups", []) if not g.startswith("check=")] + ["check=check"]
     components = [g for g in profile.get("group-components", []) if not g.startswith("check=")] + ["check=2"]
     # the stages up to the silhouettes suffice to show the grouping
-    targets = [f"results/{seq}/{what}" for seq in yaml.safe_load(two_sequences.read_text())["sequences"]
-               for what in ("check.json", "silhouettes/cam00.json", "silhouettes/cam01.json")]
-    proc = run_on_slurm(slurm, tmp_path, two_sequences, *targets, "--groups", *groups,
-                        "--group-components", *components)
+    targets = [
+        f"results/{seq}/{what}"
+        for seq in yaml.safe_load(two_sequences.read_text())["sequences"]
+        for what in ("check.json", "silhouettes/cam00.json", "silhouettes/cam01.json")
+    ]
+    proc = run_on_slurm(
+        slurm, tmp_path, two_sequences, *targets, "--groups", *groups, "--group-components", *components
+    )
     subs = check_went_through_slurm(slurm, proc)
     print("SLURM job ids:", " ".join(f"{s} (group {j})" for j, s, _ in subs))
-    grouped = [p for _, _, p in subs if p.parent.name.startswith("group_check") or
-               any(part.startswith("group_check") for part in p.parts)]
+    grouped = [
+        p
+        for _, _, p in subs
+        if p.parent.name.startswith("group_check") or any(part.startswith("group_check") for part in p.parts)
+    ]
     assert grouped, [str(p) for _, _, p in subs]
     n_check = sum(1 for r in finished_rules(proc.stdout) if r == "check")
     assert len(grouped) == (n_check + 1) // 2, (n_check, grouped)
     # the per-camera silhouette jobs went out bundled too (the rules' own group, the profile's components)
-    assert any(part.startswith("group_silhouettes") for _, _, p in subs for part in p.parts), \
-        [str(p) for _, _, p in subs]
+    assert any(part.startswith("group_silhouettes") for _, _, p in subs for part in p.parts), [
+        str(p) for _, _, p in subs
+    ]
     assert_same_results(local_run, tmp_path, subset=True)
 
 
@@ -254,8 +298,9 @@ def test_skip_reasons_say_what_is_missing(monkeypatch):
     import slurm_cluster
 
     real_which = shutil.which
-    monkeypatch.setattr(slurm_cluster.shutil, "which",
-                        lambda exe, path=None: None if exe == "slurmctld" else real_which(exe, path=path))
+    monkeypatch.setattr(
+        slurm_cluster.shutil, "which", lambda exe, path=None: None if exe == "slurmctld" else real_which(exe, path=path)
+    )
     assert "slurmctld not found" in slurm_cluster.why_unavailable()
     assert "apt-get install slurm-wlm munge" in slurm_cluster.why_unavailable()
     monkeypatch.setattr(slurm_cluster.shutil, "which", lambda exe, path=None: f"/usr/bin/{exe}")

@@ -1,4 +1,5 @@
-"""The suite table (meshtrack.suite): figures from the evaluate stage's files, failed rows, median and worst."""
+"""The suite table (meshtrack.evaluation.suite_table): figures from the evaluate stage's files, failed rows, median and worst."""
+
 from __future__ import annotations
 
 import csv
@@ -8,22 +9,40 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from meshtrack.evaluate import write_metrics_json, write_per_frame_csv
-from meshtrack.suite import collect, error_slope, first_frame_above, render_markdown, summarize, write_suite
+from meshtrack.evaluation.evaluate import write_metrics_json, write_per_frame_csv
+from meshtrack.evaluation.suite_table import (
+    collect,
+    error_slope,
+    first_frame_above,
+    render_markdown,
+    summarize,
+    write_suite,
+)
 
 
 def fake_evaluation(root: Path, seq: str, variant: str, errors_mm, eov_pct, max_mm: float) -> None:
     base = root / "results" / seq / "dis" / variant
     e = np.asarray(errors_mm, dtype=float)
-    write_per_frame_csv(base / "per_frame.csv", {"frame": np.arange(len(e), dtype=float), "error_mean_mm": e,
-                                                 "eov_pct": np.asarray(eov_pct, dtype=float)})
-    write_metrics_json(base / "metrics.json", {
-        "frames": len(e),
-        "error": {"mean_mm": float(e.mean()), "max_mm": max_mm, "peak_mean_mm": float(e.max()),
-                  "last_frame_mean_mm": float(e[-1])},
-        "volume": {"volchg_pct": 1.25}, "mqlt": {"mean": 0.05, "frame0": 0.04},
-        "eov": {"mean_pct": float(np.mean(eov_pct)), "max_pct": float(np.max(eov_pct))},
-        "time": {"seconds_per_frame_pair": 3.5}})
+    write_per_frame_csv(
+        base / "per_frame.csv",
+        {"frame": np.arange(len(e), dtype=float), "error_mean_mm": e, "eov_pct": np.asarray(eov_pct, dtype=float)},
+    )
+    write_metrics_json(
+        base / "metrics.json",
+        {
+            "frames": len(e),
+            "error": {
+                "mean_mm": float(e.mean()),
+                "max_mm": max_mm,
+                "peak_mean_mm": float(e.max()),
+                "last_frame_mean_mm": float(e[-1]),
+            },
+            "volume": {"volchg_pct": 1.25},
+            "mqlt": {"mean": 0.05, "frame0": 0.04},
+            "eov": {"mean_pct": float(np.mean(eov_pct)), "max_pct": float(np.max(eov_pct))},
+            "time": {"seconds_per_frame_pair": 3.5},
+        },
+    )
 
 
 def test_slope_and_first_frame_are_exact():
@@ -40,12 +59,16 @@ def test_rows_failed_rows_median_and_worst(tmp_path):
     fake_evaluation(tmp_path, "drift", "step_b", 5.0 + 2.0 * np.arange(8), [2, 4, 8, 11, 15, 20, 25, 30], 900.0)
     log = tmp_path / "logs" / "broken" / "check.log"
     log.parent.mkdir(parents=True)
-    log.write_text("12:00 INFO check: start, overlap error: 0.1\n"  # a figure named error is no error
-                   "12:01 ERROR check failed: datasets/broken/scan.ply: not a PLY file\n")
+    log.write_text(
+        "12:00 INFO check: start, overlap error: 0.1\n"  # a figure named error is no error
+        "12:01 ERROR check failed: datasets/broken/scan.ply: not a PLY file\n"
+    )
     crash = tmp_path / "logs" / "crashed" / "dis" / "step_b" / "track.log"
     crash.parent.mkdir(parents=True)
-    crash.write_text("12:00 ERROR track failed with an internal error\nTraceback (most recent call last):\n"
-                     '  File "x.py", line 1, in <module>\nnumpy.linalg.LinAlgError: Singular matrix\n')
+    crash.write_text(
+        "12:00 ERROR track failed with an internal error\nTraceback (most recent call last):\n"
+        '  File "x.py", line 1, in <module>\nnumpy.linalg.LinAlgError: Singular matrix\n'
+    )
     rows = collect(tmp_path / "results", tmp_path / "logs", ["steady", "drift", "broken"], "dis", ["step_b"])
     by = {r["sequence"]: r for r in rows}
     assert by["steady"]["slope_mm_per_frame"] == pytest.approx(0.0, abs=1e-9)
@@ -58,7 +81,8 @@ def test_rows_failed_rows_median_and_worst(tmp_path):
     assert by["broken"]["status"] == "failed" and "scan.ply: not a PLY file" in by["broken"]["reason"]
     crashed = collect(tmp_path / "results", tmp_path / "logs", ["crashed"], "dis", ["step_b"])[0]
     assert crashed["status"] == "failed" and crashed["reason"].endswith(
-        "internal error (numpy.linalg.LinAlgError: Singular matrix)"), crashed
+        "internal error (numpy.linalg.LinAlgError: Singular matrix)"
+    ), crashed
     quiet = collect(tmp_path / "results", tmp_path / "logs", ["nothing_yet"], "dis", ["step_b"])[0]
     assert quiet["status"] == "not run" and "no evaluation" in quiet["reason"]  # no log, no error
     s = summarize(rows, "step_b")
@@ -99,14 +123,24 @@ def test_tiny_suite_runs_every_sequence_and_a_broken_one_is_a_failed_row(tmp_pat
     extra.write_text(yaml.safe_dump({"sequences": {"broken": {"path": str(broken)}}}))
     before = sorted((p.relative_to(broken), p.stat().st_mtime_ns) for p in broken.rglob("*"))
     work = tmp_path / "work"
-    proc = subprocess.run([sys.executable, str(repo / "bench" / "bench_suite.py"), "--configfile",
-                           str(repo / "config" / "suite_tiny.yaml"), str(extra), "--workdir", str(work)],
-                          capture_output=True, text=True, timeout=1500)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(repo / "bench" / "bench_suite.py"),
+            "--configfile",
+            str(repo / "config" / "suite_tiny.yaml"),
+            str(extra),
+            "--workdir",
+            str(work),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=1500,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     with open(work / "results" / "suite.csv", newline="") as f:
         rows = {(r["sequence"], r["variant"]): r for r in csv.DictReader(f)}
-    assert set(rows) == {(s, v) for s in ("brisk_quad", "crouch_hair", "broken")
-                         for v in ("rawfl", "step_a", "step_b")}
+    assert set(rows) == {(s, v) for s in ("brisk_quad", "crouch_hair", "broken") for v in ("rawfl", "step_a", "step_b")}
     for seq in ("brisk_quad", "crouch_hair"):
         for v in ("rawfl", "step_a", "step_b"):
             r = rows[(seq, v)]
@@ -121,7 +155,7 @@ def test_tiny_suite_runs_every_sequence_and_a_broken_one_is_a_failed_row(tmp_pat
     from scipy.sparse import coo_matrix
     from scipy.sparse.csgraph import connected_components
 
-    from meshtrack.dataset import Dataset
+    from meshtrack.data.dataset import Dataset
 
     V, F = Dataset(work / "datasets" / "crouch_hair", check_frames=False).scan
     e = np.concatenate([F[:, [0, 1]], F[:, [1, 2]]])

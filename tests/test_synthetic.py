@@ -1,4 +1,5 @@
 """Synthetic sequences: the template, the motions, the skirt, and the datasets' ground truth."""
+
 from __future__ import annotations
 
 import filecmp
@@ -8,24 +9,35 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from synthetic_checks import (
+    assert_dataset_passes_check,
+    assert_gt_flow_explains_the_images,
+    assert_gt_vertices_inside_gt_silhouettes,
+    assert_scan_is_frame0,
+)
 
-from meshtrack.cameras import mean_up
-from meshtrack.dataset import Dataset
+from meshtrack.data.cameras import mean_up
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.mesh import edges
 from meshtrack.errors import MeshtrackError
-from meshtrack.mesh import edges
-from meshtrack.render import MeshScene
+from meshtrack.imaging.render import MeshScene
 from meshtrack.synthetic import DEFAULTS, Sequence, resolve, synthesize
 from meshtrack.synthetic import generate as gen
 from meshtrack.synthetic import motion as motion_mod
 from meshtrack.synthetic.animation import animate
-from meshtrack.synthetic.body import (LEG_SEGMENTS, J, build_template, leg_clearance, mesh_topology,
-                                      segment_distance, signed_volume)
+from meshtrack.synthetic.body import (
+    LEG_SEGMENTS,
+    J,
+    build_template,
+    leg_clearance,
+    mesh_topology,
+    segment_distance,
+    signed_volume,
+)
 from meshtrack.synthetic.cloth import SkirtModel, cloth_params
+from meshtrack.synthetic.solid_texture import BOTTOM, SKIRT, TOP, BodyTexture
 from meshtrack.synthetic.studio import Studio
-from meshtrack.synthetic.texture import BOTTOM, SKIRT, TOP, BodyTexture
-from meshtrack.workflow_config import deep_merge
-from synthetic_checks import (assert_dataset_passes_check, assert_gt_flow_explains_the_images,
-                              assert_gt_vertices_inside_gt_silhouettes, assert_scan_is_frame0)
+from meshtrack.workflow.config import deep_merge
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -33,8 +45,9 @@ REPO = Path(__file__).resolve().parents[1]
 def template(clothing: str = "none"):
     """The 3000-face test subject (built once per process, as synthesize does)."""
     t = DEFAULTS["template"]
-    return gen._template(3000, t["height"], clothing, t["arm_angle"], tuple(sorted(DEFAULTS["skirt"].items())),
-                         t["weight_blend"])
+    return gen._template(
+        3000, t["height"], clothing, t["arm_angle"], tuple(sorted(DEFAULTS["skirt"].items())), t["weight_blend"]
+    )
 
 
 def tiny_params(**over) -> dict:
@@ -46,8 +59,13 @@ def tiny_params(**over) -> dict:
 
 # A second dataset exercising the options: skirt, OPENCV lens distortion, non-square
 # images, no shadow, another seed.
-VARIANT = {"seed": 5, "clothing": "skirt", "frames": 4, "cameras": {"count": 3, "resolution": [128, 112],
-           "distortion": "opencv"}, "lighting": {"shadow_strength": 0.0}}
+VARIANT = {
+    "seed": 5,
+    "clothing": "skirt",
+    "frames": 4,
+    "cameras": {"count": 3, "resolution": [128, 112], "distortion": "opencv"},
+    "lighting": {"shadow_strength": 0.0},
+}
 
 
 @pytest.fixture(scope="session")
@@ -88,9 +106,11 @@ def test_schema_documents_and_defaults_every_library_setting():
         # the keys of an optional mapping (default null, e.g. cameras.cutoff) are required, not defaulted
         required = set(node.get("required", []))
         for k, v in node.get("properties", {}).items():
-            assert "description" in v and ("default" in v or k in required), \
+            assert "description" in v and ("default" in v or k in required), (
                 f"{path}.{k} lacks a description or default"
+            )
             documented(v, f"{path}.{k}")
+
     documented(section, "synthetic")
 
 
@@ -113,8 +133,7 @@ def test_template_is_one_closed_manifold_person():
     tpl = build_template(faces=3000)
     V, F = tpl.vertices, tpl.faces
     topo = mesh_topology(F, len(V))
-    assert topo == {"boundary_edges": 0, "nonmanifold_edges": 0, "misoriented_edges": 0, "components": 1,
-                    "euler": 2}
+    assert topo == {"boundary_edges": 0, "nonmanifold_edges": 0, "misoriented_edges": 0, "components": 1, "euler": 2}
     assert signed_volume(V, F) > 0.03  # outward-facing, a body's volume (m^3)
     assert abs(len(F) - 3000) <= 150
     assert V[:, 2].min() == pytest.approx(0.0, abs=0.015) and V[:, 2].max() == pytest.approx(1.68, abs=0.015)
@@ -192,9 +211,9 @@ def skirt_walk():
 def test_skirt_deviates_from_any_rigid_leg_skinning(skirt_walk):
     tpl, an = skirt_walk
     bones = [J[n] for n in ("pelvis", "l_hip", "r_hip", "l_knee", "r_knee")]
-    M = tpl.skeleton.skinning_matrices(an.joints)[:, bones]                       # (F, B, 3, 4)
+    M = tpl.skeleton.skinning_matrices(an.joints)[:, bones]  # (F, B, 3, 4)
     Xr = np.concatenate([tpl.vertices, np.ones((len(tpl.vertices), 1))], axis=1)
-    per_bone = np.einsum("fbij,vj->vfbi", M, Xr)                                  # (V, F, B, 3)
+    per_bone = np.einsum("fbij,vj->vfbi", M, Xr)  # (V, F, B, 3)
 
     def best_lbs_residual(idx):
         """RMS residual (m) of the best per-vertex weights over these bones (unconstrained LS)."""
@@ -252,7 +271,7 @@ def test_texture_richness_goes_from_uniform_patches_to_detail_finer_than_triangl
     F = tpl.faces
     tri = rng.integers(len(F), size=400)
     b = rng.dirichlet([1, 1, 1], size=(400, 12))
-    pts = np.einsum("tsk,tkd->tsd", b, tpl.vertices[F[tri]])                      # 12 points in each triangle
+    pts = np.einsum("tsk,tkd->tsd", b, tpl.vertices[F[tri]])  # 12 points in each triangle
     flat = pts.reshape(-1, 3)
     plain = BodyTexture(tpl.shape, seed=3, richness=0.0, detail=0.008)
     rich = BodyTexture(tpl.shape, seed=3, richness=1.0, detail=0.008)
@@ -339,8 +358,8 @@ def test_plates_are_textured_and_the_shadow_is_soft_and_not_in_the_silhouette(ti
                 frac.append((d[out] < -8).mean())
         return np.array(frac)
 
-    assert darker_outside(tiny[0]).max() > 1e-3        # the subject's shadow darkens the floor
-    assert darker_outside(variant[0]).max() < 1e-4      # shadow_strength 0: only noise
+    assert darker_outside(tiny[0]).max() > 1e-3  # the subject's shadow darkens the floor
+    assert darker_outside(variant[0]).max() < 1e-4  # shadow_strength 0: only noise
     seq = tiny[1]
     scene = MeshScene(seq.gt[3].astype(np.float64), seq.faces)
     occ = seq.studio.shadow_map(scene, seq.vertices_studio[3])[0]

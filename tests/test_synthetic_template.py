@@ -1,24 +1,27 @@
 """The template's body proportions, triangulations and pieces (synthetic.template)."""
+
 from __future__ import annotations
 
 import functools
 
 import numpy as np
 import pytest
+from synthetic_checks import (
+    assert_dataset_passes_check,
+    assert_gt_flow_explains_the_images,
+    assert_gt_vertices_inside_gt_silhouettes,
+)
+from test_synthetic import tiny_params
 
-from meshtrack.metrics import triangle_quality
+from meshtrack.evaluation.metrics import triangle_quality
 from meshtrack.synthetic import synthesize
 from meshtrack.synthetic.body import J, build_template, mesh_topology, signed_volume
-from meshtrack.synthetic.texture import HAIR, BodyTexture
-
-from synthetic_checks import (assert_dataset_passes_check, assert_gt_flow_explains_the_images,
-                              assert_gt_vertices_inside_gt_silhouettes)
-from test_synthetic import tiny_params
+from meshtrack.synthetic.solid_texture import HAIR, BodyTexture
 
 FACES = 3000
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def tpl(**kw):
     return build_template(faces=FACES, **kw)
 
@@ -79,10 +82,15 @@ def test_default_template_is_todays():
     assert not a.piece.any()
 
 
-@pytest.mark.parametrize("kind,irr,lo,hi", [("isotropic", 0.5, 0.0, 0.06),
-                                            ("quad", 0.5, 0.3, 2.0),
-                                            ("irregular", 0.0, 0.0, 0.06),
-                                            ("irregular", 1.0, 0.3, 2.0)])
+@pytest.mark.parametrize(
+    "kind,irr,lo,hi",
+    [
+        ("isotropic", 0.5, 0.0, 0.06),
+        ("quad", 0.5, 0.3, 2.0),
+        ("irregular", 0.0, 0.0, 0.06),
+        ("irregular", 1.0, 0.3, 2.0),
+    ],
+)
 def test_mesh_kinds_are_closed_with_their_quality(kind, irr, lo, hi):
     t = _tpl(mesh=kind, irregularity=irr)
     _closed_pieces(t)
@@ -93,9 +101,14 @@ def test_mesh_kinds_are_closed_with_their_quality(kind, irr, lo, hi):
 
 
 def test_irregularity_raises_the_quality_measure():
-    q = [float(triangle_quality(t.vertices, t.faces).mean())
-         for t in (_tpl(mesh="irregular", irregularity=0.0), _tpl(mesh="irregular", irregularity=0.5),
-                   _tpl(mesh="irregular", irregularity=1.0))]
+    q = [
+        float(triangle_quality(t.vertices, t.faces).mean())
+        for t in (
+            _tpl(mesh="irregular", irregularity=0.0),
+            _tpl(mesh="irregular", irregularity=0.5),
+            _tpl(mesh="irregular", irregularity=1.0),
+        )
+    ]
     assert q[0] < q[1] < q[2]
 
 
@@ -113,11 +126,11 @@ def test_hair_piece(kind):
     t = _tpl(mesh=kind, pieces=("hair",))
     _closed_pieces(t)
     share = np.bincount(t.piece) / len(t.vertices)
-    assert len(share) == 2 and 0.01 < share[1] < 0.15   # hair cap: measured 0.10 (300 of 3000 faces, the floor)
+    assert len(share) == 2 and 0.01 < share[1] < 0.15  # hair cap: measured 0.10 (300 of 3000 faces, the floor)
     assert abs(len(t.faces) / FACES - 1) < 0.04
     assert np.allclose(t.weights.sum(axis=1), 1.0)
     hair = t.piece == 1
-    assert t.weights[hair, J["head"]].mean() > 0.9   # skinned to the head
+    assert t.weights[hair, J["head"]].mean() > 0.9  # skinned to the head
     reg = BodyTexture(t.shape, 0).regions(t.vertices[hair])
     assert (reg == HAIR).mean() > 0.7  # measured 0.77: the rest lie on the cut face, inside the head
 
@@ -130,11 +143,15 @@ def test_bad_settings_are_refused():
 
 
 def test_heavy_quad_hair_dataset_passes_check(tmp_path):
-    p = tiny_params(frames=4, cameras={"count": 4, "resolution": [160, 160]},
-                    template={"faces": FACES, "mesh": "quad", "build": 1.35, "pieces": ["hair"]})
+    p = tiny_params(
+        frames=4,
+        cameras={"count": 4, "resolution": [160, 160]},
+        template={"faces": FACES, "mesh": "quad", "build": 1.35, "pieces": ["hair"]},
+    )
     seq = synthesize(tmp_path / "heavy", p)
     assert seq.template.piece.max() == 1
-    from meshtrack.dataset import Dataset
+    from meshtrack.data.dataset import Dataset
+
     assert_dataset_passes_check(Dataset(tmp_path / "heavy"), seq)
     # the quad mesh's hand and toe tips are pointed fans of thin triangles: rays through pixel
     # centres miss such a tip by up to 2.2 px at 160x160 (measured; 0.2 % of the vertices > 1 px)

@@ -1,4 +1,5 @@
 """The synthesize rule through Snakemake, and the shipped configs."""
+
 from __future__ import annotations
 
 import json
@@ -7,12 +8,12 @@ from pathlib import Path
 
 import pytest
 import yaml
-
-from meshtrack.check import summarize
-from meshtrack.dataset import Dataset
-from meshtrack.synthetic import resolve
-from meshtrack.workflow_config import WorkflowConfig
 from workflow_utils import run_snakemake, write_config
+
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset_check import summarize
+from meshtrack.synthetic import resolve
+from meshtrack.workflow.config import WorkflowConfig
 
 REPO = Path(__file__).resolve().parents[1]
 

@@ -1,53 +1,95 @@
 """Table 1 and Figs. 5 and 6: rows, the paper's figures beside ours, plots."""
+
 import csv
 import io
 
 import numpy as np
 import pytest
 
-from meshtrack.table1 import PAPER, plot_fig5, plot_fig6, render_markdown, row_values, table_csv, table_rows
+from meshtrack.evaluation.paper_table import (
+    PAPER,
+    plot_fig5,
+    plot_fig6,
+    render_markdown,
+    row_values,
+    table_csv,
+    table_rows,
+)
 
 
 def test_rows_are_the_papers_plus_extra_methods():
     rows = table_rows("brox", ["brox", "ba", "lk", "dis", "ba"])
     assert [(r["method"], r["variant"]) for r in rows] == [
-        ("brox", "rawfl"), ("brox", "step_a"), ("brox", "step_b"), ("ba", "step_b"), ("lk", "step_b"),
-        ("dis", "step_b")]
-    assert [r["label"] for r in rows] == ["RAWFL (BR)", "ST-A (BR)", "ST-AB (BR)", "ST-AB (BA)", "ST-AB (LK)",
-                                          "ST-AB (DIS)"]
-    assert [r["paper"]["error_mm"] if r["paper"] else None for r in rows] == [98.66, 49.39, 26.45, 35.28,
-                                                                              76.24, None]
+        ("brox", "rawfl"),
+        ("brox", "step_a"),
+        ("brox", "step_b"),
+        ("ba", "step_b"),
+        ("lk", "step_b"),
+        ("dis", "step_b"),
+    ]
+    assert [r["label"] for r in rows] == [
+        "RAWFL (BR)",
+        "ST-A (BR)",
+        "ST-AB (BR)",
+        "ST-AB (BA)",
+        "ST-AB (LK)",
+        "ST-AB (DIS)",
+    ]
+    assert [r["paper"]["error_mm"] if r["paper"] else None for r in rows] == [98.66, 49.39, 26.45, 35.28, 76.24, None]
     # another reference: its ST-AB row has no paper figure, RAWFL/ST-A keep the paper's (Brox) ones
     rows = table_rows("dis", ["brox", "ba", "lk"])
-    assert [(r["method"], r["variant"]) for r in rows][:4] == [("dis", "rawfl"), ("dis", "step_a"),
-                                                               ("dis", "step_b"), ("brox", "step_b")]
+    assert [(r["method"], r["variant"]) for r in rows][:4] == [
+        ("dis", "rawfl"),
+        ("dis", "step_a"),
+        ("dis", "step_b"),
+        ("brox", "step_b"),
+    ]
     assert rows[0]["paper"]["error_mm"] == 98.66 and rows[2]["paper"] is None
     assert rows[3]["paper"]["time_s"] == 111.0
 
 
 def test_paper_figures_are_table_1():
     got = {v["label"]: (v["time_s"], v["volchg_pct"], v["mqlt"], v["error_mm"]) for v in PAPER.values()}
-    assert got == {"RAWFL": (109, 17.65, 0.46, 98.66), "ST-A": (111, 4.97, 0.30, 49.39),
-                   "BR / ST-AB": (111, 2.79, 0.035, 26.45), "BA": (426, 2.77, 0.029, 35.28),
-                   "LK": (89, 10.73, 1.72, 76.24)}
+    assert got == {
+        "RAWFL": (109, 17.65, 0.46, 98.66),
+        "ST-A": (111, 4.97, 0.30, 49.39),
+        "BR / ST-AB": (111, 2.79, 0.035, 26.45),
+        "BA": (426, 2.77, 0.029, 35.28),
+        "LK": (89, 10.73, 1.72, 76.24),
+    }
 
 
 def fake_metrics(error_mm, seconds=None, has_gt=True):
-    return {"frames": 5, "cameras": ["cam00", "cam01"], "vertices": 642, "faces": 1280,
-            "has_ground_truth": has_gt,
-            "error": {"mean_mm": error_mm if has_gt else None, "peak_mean_mm": 2 * error_mm if has_gt else None},
-            "volume": {"volchg_pct": 1.25}, "mqlt": {"mean": 0.0421, "frame0": 0.04},
-            "eov": {"mean_pct": 3.5}, "iterations": {"mean": 2.0},
-            "time": {"seconds_per_frame_pair": seconds, "track_seconds_per_frame_pair": seconds and seconds - 1,
-                     "flow_seconds_per_frame_pair": seconds and 1.0}}
+    return {
+        "frames": 5,
+        "cameras": ["cam00", "cam01"],
+        "vertices": 642,
+        "faces": 1280,
+        "has_ground_truth": has_gt,
+        "error": {"mean_mm": error_mm if has_gt else None, "peak_mean_mm": 2 * error_mm if has_gt else None},
+        "volume": {"volchg_pct": 1.25},
+        "mqlt": {"mean": 0.0421, "frame0": 0.04},
+        "eov": {"mean_pct": 3.5},
+        "iterations": {"mean": 2.0},
+        "time": {
+            "seconds_per_frame_pair": seconds,
+            "track_seconds_per_frame_pair": seconds and seconds - 1,
+            "flow_seconds_per_frame_pair": seconds and 1.0,
+        },
+    }
 
 
 def test_markdown_has_every_row_with_ours_and_the_papers():
     rows = table_rows("brox", ["brox", "ba", "lk", "dis"])
-    metrics = {(r["method"], r["variant"]): fake_metrics(10.0 + i, seconds=4.0 if i else None)
-               for i, r in enumerate(rows)}
-    md = render_markdown("walk", rows, metrics, {"frames": 5, "cameras": 2, "vertices": 642, "faces": 1280,
-                                                 "image_size": "160x120", "has_ground_truth": True})
+    metrics = {
+        (r["method"], r["variant"]): fake_metrics(10.0 + i, seconds=4.0 if i else None) for i, r in enumerate(rows)
+    }
+    md = render_markdown(
+        "walk",
+        rows,
+        metrics,
+        {"frames": 5, "cameras": 2, "vertices": 642, "faces": 1280, "image_size": "160x120", "has_ground_truth": True},
+    )
     lines = [ln for ln in md.splitlines() if ln.startswith("| ") and "alternative" not in ln]
     assert len(lines) == 6
     cells = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines]
@@ -76,8 +118,7 @@ def test_markdown_without_ground_truth_says_so():
 
 def test_figures_are_written(tmp_path):
     F = 6
-    cols = {"frame": np.arange(F, dtype=float), "error_mean_mm": np.linspace(5, 20, F),
-            "eov_pct": np.linspace(1, 2, F)}
+    cols = {"frame": np.arange(F, dtype=float), "error_mean_mm": np.linspace(5, 20, F), "eov_pct": np.linspace(1, 2, F)}
     plot_fig5({"brox": cols, "ba": cols, "lk": cols}, tmp_path / "fig5.png", "walk", "brox")
     no_gt = {"frame": cols["frame"], "error_mean_mm": np.full(F, np.nan), "eov_pct": cols["eov_pct"]}
     plot_fig6({"rawfl": no_gt, "step_a": no_gt, "step_b": no_gt}, tmp_path / "fig6.png", "walk", "brox")
@@ -100,7 +141,7 @@ def test_table1_and_report_targets_run_through_snakemake(tmp_path):
     root = tmp_path / "data" / "ball"
     make_ball_dataset(root, n_cams=3, frames=4, width=96, height=72)
     gt = np.load(root / "ground_truth" / "vertices.npy")
-    faces = __import__("meshtrack.mesh", fromlist=["read_mesh"]).read_mesh(root / "scan.ply")[1]
+    faces = __import__("meshtrack.data.mesh", fromlist=["read_mesh"]).read_mesh(root / "scan.ply")[1]
     rows = table_rows("brox", ["brox", "ba", "lk", "dis"])
     shifts = {}
     motions = {}
@@ -109,20 +150,33 @@ def test_table1_and_report_targets_run_through_snakemake(tmp_path):
         shifts[(r["method"], r["variant"])] = d
         p = tmp_path / "motions" / f"{r['method']}_{r['variant']}.npz"
         p.parent.mkdir(parents=True, exist_ok=True)
-        np.savez(p, vertices=(gt + np.float32(d) * np.array([1, 0, 0], np.float32)), faces=faces,
-                 overlap_error=np.zeros(4), iterations=np.full(4, 2.0))
+        np.savez(
+            p,
+            vertices=(gt + np.float32(d) * np.array([1, 0, 0], np.float32)),
+            faces=faces,
+            overlap_error=np.zeros(4),
+            iterations=np.full(4, 2.0),
+        )
         motions[f"{r['method']}/{r['variant']}"] = str(p.relative_to(tmp_path))
+
     # benchmarks the track and flow stages would have written for brox/step_b
-    write_bench = lambda path, s: (path.parent.mkdir(parents=True, exist_ok=True),
-                                   path.write_text(f"s\tmax_rss\n{s}\t50\n"))
+    def write_bench(path, s):
+        return (
+            path.parent.mkdir(parents=True, exist_ok=True),
+            path.write_text(f"s\tmax_rss\n{s}\t50\n"),
+        )
+
     write_bench(tmp_path / "benchmarks/ball/brox/step_b/track.tsv", 6.0)
     for k in range(3):
         write_bench(tmp_path / f"benchmarks/ball/flow/brox/cam{k:02d}.tsv", 1.0)
-    cfg = write_config(tmp_path / "cfg.yaml", {
-        "sequences": {"ball": {"path": str(root), "evaluate": {"silhouettes": "ground_truth",
-                                                               "motions": motions}}},
-        "table1": {"methods": ["brox", "ba", "lk", "dis"]},
-        "report": {"frames": [2], "cameras": ["cam01"], "preview_width": 48}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {"ball": {"path": str(root), "evaluate": {"silhouettes": "ground_truth", "motions": motions}}},
+            "table1": {"methods": ["brox", "ba", "lk", "dis"]},
+            "report": {"frames": [2], "cameras": ["cam01"], "preview_width": 48},
+        },
+    )
     run_snakemake(tmp_path, cfg, "results/ball/table1.md", "results/ball/brox/report")
     res = tmp_path / "results" / "ball"
     md = (res / "table1.md").read_text()
@@ -145,9 +199,13 @@ def test_table1_and_report_targets_run_through_snakemake(tmp_path):
     # nothing left to do; a report-only parameter re-runs the report and nothing else
     dry = run_snakemake(tmp_path, cfg, "-n", "results/ball/table1.md", "results/ball/brox/report")
     assert "Nothing to be done" in dry.stdout + dry.stderr
-    cfg2 = write_config(tmp_path / "cfg2.yaml", {**__import__("yaml").safe_load(cfg.read_text()),
-                                                 "report": {"frames": [1], "cameras": ["cam01"],
-                                                            "preview_width": 48}})
+    cfg2 = write_config(
+        tmp_path / "cfg2.yaml",
+        {
+            **__import__("yaml").safe_load(cfg.read_text()),
+            "report": {"frames": [1], "cameras": ["cam01"], "preview_width": 48},
+        },
+    )
     dry = run_snakemake(tmp_path, cfg2, "-n", "results/ball/table1.md", "results/ball/brox/report")
     out = dry.stdout + dry.stderr
     assert "rule report:" in out and "rule evaluate:" not in out and "rule table1:" not in out

@@ -1,14 +1,20 @@
 """Projective texturing: re-rendering reproduces the images, rigid motion, weights, background."""
+
 import numpy as np
 import pytest
 import trimesh
-
 from helpers import background_plate, four_cameras, ring_cameras
-from meshtrack.cameras import Camera
-from meshtrack.mesh import vertex_normals
-from meshtrack.render import MeshScene
-from meshtrack.texture import (ProjectiveTexture, blending_weights, mask_image, sample_bilinear,
-                               sample_image, silhouette_band)
+
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.projective_texture import (
+    ProjectiveTexture,
+    blending_weights,
+    mask_image,
+    sample_bilinear,
+    sample_image,
+    silhouette_band,
+)
 
 
 def smooth_texture(p):
@@ -121,7 +127,7 @@ def test_rerender_with_image_noise(setup):
         m = outs[k].textured
         err = outs[k].image[m] - clean[k][m]
         # Blending several views does not amplify the noise: rms error within the noise level.
-        assert np.sqrt(np.mean(err ** 2)) < sigma * 1.1
+        assert np.sqrt(np.mean(err**2)) < sigma * 1.1
         assert abs(err.mean()) < 0.5
 
 
@@ -150,7 +156,7 @@ def test_rigid_motion_matches_next_frame(setup):
 def _render_per_block(tex, k, render, background, leave_out, fill=(128.0, 128.0, 128.0)):
     """T_k as ProjectiveTexture.render computed it before its lookups were batched: one
     bilinear lookup per camera and per block of fragments (the reference of the next test)."""
-    from meshtrack.texture import _FRAGMENT_BLOCK
+    from meshtrack.tracking.projective_texture import _FRAGMENT_BLOCK
 
     image = np.array(background, dtype=np.float32)
     pix = np.flatnonzero(render.mask.ravel())
@@ -176,7 +182,7 @@ def _render_per_block(tex, k, render, background, leave_out, fill=(128.0, 128.0,
 def test_batched_lookups_match_per_block(setup, leave_out):
     """One lookup per camera over all fragments gives T_k bit for bit as one per camera and
     block did (the same samples, summed over the cameras in the same order)."""
-    import meshtrack.texture as T
+    import meshtrack.tracking.projective_texture as T
 
     cams, V, F, bgs, imgs = setup
     tex = ProjectiveTexture(V, F, cams, imgs)

@@ -1,4 +1,5 @@
 """RAWFL, Step A, markers and Step B through Snakemake on the tiny synthetic sequence."""
+
 from __future__ import annotations
 
 import json
@@ -7,10 +8,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from meshtrack.dataset import Dataset
-from meshtrack.mesh import read_mesh
 from workflow_utils import run_snakemake
+
+from meshtrack.data.dataset import Dataset
+from meshtrack.data.mesh import read_mesh
 
 REPO = Path(__file__).resolve().parents[1]
 VARIANTS = ("rawfl", "step_a", "step_b")
@@ -63,7 +64,12 @@ def test_step_b_outputs(tracked):
     doc = json.loads((res / "markers/markers.json").read_text())
     assert doc["n_markers"] == len(doc["markers"]) >= 20
     assert len(doc["candidates"]) == doc["n_candidates"]
-    assert {c["verdict"] for c in doc["candidates"]} <= {"marker", "rejected: tsc", "rejected: mov",
-                                                        "rejected: tsc+mov", "marker: best of its component"}
+    assert {c["verdict"] for c in doc["candidates"]} <= {
+        "marker",
+        "rejected: tsc",
+        "rejected: mov",
+        "rejected: tsc+mov",
+        "marker: best of its component",
+    }
     log = (tracked / "logs/tiny/dis/step_b/track.log").read_text()
     assert f"frame pair {ds.num_frames - 1} of {ds.num_frames - 1}" in log and "Traceback" not in log

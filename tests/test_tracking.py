@@ -1,10 +1,11 @@
-"""The tracking loop (meshtrack.tracking) on a small textured ball seen by 4 cameras."""
+"""The tracking loop (meshtrack.tracking.loop) on a small textured ball seen by 4 cameras."""
+
 import numpy as np
 import pytest
 
-from meshtrack.metrics import overlap_error
-from meshtrack.render import MeshScene
-from meshtrack.tracking import (DatasetFrames, FlowProvider, OracleFlow, RawFlow, StepA, Tracker, TrackParams)
+from meshtrack.evaluation.metrics import overlap_error
+from meshtrack.imaging.render import MeshScene
+from meshtrack.tracking.loop import DatasetFrames, FlowProvider, OracleFlow, RawFlow, StepA, Tracker, TrackParams
 
 
 @pytest.fixture(scope="module")
@@ -82,6 +83,7 @@ def test_library_defaults_are_the_schema_defaults():
                 yield from defaults(v["properties"], f"{prefix}{k}_")
             else:
                 yield f"{prefix}{k}", v["default"]
+
     got = TrackParams()
     known = 0
     for name, default in defaults(section):
@@ -101,15 +103,26 @@ def test_faithful_config_is_the_papers_loop():
     import yaml
     from snakemake.utils import validate
 
-    from meshtrack.workflow_config import deep_merge
+    from meshtrack.workflow.config import deep_merge
 
     repo = Path(__file__).parents[1]
-    cfg = deep_merge(yaml.safe_load((repo / "config/config.yaml").read_text()),
-                     yaml.safe_load((repo / "config/faithful.yaml").read_text()))
+    cfg = deep_merge(
+        yaml.safe_load((repo / "config/config.yaml").read_text()),
+        yaml.safe_load((repo / "config/faithful.yaml").read_text()),
+    )
     validate(cfg, str(repo / "config/schema.yaml"))
     got, want = TrackParams.from_config(cfg["track"]), TrackParams.paper()
-    for name in ("predict", "background", "filter_tolerance_px", "filter_camera_tolerance", "filter_max_step_m",
-                 "filter_fill_invalid", "filter_accept_closer", "silhouette_weight", "silhouette_pull",
-                 "coarse_iterations"):
+    for name in (
+        "predict",
+        "background",
+        "filter_tolerance_px",
+        "filter_camera_tolerance",
+        "filter_max_step_m",
+        "filter_fill_invalid",
+        "filter_accept_closer",
+        "silhouette_weight",
+        "silhouette_pull",
+        "coarse_iterations",
+    ):
         assert getattr(got, name) == getattr(want, name), name
     assert cfg["step_b"]["dense_weight"] == 0 and cfg["markers"]["max_step_a_overlap"] is None

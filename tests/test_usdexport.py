@@ -1,14 +1,15 @@
 """USD export: the stage read back with pxr, vertices and camera projections compared."""
+
 import numpy as np
 import pytest
 
 pxr = pytest.importorskip("pxr", reason="usd-core is not installed (envs/requirements.txt pins it)")
-from pxr import Usd, UsdGeom  # noqa: E402
+from helpers import ball, ring_cameras
+from pxr import Usd, UsdGeom
 
-from helpers import ball, ring_cameras  # noqa: E402
-from meshtrack.cameras import Camera, mean_up  # noqa: E402
-from meshtrack.export import y_up_placement  # noqa: E402
-from meshtrack.usdexport import UsdExportError, write_usd  # noqa: E402
+from meshtrack.data.cameras import Camera, mean_up
+from meshtrack.export.formats import y_up_placement
+from meshtrack.export.usd import UsdExportError, write_usd
 
 
 def sequence(frames=6):
@@ -24,8 +25,9 @@ def cameras():
     # non-square pixels and an off-centre principal point, at a pose of the ring
     cams["odd cam"] = Camera("odd cam", "PINHOLE", 200, 150, [210.0, 190.0, 93.0, 81.0], c.R, c.t)
     # a distorted model: USD gets its pinhole part
-    cams["radial"] = Camera("radial", "OPENCV", 160, 120, [170.0, 175.0, 84.0, 57.0, -0.1, 0.02, 0.0, 0.0],
-                            cams["cam02"].R, cams["cam02"].t)
+    cams["radial"] = Camera(
+        "radial", "OPENCV", 160, 120, [170.0, 175.0, 84.0, 57.0, -0.1, 0.02, 0.0, 0.0], cams["cam02"].R, cams["cam02"].t
+    )
     return cams
 
 
@@ -46,8 +48,13 @@ def test_usd_points_time_samples_and_stage_metadata(tmp_path, ext):
     M = y_up_placement(mean_up(list(cams.values())), verts[0])
     info = write_usd(tmp_path / f"t.{ext}", verts, faces, fps=24, cameras=cams, placement=M)
     assert info["frames"] == 6 and info["vertices"] == len(verts[0])
-    assert info["cameras"] == {"cam00": "cam00", "cam01": "cam01", "cam02": "cam02", "odd cam": "odd_cam",
-                               "radial": "radial"}
+    assert info["cameras"] == {
+        "cam00": "cam00",
+        "cam01": "cam01",
+        "cam02": "cam02",
+        "odd cam": "odd_cam",
+        "radial": "radial",
+    }
     stage = Usd.Stage.Open(str(tmp_path / f"t.{ext}"))
     assert UsdGeom.GetStageUpAxis(stage) == UsdGeom.Tokens.y
     assert UsdGeom.GetStageMetersPerUnit(stage) == 1.0

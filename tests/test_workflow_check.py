@@ -2,7 +2,6 @@ import json
 import shutil
 
 import pytest
-
 from workflow_utils import run_snakemake, write_config
 
 
@@ -37,7 +36,7 @@ def test_check_detects_a_camera_looking_away(ball_dataset, tmp_path):
     """A pose given camera-to-world instead of world-to-camera: the camera misses the scene."""
     import numpy as np
 
-    from meshtrack.dataset import Dataset, write_calibration
+    from meshtrack.data.dataset import Dataset, write_calibration
 
     bad = tmp_path / "flipped"
     shutil.copytree(ball_dataset, bad)
@@ -54,7 +53,6 @@ def test_check_detects_a_camera_looking_away(ball_dataset, tmp_path):
 
 
 def test_config_rejects_unknown_keys(tmp_path, ball_dataset):
-    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {"path": str(ball_dataset)}},
-                                               "chek": {}})
+    cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {"path": str(ball_dataset)}}, "chek": {}})
     proc = run_snakemake(tmp_path, cfg, "-n", check=False)
     assert proc.returncode != 0 and "chek" in proc.stdout + proc.stderr

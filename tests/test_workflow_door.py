@@ -1,6 +1,7 @@
 """The check stage is the door (issue 16): every rule that reads a dataset waits for
 results/<seq>/check.json, so a dataset the check refuses stops before any flow,
 silhouette or hull is computed."""
+
 from __future__ import annotations
 
 import re
@@ -24,10 +25,15 @@ def test_every_rule_reading_the_dataset_waits_for_the_check(ball_dataset, tmp_pa
     """The whole DAG of the default target and of table1: every job but the check is downstream
     of it (before: the flow jobs were not). A motion of evaluate.motions is checked too: its
     evaluate and export jobs need no tracking, so only their own check input orders them."""
-    cfg = write_config(tmp_path / "cfg.yaml", {
-        "sequences": {"ball": {"path": str(ball_dataset)}},
-        "flow": {"methods": ["dis", "farneback"]}, "report": {"methods": ["dis", "mine"]},
-        "evaluate": {"motions": {"mine/step_b": str(tmp_path / "mine.npz")}}})
+    cfg = write_config(
+        tmp_path / "cfg.yaml",
+        {
+            "sequences": {"ball": {"path": str(ball_dataset)}},
+            "flow": {"methods": ["dis", "farneback"]},
+            "report": {"methods": ["dis", "mine"]},
+            "evaluate": {"motions": {"mine/step_b": str(tmp_path / "mine.npz")}},
+        },
+    )
     (tmp_path / "mine.npz").write_bytes(b"")
     for target in ([], ["results/ball/table1.md"], ["results/ball/mine/export"]):
         proc = run_snakemake(tmp_path, cfg, "--dag", "dot", *target)
@@ -58,8 +64,11 @@ def test_a_nan_scan_vertex_stops_before_any_flow(ball_dataset, tmp_path):
     assert proc.returncode != 0
     log = (tmp_path / "logs/nan/check.log").read_text()
     assert "scan.ply: 1 vertices hold NaN or infinite coordinates (first: 5)" in log, log
-    written = sorted(str(p.relative_to(tmp_path)) for p in (tmp_path / "results").rglob("*") if p.is_file()) \
-        if (tmp_path / "results").exists() else []
+    written = (
+        sorted(str(p.relative_to(tmp_path)) for p in (tmp_path / "results").rglob("*") if p.is_file())
+        if (tmp_path / "results").exists()
+        else []
+    )
     assert written == [], written  # no flow, no silhouette, no check.json
     assert not (tmp_path / "logs/nan/flow").exists()  # no flow job even started
     assert digest(root) == before

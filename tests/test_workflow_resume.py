@@ -4,6 +4,7 @@ are the same bits. Timing figures (keys naming seconds or time) are left out of 
 
 The target is Step B's motion of the tiny ball dataset (check, silhouettes, hull, align,
 refine, DIS flows, Step A, markers, Step B: 15 jobs, about 45 s a run on 2 cores)."""
+
 from __future__ import annotations
 
 import hashlib
@@ -16,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from workflow_utils import SNAKEMAKE_ENV, run_snakemake, snakemake_command, write_config
 
 TARGET = "results/ball/dis/step_b/motion.npz"
@@ -32,8 +32,9 @@ LAST_BIT = {"icp_rmse_m"}  # Open3D's ICP inlier RMSE (a threaded sum): measured
 
 def without_timing(x):
     if isinstance(x, dict):
-        return {k: (float(f"{v:.12g}") if k in LAST_BIT else without_timing(v)) for k, v in x.items()
-                if not is_timing(k)}
+        return {
+            k: (float(f"{v:.12g}") if k in LAST_BIT else without_timing(v)) for k, v in x.items() if not is_timing(k)
+        }
     if isinstance(x, list):
         return [without_timing(v) for v in x]
     return x
@@ -51,8 +52,11 @@ def fingerprint(results: Path) -> dict:
             out[rel] = json.dumps(without_timing(json.loads(p.read_text())), sort_keys=True)
         elif p.suffix == ".npz":
             with np.load(p) as z:
-                out[rel] = {k: hashlib.md5(z[k].tobytes()).hexdigest() + str(z[k].dtype) + str(z[k].shape)
-                            for k in z.files if not is_timing(k)}
+                out[rel] = {
+                    k: hashlib.md5(z[k].tobytes()).hexdigest() + str(z[k].dtype) + str(z[k].shape)
+                    for k in z.files
+                    if not is_timing(k)
+                }
         else:
             out[rel] = hashlib.md5(p.read_bytes()).hexdigest()
     return out
@@ -93,8 +97,13 @@ def test_two_clean_runs_are_the_same_bits(ball, clean, tmp_path):
 
 def test_a_run_killed_in_the_alignment_resumes_to_the_clean_result(ball, clean, tmp_path):
     w, cfg = workdir(tmp_path / "killed", ball)
-    proc = subprocess.Popen(snakemake_command(w, cfg, TARGET, lock=True), env=SNAKEMAKE_ENV,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = subprocess.Popen(
+        snakemake_command(w, cfg, TARGET, lock=True),
+        env=SNAKEMAKE_ENV,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
     align_log = w / "logs/ball/align.log"
     deadline = time.monotonic() + 300
     while not align_log.exists() and proc.poll() is None and time.monotonic() < deadline:

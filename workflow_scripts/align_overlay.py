@@ -1,12 +1,13 @@
-"""align_overlay: frame 0 of one camera with the aligned scan's contour (meshtrack.overlay)."""
+"""align_overlay: frame 0 of one camera with the aligned scan's contour (meshtrack.imaging.overlay)."""
+
 import numpy as np
 
-from meshtrack.dataset import Dataset, read_mask
-from meshtrack.io import write_image
-from meshtrack.mesh import read_mesh
-from meshtrack.overlay import contour_overlay
-from meshtrack.render import MeshScene
-from meshtrack.runtime import stage
+from meshtrack.data.atomic import write_image
+from meshtrack.data.dataset import Dataset, read_mask
+from meshtrack.data.mesh import read_mesh
+from meshtrack.imaging.overlay import contour_overlay
+from meshtrack.imaging.render import MeshScene
+from meshtrack.workflow.runtime import stage
 
 with stage(snakemake.log[0], "align_overlay") as log:
     cam_name = snakemake.wildcards.cam

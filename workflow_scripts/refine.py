@@ -1,7 +1,7 @@
-from meshtrack.io import write_json
-from meshtrack.mesh import write_ply
-from meshtrack.pipeline import run_refine
-from meshtrack.runtime import stage
+from meshtrack.data.atomic import write_json
+from meshtrack.data.mesh import write_ply
+from meshtrack.workflow.runtime import stage
+from meshtrack.workflow.stages import run_refine
 
 with stage(snakemake.log[0], "refine") as log:
     p = snakemake.params

@@ -1,10 +1,10 @@
 import json
 
-from meshtrack.dataset import Dataset
-from meshtrack.evaluate import read_per_frame_csv
-from meshtrack.io import atomic_path
-from meshtrack.runtime import stage
-from meshtrack.table1 import plot_fig5, plot_fig6, render_markdown, table_csv
+from meshtrack.data.atomic import atomic_path
+from meshtrack.data.dataset import Dataset
+from meshtrack.evaluation.evaluate import read_per_frame_csv
+from meshtrack.evaluation.paper_table import plot_fig5, plot_fig6, render_markdown, table_csv
+from meshtrack.workflow.runtime import stage
 
 w, p = snakemake.wildcards, snakemake.params
 with stage(snakemake.log[0], "table1") as log:
@@ -13,9 +13,14 @@ with stage(snakemake.log[0], "table1") as log:
     ds = Dataset(p.dataset, check_frames=False)
     first = metrics[(rows[0]["method"], rows[0]["variant"])]
     sizes = sorted({f"{c.width}x{c.height}" for c in ds.cameras.values()})
-    info = {"frames": first["frames"], "cameras": len(first["cameras"]), "image_size": ", ".join(sizes),
-            "vertices": first["vertices"], "faces": first["faces"],
-            "has_ground_truth": first["has_ground_truth"]}
+    info = {
+        "frames": first["frames"],
+        "cameras": len(first["cameras"]),
+        "image_size": ", ".join(sizes),
+        "vertices": first["vertices"],
+        "faces": first["faces"],
+        "has_ground_truth": first["has_ground_truth"],
+    }
     md = render_markdown(w.seq, rows, metrics, info)
     with atomic_path(snakemake.output.table) as tmp:
         tmp.write_text(md)

@@ -1,16 +1,25 @@
 from pathlib import Path
 
-from meshtrack.io import atomic_dir, write_npz
-from meshtrack.mesh import read_mesh, write_ply
-from meshtrack.pipeline import run_track
-from meshtrack.runtime import stage
+from meshtrack.data.atomic import atomic_dir, write_npz
+from meshtrack.data.mesh import read_mesh, write_ply
+from meshtrack.workflow.runtime import stage
+from meshtrack.workflow.stages import run_track
 
 variant = snakemake.wildcards.get("variant", "step_b")
 with stage(snakemake.log[0], f"track {variant}") as log:
     p = snakemake.params
-    result = run_track(p.dataset, snakemake.input.aligned, p.silhouettes, snakemake.wildcards.method, p.flow,
-                       variant, p.track, flows_dir=p.flows, markers_json=snakemake.input.get("markers"),
-                       step_b=p.get("step_b"))
+    result = run_track(
+        p.dataset,
+        snakemake.input.aligned,
+        p.silhouettes,
+        snakemake.wildcards.method,
+        p.flow,
+        variant,
+        p.track,
+        flows_dir=p.flows,
+        markers_json=snakemake.input.get("markers"),
+        step_b=p.get("step_b"),
+    )
     faces = read_mesh(snakemake.input.aligned)[1]
     if variant == "step_b":
         with atomic_dir(snakemake.output.meshes) as tmp:

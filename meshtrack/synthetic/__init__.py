@@ -6,6 +6,7 @@ motions that start from the scan pose (motion.py), a skirt with secondary motion
 ring of cameras, shading, soft shadows and sensor noise (studio.py), and the
 dataset writer tying them together (generate.py).
 """
+
 from .generate import DEFAULTS, Sequence, resolve, synthesize
 
 __all__ = ["DEFAULTS", "Sequence", "resolve", "synthesize"]

@@ -1,4 +1,5 @@
 """The subject in motion: skeleton poses, skinning and the skirt's secondary motion."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -28,14 +29,17 @@ class Animation:
 
 def joint_function(tpl: Template, motion: str, motion_params: dict | None = None):
     """``joints_at(t (N,)) -> (N, J, 4, 4)`` global joint transforms of ``motion``."""
+
     def joints_at(t):
         local, root = motion_mod.pose(motion, t, tpl.shape, motion_params)
         return tpl.skeleton.forward(local, root)
+
     return joints_at
 
 
-def animate(tpl: Template, motion: str, frames: int, fps: float, motion_params: dict | None = None,
-            cloth: dict | None = None) -> Animation:
+def animate(
+    tpl: Template, motion: str, frames: int, fps: float, motion_params: dict | None = None, cloth: dict | None = None
+) -> Animation:
     """Frames ``0 .. frames-1`` at ``fps`` of ``motion``; frame 0 is the rest pose exactly."""
     times = np.arange(int(frames), dtype=np.float64) / float(fps)
     joints_at = joint_function(tpl, motion, motion_params)

@@ -23,6 +23,7 @@ vertex's weights are the one-hot labels of its nearest primitive, diffused
 over the mesh (an implicit heat step, so weights never bleed across a gap
 between limbs) and pruned to four influences.
 """
+
 from __future__ import annotations
 
 import logging
@@ -39,11 +40,23 @@ log = logging.getLogger("meshtrack.synthetic")
 REFERENCE_HEIGHT = 1.68  # the proportions below are for this height; build_template scales them
 
 JOINTS: list[tuple[str, int]] = [
-    ("pelvis", -1), ("spine1", 0), ("spine2", 1), ("neck", 2), ("head", 3),
-    ("l_shoulder", 2), ("l_elbow", 5), ("l_wrist", 6),
-    ("r_shoulder", 2), ("r_elbow", 8), ("r_wrist", 9),
-    ("l_hip", 0), ("l_knee", 11), ("l_ankle", 12),
-    ("r_hip", 0), ("r_knee", 14), ("r_ankle", 15),
+    ("pelvis", -1),
+    ("spine1", 0),
+    ("spine2", 1),
+    ("neck", 2),
+    ("head", 3),
+    ("l_shoulder", 2),
+    ("l_elbow", 5),
+    ("l_wrist", 6),
+    ("r_shoulder", 2),
+    ("r_elbow", 8),
+    ("r_wrist", 9),
+    ("l_hip", 0),
+    ("l_knee", 11),
+    ("l_ankle", 12),
+    ("r_hip", 0),
+    ("r_knee", 14),
+    ("r_ankle", 15),
 ]
 JOINT_NAMES = [n for n, _ in JOINTS]
 J = {n: i for i, n in enumerate(JOINT_NAMES)}
@@ -98,10 +111,10 @@ def linear_blend(vertices: np.ndarray, weights: np.ndarray, M: np.ndarray) -> np
 
 @dataclass
 class Primitive:
-    kind: str            # "cone" (round cone) or "ellipsoid"
+    kind: str  # "cone" (round cone) or "ellipsoid"
     args: tuple
-    label: int           # joint index, or SKIRT_LABEL
-    group: str           # blend group
+    label: int  # joint index, or SKIRT_LABEL
+    group: str  # blend group
     detail: float = 0.0  # smallest radius: dropped when the mesh is too coarse to hold it
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -135,10 +148,10 @@ class BodyShape:
     arm_angle: float
     clothing: str
     skirt_params: dict
-    build: float = 1.0   # girth: horizontal radii of the torso and limb primitives (joints kept)
-    limbs: float = 1.0   # length of the upper arm, forearm, thigh and shin (the height kept)
-    head: float = 1.0    # size of the head (the height kept)
-    scale: float = field(init=False)        # metres per reference metre
+    build: float = 1.0  # girth: horizontal radii of the torso and limb primitives (joints kept)
+    limbs: float = 1.0  # length of the upper arm, forearm, thigh and shin (the height kept)
+    head: float = 1.0  # size of the head (the height kept)
+    scale: float = field(init=False)  # metres per reference metre
     joints: np.ndarray = field(init=False)
     primitives: list[Primitive] = field(init=False)
     landmarks: dict = field(init=False)
@@ -188,7 +201,7 @@ class BodyShape:
         land["head_scale"] = hf
         land["waist_z"] = 1.02 + dz
         land["neck_base_z"] = 1.44 + dz
-        land["sleeve"] = 0.13   # short sleeves: length along the upper arm
+        land["sleeve"] = 0.13  # short sleeves: length along the upper arm
         land["shoe_z"] = 0.10
         prims = self._primitives(joints, land)
         prims = [_proportioned(p, dz, pivot, hf, b) for p in prims]
@@ -197,16 +210,25 @@ class BodyShape:
             sk = self.skirt_params
             hem_z = float(sk.get("hem_height", 0.58))
             hem_r = float(sk.get("hem_radius", 0.30))
-            geom = {"z_top": 1.08 + dz, "z_bottom": hem_z, "top_radii": (0.13 * b, 0.095 * b),
-                    "bottom_radii": (hem_r, hem_r * 0.92), "rounding": 0.02,
-                    "folds": int(sk.get("folds", 9)), "fold_amplitude": float(sk.get("fold_amplitude", 0.04)),
-                    "center_top": (0.0, -0.01, 0.0)}
+            geom = {
+                "z_top": 1.08 + dz,
+                "z_bottom": hem_z,
+                "top_radii": (0.13 * b, 0.095 * b),
+                "bottom_radii": (hem_r, hem_r * 0.92),
+                "rounding": 0.02,
+                "folds": int(sk.get("folds", 9)),
+                "fold_amplitude": float(sk.get("fold_amplitude", 0.04)),
+                "center_top": (0.0, -0.01, 0.0),
+            }
             prims.append(Primitive("frustum", (geom,), SKIRT_LABEL, "skirt"))
         # scale everything to the requested height
         self.joints = joints * s
         self.primitives = [_scaled(p, s) for p in prims]
-        self.landmarks = {key: (np.asarray(v) * s if not isinstance(v, float) else v * s)
-                          for key, v in land.items() if key != "head_scale"}
+        self.landmarks = {
+            key: (np.asarray(v) * s if not isinstance(v, float) else v * s)
+            for key, v in land.items()
+            if key != "head_scale"
+        }
         if geom is not None:
             geom = _scale_frustum(geom, s)
         self.skirt_geometry = geom
@@ -216,12 +238,12 @@ class BodyShape:
         pr: list[Primitive] = []
 
         def cone(a, b, r1, r2, joint, group, detail=0.0):
-            pr.append(Primitive("cone", (np.asarray(a, float), np.asarray(b, float), r1, r2), J[joint], group,
-                                detail))
+            pr.append(Primitive("cone", (np.asarray(a, float), np.asarray(b, float), r1, r2), J[joint], group, detail))
 
         def ell(c, r, joint, group, axes=None, detail=0.0):
-            pr.append(Primitive("ellipsoid", (np.asarray(c, float), np.asarray(r, float), axes), J[joint], group,
-                                detail))
+            pr.append(
+                Primitive("ellipsoid", (np.asarray(c, float), np.asarray(r, float), axes), J[joint], group, detail)
+            )
 
         # torso
         ell((0.0, -0.01, 0.945), (0.165, 0.115, 0.12), "pelvis", "torso")
@@ -250,15 +272,21 @@ class BodyShape:
             n /= np.linalg.norm(n)
             axes = np.stack([d, fwd, n], axis=1)
             ell(wr + 0.08 * d, (0.09, 0.047, 0.021), f"{side}_wrist", g, axes=axes, detail=0.021)
-            cone(wr + 0.025 * d + 0.03 * fwd - 0.005 * n, wr + 0.075 * d + 0.06 * fwd - 0.01 * n, 0.014, 0.012,
-                 f"{side}_wrist", g, detail=0.012)
+            cone(
+                wr + 0.025 * d + 0.03 * fwd - 0.005 * n,
+                wr + 0.075 * d + 0.06 * fwd - 0.01 * n,
+                0.014,
+                0.012,
+                f"{side}_wrist",
+                g,
+                detail=0.012,
+            )
         # legs
         for side in ("l", "r"):
             hip, knee, ank = P[J[f"{side}_hip"]], P[J[f"{side}_knee"]], P[J[f"{side}_ankle"]]
             g = f"leg_{side}"
             cone(hip + np.array([0.0, 0.0, 0.03]), knee, 0.078, 0.052, f"{side}_hip", g)
-            ell(knee + 0.33 * (ank - knee) + np.array([0.0, -0.018, 0.0]), (0.046, 0.048, 0.12),
-                f"{side}_knee", g)
+            ell(knee + 0.33 * (ank - knee) + np.array([0.0, -0.018, 0.0]), (0.046, 0.048, 0.12), f"{side}_knee", g)
             cone(knee, ank, 0.05, 0.033, f"{side}_knee", g)
             heel, toe = land[f"{side}_heel"], land[f"{side}_toe"]
             ax = toe - heel
@@ -268,17 +296,22 @@ class BodyShape:
             side_ax = np.cross(ax, up)
             side_ax /= np.linalg.norm(side_ax)
             up2 = np.cross(side_ax, ax)
-            ell((heel + toe) / 2 + np.array([0.0, 0.0, 0.0]), (L / 2 + 0.02, 0.045, 0.036), f"{side}_ankle", g,
-                axes=np.stack([ax, side_ax, up2], axis=1))
+            ell(
+                (heel + toe) / 2 + np.array([0.0, 0.0, 0.0]),
+                (L / 2 + 0.02, 0.045, 0.036),
+                f"{side}_ankle",
+                g,
+                axes=np.stack([ax, side_ax, up2], axis=1),
+            )
             cone(ank, ank + np.array([0.0, 0.02, -0.03]), 0.036, 0.036, f"{side}_ankle", g)
         return pr
 
 
 # reference geometry (metres at REFERENCE_HEIGHT, limbs = head = 1)
-LEG_REST_LENGTH = 0.90 - 0.075        # hip to ankle height: what ``limbs`` stretches
+LEG_REST_LENGTH = 0.90 - 0.075  # hip to ankle height: what ``limbs`` stretches
 HEAD_CENTER = (0.0, 0.005, 1.575)
-HEAD_PIVOT = (0.0, -0.01, 1.47)       # the head's base (chin level on the neck): ``head`` scales about it
-HEAD_TOP_Z = 1.675                    # the crown
+HEAD_PIVOT = (0.0, -0.01, 1.47)  # the head's base (chin level on the neck): ``head`` scales about it
+HEAD_TOP_Z = 1.675  # the crown
 BUN = (0.0, -0.095, 1.615)
 
 
@@ -340,8 +373,7 @@ def _scale_frustum(g: dict, s: float) -> dict:
 
 
 # blend radii (metres at the reference height): within a group, and of a group onto the torso
-GROUP_BLEND = {"torso": 0.05, "head": 0.03, "arm_l": 0.02, "arm_r": 0.02, "leg_l": 0.03, "leg_r": 0.03,
-               "skirt": 0.0}
+GROUP_BLEND = {"torso": 0.05, "head": 0.03, "arm_l": 0.02, "arm_r": 0.02, "leg_l": 0.03, "leg_r": 0.03, "skirt": 0.0}
 ATTACH_BLEND = {"head": 0.03, "arm_l": 0.025, "arm_r": 0.025, "leg_l": 0.05, "leg_r": 0.05, "skirt": 0.03}
 
 
@@ -389,7 +421,7 @@ def _grid_sdf(shape: BodyShape, lo: np.ndarray, hi: np.ndarray, h: float, min_de
         i1 = np.clip(np.ceil((phi + grow - lo) / h).astype(int) + 1, 0, n)
         if np.any(i1 <= i0):
             continue
-        sub = np.meshgrid(*(axes[k][i0[k]:i1[k]] for k in range(3)), indexing="ij")
+        sub = np.meshgrid(*(axes[k][i0[k] : i1[k]] for k in range(3)), indexing="ij")
         pts = np.stack([g.ravel() for g in sub], axis=1)
         d = prim(pts).astype(np.float32).reshape(sub[0].shape)
         g = groups.setdefault(prim.group, np.full(tuple(n), big, dtype=np.float32))
@@ -429,8 +461,9 @@ def _decimate(V: np.ndarray, F: np.ndarray, faces: int) -> tuple[np.ndarray, np.
         return V, F
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=V, face_matrix=F))
-    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=int(faces), preservetopology=True,
-                                                preservenormal=True, qualitythr=0.5)
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=int(faces), preservetopology=True, preservenormal=True, qualitythr=0.5
+    )
     m = ms.current_mesh()
     return np.asarray(m.vertex_matrix(), dtype=np.float64), np.asarray(m.face_matrix(), dtype=np.int32)
 
@@ -440,8 +473,12 @@ def _remesh(V: np.ndarray, F: np.ndarray, target_len: float, iterations: int) ->
 
     ms = pymeshlab.MeshSet()
     ms.add_mesh(pymeshlab.Mesh(vertex_matrix=V, face_matrix=F))
-    ms.meshing_isotropic_explicit_remeshing(iterations=iterations, targetlen=pymeshlab.PureValue(target_len),
-                                            featuredeg=180.0, maxsurfdist=pymeshlab.PureValue(target_len * 0.25))
+    ms.meshing_isotropic_explicit_remeshing(
+        iterations=iterations,
+        targetlen=pymeshlab.PureValue(target_len),
+        featuredeg=180.0,
+        maxsurfdist=pymeshlab.PureValue(target_len * 0.25),
+    )
     # keep the largest connected piece (marching cubes may leave crumbs at thin details)
     ms.meshing_remove_connected_component_by_face_number(mincomponentsize=max(50, len(F) // 100))
     ms.meshing_remove_unreferenced_vertices()
@@ -461,9 +498,13 @@ def mesh_topology(faces: np.ndarray, n_vertices: int) -> dict:
     A = sp.coo_matrix((np.ones(len(und)), (und[:, 0], und[:, 1])), shape=(n_vertices, n_vertices))
     ncomp, _ = sp.csgraph.connected_components(A, directed=False)
     used = len(np.unique(F))
-    return {"boundary_edges": int((counts == 1).sum()), "nonmanifold_edges": int((counts > 2).sum()),
-            "misoriented_edges": int(dup_directed), "components": int(ncomp - (n_vertices - used)),
-            "euler": int(used - len(uniq) + len(F))}
+    return {
+        "boundary_edges": int((counts == 1).sum()),
+        "nonmanifold_edges": int((counts > 2).sum()),
+        "misoriented_edges": int(dup_directed),
+        "components": int(ncomp - (n_vertices - used)),
+        "euler": int(used - len(uniq) + len(F)),
+    }
 
 
 def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
@@ -471,8 +512,9 @@ def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
     return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
-def mesh_body(shape: BodyShape, faces: int, passes: int = 3, tolerance: float = 0.04,
-              iterations: int = 10) -> tuple[np.ndarray, np.ndarray]:
+def mesh_body(
+    shape: BodyShape, faces: int, passes: int = 3, tolerance: float = 0.04, iterations: int = 10
+) -> tuple[np.ndarray, np.ndarray]:
     """Marching cubes of the implicit body, remeshed isotropically to about ``faces`` triangles.
 
     Returns vertices (V, 3) float64 and faces (T, 3) int32: one closed,
@@ -527,8 +569,9 @@ def _check_closed(V: np.ndarray, F: np.ndarray, what: str) -> None:
         raise RuntimeError(f"{what} is not one closed oriented manifold: {topo}")
 
 
-def _isotropic(Vmc: np.ndarray, Fmc: np.ndarray, faces: int, passes: int = 3, tolerance: float = 0.04,
-               iterations: int = 10) -> tuple[np.ndarray, np.ndarray]:
+def _isotropic(
+    Vmc: np.ndarray, Fmc: np.ndarray, faces: int, passes: int = 3, tolerance: float = 0.04, iterations: int = 10
+) -> tuple[np.ndarray, np.ndarray]:
     """Isotropic remesh of a dense closed surface to about ``faces`` triangles, outward oriented."""
     area = surface_area(Vmc, Fmc)
     target = np.sqrt(4.0 * area / (np.sqrt(3.0) * faces))
@@ -581,8 +624,9 @@ def _marching_hair(shape: BodyShape, faces: int) -> tuple[np.ndarray, np.ndarray
     return _decimate(Vmc, Fmc, 4 * faces)
 
 
-def mesh_template(shape: BodyShape, faces: int, kind: str = "isotropic", irregularity: float = 0.5,
-                  pieces: tuple = ()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def mesh_template(
+    shape: BodyShape, faces: int, kind: str = "isotropic", irregularity: float = 0.5, pieces: tuple = ()
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The body and its ``pieces`` (each one closed oriented manifold), triangulated as ``kind``,
     about ``faces`` triangles in all shared by area. Returns vertices (V, 3), faces (T, 3)
     and the piece of each vertex (V,) int8 (0 the body, then ``pieces`` in order)."""
@@ -608,12 +652,21 @@ def mesh_template(shape: BodyShape, faces: int, kind: str = "isotropic", irregul
                 lab = np.array([p.label for p in shape.primitives])[np.argmin(primitive_distances(shape, Vd), 1)]
                 dv = np.isin(lab, [J["head"], J["l_wrist"], J["r_wrist"]])
             from .meshing import quad_split
-            V, F = quad_split(Vd, Fd, int(n), dense_vertex=dv, density=2.0, qualitythr=0.3,
-                              longer=0.5 * float(irregularity), rng_key=i)
+
+            V, F = quad_split(
+                Vd,
+                Fd,
+                int(n),
+                dense_vertex=dv,
+                density=2.0,
+                qualitythr=0.3,
+                longer=0.5 * float(irregularity),
+                rng_key=i,
+            )
         else:
             from .meshing import irregular
-            V, F = irregular(Vd, Fd, lambda m, Vd=Vd, Fd=Fd: _isotropic(Vd, Fd, m), int(n), irregularity,
-                             rng_key=i)
+
+            V, F = irregular(Vd, Fd, lambda m, Vd=Vd, Fd=Fd: _isotropic(Vd, Fd, m), int(n), irregularity, rng_key=i)
         if signed_volume(V, F) < 0:
             F = F[:, ::-1].copy()
         _check_closed(V, F, f"synthetic {(['body'] + list(pieces))[i]} mesh ({kind})")
@@ -668,8 +721,9 @@ def leg_clearance(shape: BodyShape, V: np.ndarray) -> tuple[np.ndarray, np.ndarr
     return best, side
 
 
-def skinning_weights(shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: float = 0.03,
-                     max_influences: int = 4) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def skinning_weights(
+    shape: BodyShape, V: np.ndarray, F: np.ndarray, blend: float = 0.03, max_influences: int = 4
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Smooth weights from nearest-primitive labels diffused over the mesh.
 
     Returns ``weights (V, J)`` (LBS, the skirt folded into the pelvis),
@@ -720,7 +774,7 @@ class Template:
     skirt: np.ndarray
     labels: np.ndarray
     shape: BodyShape
-    piece: np.ndarray | None = None   # (V,) int8: 0 the body, i the i-th of ``pieces``
+    piece: np.ndarray | None = None  # (V,) int8: 0 the body, i the i-th of ``pieces``
     pieces: tuple = ()
 
     @property
@@ -728,10 +782,20 @@ class Template:
         return self.shape.skirt_geometry is not None
 
 
-def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "none", arm_angle: float = 38.0,
-                   skirt: dict | None = None, blend: float = 0.03, build: float = 1.0, limbs: float = 1.0,
-                   head: float = 1.0, mesh: str = "isotropic", irregularity: float = 0.5,
-                   pieces: tuple | list = ()) -> Template:
+def build_template(
+    faces: int = 8000,
+    height: float = 1.68,
+    clothing: str = "none",
+    arm_angle: float = 38.0,
+    skirt: dict | None = None,
+    blend: float = 0.03,
+    build: float = 1.0,
+    limbs: float = 1.0,
+    head: float = 1.0,
+    mesh: str = "isotropic",
+    irregularity: float = 0.5,
+    pieces: tuple | list = (),
+) -> Template:
     """The subject at rest (see module docstring); deterministic for given arguments.
 
     ``build`` (girth), ``limbs`` (arm and leg length) and ``head`` (head size) are factors
@@ -742,8 +806,15 @@ def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "non
     if clothing not in ("none", "skirt"):
         raise ValueError(f"clothing must be 'none' or 'skirt', got {clothing!r}")
     pieces = tuple(pieces)
-    shape = BodyShape(height=height, arm_angle=arm_angle, clothing=clothing, skirt_params=dict(skirt or {}),
-                      build=build, limbs=limbs, head=head)
+    shape = BodyShape(
+        height=height,
+        arm_angle=arm_angle,
+        clothing=clothing,
+        skirt_params=dict(skirt or {}),
+        build=build,
+        limbs=limbs,
+        head=head,
+    )
     Vall, Fall, piece = mesh_template(shape, faces, kind=mesh, irregularity=irregularity, pieces=pieces)
     nb = int((piece == 0).sum())  # the body comes first
     V, F = Vall[:nb], Fall[np.all(Fall < nb, axis=1)]
@@ -757,5 +828,6 @@ def build_template(faces: int = 8000, height: float = 1.68, clothing: str = "non
         labels = np.concatenate([labels, labels[near]])
         V, F = Vall, Fall
     skel = Skeleton(names=list(JOINT_NAMES), parents=np.array([p for _, p in JOINTS]), rest=shape.joints.copy())
-    return Template(vertices=V, faces=F, skeleton=skel, weights=W, skirt=sk, labels=labels, shape=shape,
-                    piece=piece, pieces=pieces)
+    return Template(
+        vertices=V, faces=F, skeleton=skel, weights=W, skirt=sk, labels=labels, shape=shape, piece=piece, pieces=pieces
+    )

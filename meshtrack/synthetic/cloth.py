@@ -19,6 +19,7 @@ the legs push the skirt instead of passing through it.
 Everything is zero at t = 0 (the motions start at rest with zero velocity), so
 frame 0 is the rest pose exactly.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -26,17 +27,18 @@ import numpy as np
 from .body import LEG_SEGMENTS, J, Template, leg_clearance, linear_blend, segment_distance, smoothstep
 
 DEFAULTS = {
-    "frequency": 1.3,      # Hz, natural frequency of the hem springs
-    "damping": 0.15,       # damping ratio of the spring (relative to the target's motion)
-    "drag": 5.0,           # 1/s, air drag (world frame): trailing lag ~ drag * speed / (2 pi f)^2
-    "leg_drag": 0.45,      # how much of a thigh's swing the hem beside it follows
-    "flare": 0.03,         # m per (rad/s)^2 of spin: outward push of the hem while turning
-    "exponent": 1.6,       # amplitude ~ s ** exponent from the hips (s = 0) to the hem (s = 1)
-    "sectors": 12,         # particles around the hem
-    "max_offset": 0.15,    # m, clamp of a particle's offset
-    "margin": 0.012,       # m, clearance kept between the skirt and the legs
-    "substep": 0.002,      # s, integration step
+    "frequency": 1.3,  # Hz, natural frequency of the hem springs
+    "damping": 0.15,  # damping ratio of the spring (relative to the target's motion)
+    "drag": 5.0,  # 1/s, air drag (world frame): trailing lag ~ drag * speed / (2 pi f)^2
+    "leg_drag": 0.45,  # how much of a thigh's swing the hem beside it follows
+    "flare": 0.03,  # m per (rad/s)^2 of spin: outward push of the hem while turning
+    "exponent": 1.6,  # amplitude ~ s ** exponent from the hips (s = 0) to the hem (s = 1)
+    "sectors": 12,  # particles around the hem
+    "max_offset": 0.15,  # m, clamp of a particle's offset
+    "margin": 0.012,  # m, clearance kept between the skirt and the legs
+    "substep": 0.002,  # s, integration step
 }
+
 
 def cloth_params(params: dict | None) -> dict:
     out = dict(DEFAULTS)
@@ -70,8 +72,9 @@ class SkirtModel:
         n = int(params["sectors"])
         self.sector_theta = 2 * np.pi * np.arange(n) / n
         ra, rb = g["bottom_radii"]
-        self.hem_points = np.stack([c[0] + ra * np.cos(self.sector_theta), c[1] + rb * np.sin(self.sector_theta),
-                                    np.full(n, z_hem)], axis=1)
+        self.hem_points = np.stack(
+            [c[0] + ra * np.cos(self.sector_theta), c[1] + rb * np.sin(self.sector_theta), np.full(n, z_hem)], axis=1
+        )
         kappa = 2.0 * (n / (2 * np.pi)) ** 2  # kernel width about 0.7 sector spacings
         k = np.exp(kappa * (np.cos(self.theta[:, None] - self.sector_theta[None, :]) - 1.0))
         self.interp = k / k.sum(axis=1, keepdims=True)  # (V, n)
@@ -105,7 +108,7 @@ class SkirtModel:
         ts = np.linspace(0.0, t_end, nsub + 1)
         dt = ts[1] - ts[0] if nsub else 1.0
         G = joints_at(ts)
-        M = self.tpl.skeleton.skinning_matrices(G)                       # (S, J, 3, 4)
+        M = self.tpl.skeleton.skinning_matrices(G)  # (S, J, 3, 4)
         Mp = M[:, J["pelvis"]]
         X = np.einsum("sab,nb->sna", Mp[..., :3], self.hem_points) + Mp[:, None, :, 3]
         T = X.copy()
@@ -118,12 +121,13 @@ class SkirtModel:
             fwd = G[:, J["pelvis"], :3, 1]
             heading = np.unwrap(np.arctan2(fwd[:, 1], fwd[:, 0]))
             rate = np.gradient(heading, dt) if nsub > 1 else np.zeros_like(heading)
-            dirs = np.stack([np.cos(self.sector_theta), np.sin(self.sector_theta),
-                             np.zeros_like(self.sector_theta)], axis=1)
+            dirs = np.stack(
+                [np.cos(self.sector_theta), np.sin(self.sector_theta), np.zeros_like(self.sector_theta)], axis=1
+            )
             radial = np.einsum("sab,nb->sna", Mp[..., :3], dirs)
             radial[..., 2] = 0.0
             radial /= np.maximum(np.linalg.norm(radial, axis=-1, keepdims=True), 1e-9)
-            T += np.minimum(p["flare"] * rate ** 2, p["max_offset"])[:, None, None] * radial
+            T += np.minimum(p["flare"] * rate**2, p["max_offset"])[:, None, None] * radial
         w = 2 * np.pi * p["frequency"]
         k, c, drag = w * w, 2 * p["damping"] * w, p["drag"]
         Tdot = np.gradient(T, dt, axis=0) if nsub > 1 else np.zeros_like(T)
@@ -144,7 +148,7 @@ class SkirtModel:
         d = out - X
         # pendulum: swinging out lifts the hem
         horiz = np.linalg.norm(d[..., :2], axis=-1)
-        d[..., 2] += horiz ** 2 / (2 * self.length)
+        d[..., 2] += horiz**2 / (2 * self.length)
         idx = np.clip(np.searchsorted(ts, times - 1e-9), 0, nsub)
         # interpolate linearly between substeps to the requested times
         i0 = np.clip(idx - 1, 0, nsub)
@@ -172,8 +176,9 @@ class SkirtModel:
         return out
 
 
-def skirt_vertices(tpl: Template, times: np.ndarray, joints_at,
-                   params: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+def skirt_vertices(
+    tpl: Template, times: np.ndarray, joints_at, params: dict | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Posed vertices (N, V, 3) with the skirt's secondary motion, and the rigid LBS ones."""
     prm = cloth_params(params)
     G = joints_at(times)

@@ -22,6 +22,7 @@ the two equal). The dataset holds:
 - ``ground_truth/parts.npy`` (V,) int8: each scan vertex's garment
   (texture.REGION_NAMES), e.g. to report errors on the skirt separately.
 """
+
 from __future__ import annotations
 
 import copy
@@ -34,17 +35,18 @@ from pathlib import Path
 
 import numpy as np
 
-from ..dataset import DatasetWriter
-from ..errors import MeshtrackError
-from ..io import write_json
-from ..render import MeshScene
-from ..runtime import Progress
+from meshtrack.data.atomic import write_json
+from meshtrack.data.dataset import DatasetWriter
+from meshtrack.errors import MeshtrackError
+from meshtrack.imaging.render import MeshScene
+from meshtrack.workflow.runtime import Progress
+
 from . import cloth as cloth_mod
 from . import motion as motion_mod
 from .animation import animate
 from .body import MESH_KINDS, PIECES, build_template
+from .solid_texture import REGION_NAMES, BodyTexture
 from .studio import Studio, forward_flow, random_rotation
-from .texture import REGION_NAMES, BodyTexture
 
 log = logging.getLogger("meshtrack.synthetic")
 
@@ -55,8 +57,18 @@ DEFAULTS: dict = {
     "frames": 24,
     "fps": 25.0,
     "subject": None,
-    "template": {"faces": 8000, "height": 1.68, "arm_angle": 38.0, "weight_blend": 0.03, "build": 1.0,
-                 "limbs": 1.0, "head": 1.0, "mesh": "isotropic", "irregularity": 0.5, "pieces": []},
+    "template": {
+        "faces": 8000,
+        "height": 1.68,
+        "arm_angle": 38.0,
+        "weight_blend": 0.03,
+        "build": 1.0,
+        "limbs": 1.0,
+        "head": 1.0,
+        "mesh": "isotropic",
+        "irregularity": 0.5,
+        "pieces": [],
+    },
     "skirt": {"hem_height": 0.58, "hem_radius": 0.30, "folds": 9, "fold_amplitude": 0.04},
     "blend": motion_mod.DEFAULTS["blend"],
     "walk": dict(motion_mod.DEFAULTS["walk"]),
@@ -69,24 +81,49 @@ DEFAULTS: dict = {
     "reach": dict(motion_mod.DEFAULTS["reach"]),
     "crouch": dict(motion_mod.DEFAULTS["crouch"]),
     "cloth": dict(cloth_mod.DEFAULTS),
-    "cameras": {"count": 8, "resolution": [320, 320], "focal": None, "frame_extent": 1.3, "distance": 4.0,
-                "height": 1.6, "target_height": 0.9, "jitter": 0.03, "distortion": "none",
-                "opencv_coeffs": [-0.06, 0.015, 0.0004, -0.0003], "heights": None, "spacing": 0.0,
-                "distance_spread": 0.0, "cutoff": None},
+    "cameras": {
+        "count": 8,
+        "resolution": [320, 320],
+        "focal": None,
+        "frame_extent": 1.3,
+        "distance": 4.0,
+        "height": 1.6,
+        "target_height": 0.9,
+        "jitter": 0.03,
+        "distortion": "none",
+        "opencv_coeffs": [-0.06, 0.015, 0.0004, -0.0003],
+        "heights": None,
+        "spacing": 0.0,
+        "distance_spread": 0.0,
+        "cutoff": None,
+    },
     "texture": {"richness": 0.75, "detail": None},
-    "lighting": {"ambient": 0.4, "elevation": 55.0, "azimuth": None, "exposure": 0.95,
-                 "shadow_strength": 0.35, "shadow_softness": 6.0, "shadow_samples": 8, "shadow_cell": 0.01,
-                 "change": {"exposure": 0.0, "azimuth": 0.0}},
+    "lighting": {
+        "ambient": 0.4,
+        "elevation": 55.0,
+        "azimuth": None,
+        "exposure": 0.95,
+        "shadow_strength": 0.35,
+        "shadow_softness": 6.0,
+        "shadow_samples": 8,
+        "shadow_cell": 0.01,
+        "change": {"exposure": 0.0, "azimuth": 0.0},
+    },
     "background": {"wall_radius": 6.5, "wall_height": 3.2},
     "noise": {"sigma": 2.0},
     "world": {"random_transform": True, "offset": 2.0},
     "scan": {"random_transform": True, "offset": 1.0, "scale": 1.0, "pose_jitter_deg": 0.0},
 }
 
-_CHOICES = {("motion",): motion_mod.MOTIONS, ("blend_scope",): motion_mod.BLEND_SCOPES,
-            ("walk", "gait"): ("sine", "planted"), ("wave", "arms"): ("both", "left", "right"),
-            ("clothing",): ("none", "skirt"), ("template", "mesh"): MESH_KINDS,
-            ("cameras", "distortion"): ("none", "opencv")}
+_CHOICES = {
+    ("motion",): motion_mod.MOTIONS,
+    ("blend_scope",): motion_mod.BLEND_SCOPES,
+    ("walk", "gait"): ("sine", "planted"),
+    ("wave", "arms"): ("both", "left", "right"),
+    ("clothing",): ("none", "skirt"),
+    ("template", "mesh"): MESH_KINDS,
+    ("cameras", "distortion"): ("none", "opencv"),
+}
 
 
 def _merge(base: dict, over: dict, path: str = "synthetic") -> dict:
@@ -127,13 +164,35 @@ def _rigid(R: np.ndarray, t: np.ndarray, s: float = 1.0) -> dict:
 
 
 @functools.lru_cache(maxsize=4)
-def _template(faces: int, height: float, clothing: str, arm_angle: float, skirt: tuple, blend: float,
-              build: float = 1.0, limbs: float = 1.0, head: float = 1.0, mesh: str = "isotropic",
-              irregularity: float = 0.5, pieces: tuple = ()):
+def _template(
+    faces: int,
+    height: float,
+    clothing: str,
+    arm_angle: float,
+    skirt: tuple,
+    blend: float,
+    build: float = 1.0,
+    limbs: float = 1.0,
+    head: float = 1.0,
+    mesh: str = "isotropic",
+    irregularity: float = 0.5,
+    pieces: tuple = (),
+):
     # building takes seconds; a process making several sequences of one subject builds it once
-    return build_template(faces=faces, height=height, clothing=clothing, arm_angle=arm_angle,
-                          skirt=dict(skirt), blend=blend, build=build, limbs=limbs, head=head, mesh=mesh,
-                          irregularity=irregularity, pieces=pieces)
+    return build_template(
+        faces=faces,
+        height=height,
+        clothing=clothing,
+        arm_angle=arm_angle,
+        skirt=dict(skirt),
+        blend=blend,
+        build=build,
+        limbs=limbs,
+        head=head,
+        mesh=mesh,
+        irregularity=irregularity,
+        pieces=pieces,
+    )
 
 
 class Sequence:
@@ -144,13 +203,22 @@ class Sequence:
         self.p = p
         seed = int(p["seed"])
         tp = p["template"]
-        self.template = _template(int(tp["faces"]), float(tp["height"]), p["clothing"], float(tp["arm_angle"]),
-                                  tuple(sorted(p["skirt"].items())), float(tp["weight_blend"]),
-                                  float(tp["build"]), float(tp["limbs"]), float(tp["head"]), str(tp["mesh"]),
-                                  float(tp["irregularity"]), tuple(tp["pieces"] or ()))
+        self.template = _template(
+            int(tp["faces"]),
+            float(tp["height"]),
+            p["clothing"],
+            float(tp["arm_angle"]),
+            tuple(sorted(p["skirt"].items())),
+            float(tp["weight_blend"]),
+            float(tp["build"]),
+            float(tp["limbs"]),
+            float(tp["head"]),
+            str(tp["mesh"]),
+            float(tp["irregularity"]),
+            tuple(tp["pieces"] or ()),
+        )
         mparams = {k: p[k] for k in ("blend", "blend_scope") + motion_mod.MOTIONS}
-        self.animation = animate(self.template, p["motion"], int(p["frames"]), float(p["fps"]), mparams,
-                                 p["cloth"])
+        self.animation = animate(self.template, p["motion"], int(p["frames"]), float(p["fps"]), mparams, p["cloth"])
         rng = np.random.default_rng([seed, 23])
         # body frame -> studio: a seeded heading; the walk's circle is centred on the capture area
         yaw = rng.uniform(0, 2 * np.pi)
@@ -173,7 +241,7 @@ class Sequence:
         self.studio = Studio(p, seed)
         V_studio = self.animation.vertices @ self.place_R.T + self.place_t
         self.vertices_studio = V_studio
-        self.gt = self.studio.to_world(V_studio).astype(np.float32)       # (F, V, 3)
+        self.gt = self.studio.to_world(V_studio).astype(np.float32)  # (F, V, 3)
         # the scanner frame: a similarity away from the world rest pose
         sc = p["scan"]
         if sc["random_transform"]:
@@ -185,11 +253,13 @@ class Sequence:
         self.scan_from_world = (scale, Rs, ts)
         scan_world = self.gt[0].astype(np.float64)
         if float(sc["pose_jitter_deg"]) > 0:
-            scan_world = self.studio.to_world(self._jittered_rest(float(sc["pose_jitter_deg"]), rng)
-                                              @ self.place_R.T + self.place_t)
+            scan_world = self.studio.to_world(
+                self._jittered_rest(float(sc["pose_jitter_deg"]), rng) @ self.place_R.T + self.place_t
+            )
         self.scan_vertices = scale * (scan_world @ Rs.T) + ts
-        self.texture = BodyTexture(self.template.shape, seed, richness=float(p["texture"]["richness"]),
-                                   detail=self.texture_detail())
+        self.texture = BodyTexture(
+            self.template.shape, seed, richness=float(p["texture"]["richness"]), detail=self.texture_detail()
+        )
 
     def _jittered_rest(self, degrees: float, rng: np.random.Generator) -> np.ndarray:
         """The template skinned with every joint turned by a random small rotation of
@@ -205,9 +275,8 @@ class Sequence:
         K = np.zeros((nj, 3, 3))
         K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -axis[:, 2], axis[:, 1], -axis[:, 0]
         K = K - K.transpose(0, 2, 1)
-        local = (np.eye(3) + np.sin(ang)[:, None, None] * K
-                 + (1 - np.cos(ang))[:, None, None] * (K @ K))          # Rodrigues
-        local[0] = np.eye(3)                                           # the root stays: pose, not placement
+        local = np.eye(3) + np.sin(ang)[:, None, None] * K + (1 - np.cos(ang))[:, None, None] * (K @ K)  # Rodrigues
+        local[0] = np.eye(3)  # the root stays: pose, not placement
         G = tpl.skeleton.forward(local[None], np.zeros((1, 3)))
         return linear_blend(tpl.vertices, tpl.weights, tpl.skeleton.skinning_matrices(G))[0]
 
@@ -218,8 +287,9 @@ class Sequence:
         if d is not None:
             return float(d)
         cams = list(self.studio.cameras_studio.values())
-        footprint = max(np.linalg.norm(c.center - [0.0, 0.0, self.p["cameras"]["target_height"]]) / min(c.focal)
-                        for c in cams)
+        footprint = max(
+            np.linalg.norm(c.center - [0.0, 0.0, self.p["cameras"]["target_height"]]) / min(c.focal) for c in cams
+        )
         return float(max(2.5 * footprint, 0.006))
 
     @property
@@ -230,8 +300,7 @@ class Sequence:
         if self.p["subject"]:
             return str(self.p["subject"])
         dress = ", skirt" if self.p["clothing"] == "skirt" else ""
-        return (f"synthetic mannequin{dress}, {self.p['motion']}, {len(self.faces)} triangles, "
-                f"seed {self.p['seed']}")
+        return f"synthetic mannequin{dress}, {self.p['motion']}, {len(self.faces)} triangles, seed {self.p['seed']}"
 
     def metadata(self) -> dict:
         scale, Rs, ts = self.scan_from_world
@@ -259,8 +328,10 @@ def _prepare_root(root: Path) -> None:
     if (root / "ground_truth" / "synthetic.json").is_file():
         shutil.rmtree(root)
         return
-    raise MeshtrackError(f"{root}: exists and is not a synthetic dataset written by meshtrack; "
-                         "not overwriting it (move it away or choose another sequence name)")
+    raise MeshtrackError(
+        f"{root}: exists and is not a synthetic dataset written by meshtrack; "
+        "not overwriting it (move it away or choose another sequence name)"
+    )
 
 
 def synthesize(root: str | Path, params: dict | None = None, threads: int = 1, report: bool = True) -> Sequence:
@@ -276,9 +347,15 @@ def synthesize(root: str | Path, params: dict | None = None, threads: int = 1, r
     seq = Sequence(params)
     p = seq.p
     F = int(p["frames"])
-    log.info("template: %d vertices, %d faces; motion %s, %d frames at %g fps (%.1f s)",
-             len(seq.template.vertices), len(seq.faces), p["motion"], F, p["fps"],
-             time.perf_counter() - t_setup)
+    log.info(
+        "template: %d vertices, %d faces; motion %s, %d frames at %g fps (%.1f s)",
+        len(seq.template.vertices),
+        len(seq.faces),
+        p["motion"],
+        F,
+        p["fps"],
+        time.perf_counter() - t_setup,
+    )
     cams = seq.studio.cameras
     rest = seq.template.vertices
     faces = seq.faces

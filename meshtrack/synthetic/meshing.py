@@ -19,6 +19,7 @@ about the requested triangle count:
 
 Randomness comes from fixed streams (the template is deterministic for its settings).
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -42,8 +43,9 @@ def _arrays(ms):
     return np.asarray(m.vertex_matrix(), dtype=np.float64), np.asarray(m.face_matrix(), dtype=np.int32)
 
 
-def graded_decimate(V, F, target: int, dense_vertex: np.ndarray | None, density: float,
-                    qualitythr: float) -> tuple[np.ndarray, np.ndarray]:
+def graded_decimate(
+    V, F, target: int, dense_vertex: np.ndarray | None, density: float, qualitythr: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Quadric edge collapse to ``target`` faces, the faces touching ``dense_vertex``
     (V,) bool ending about ``density`` times finer (linear) than the rest."""
     ms = _pml(V, F)
@@ -54,18 +56,21 @@ def graded_decimate(V, F, target: int, dense_vertex: np.ndarray | None, density:
     dense_face = dense_vertex[F].any(axis=1)
     a = np.linalg.norm(np.cross(V[F[:, 1]] - V[F[:, 0]], V[F[:, 2]] - V[F[:, 0]]), axis=1)
     share = a[dense_face].sum() / a.sum()
-    want_dense = min(target * share * density ** 2 / (share * density ** 2 + 1.0 - share), 0.7 * target)
+    want_dense = min(target * share * density**2 / (share * density**2 + 1.0 - share), 0.7 * target)
     # first coarsen the rest (the dense part untouched), then the dense part, to the total
     ms = _pml(V, F, quality=np.where(dense_face, 1.0, 0.0))
     ms.compute_selection_by_condition_per_face(condselect="fq < 0.5")
     # (with ``selected``, targetfacenum counts the selected faces that remain)
-    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=max(int(round(target - want_dense)), 4), selected=True,
-                                                **kw)
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=max(int(round(target - want_dense)), 4), selected=True, **kw
+    )
     ms.set_selection_none()
     ms.compute_selection_by_condition_per_face(condselect="fq > 0.5")
-    ms.meshing_decimation_quadric_edge_collapse(targetfacenum=max(int(target - ms.current_mesh().face_number()
-                                                                      + ms.current_mesh().selected_face_number()),
-                                                                  4), selected=True, **kw)
+    ms.meshing_decimation_quadric_edge_collapse(
+        targetfacenum=max(int(target - ms.current_mesh().face_number() + ms.current_mesh().selected_face_number()), 4),
+        selected=True,
+        **kw,
+    )
     ms.set_selection_none()
     if ms.current_mesh().face_number() > 1.01 * target:  # a part could not coarsen enough: finish on the whole
         ms.meshing_decimation_quadric_edge_collapse(targetfacenum=int(target), **kw)
@@ -88,15 +93,23 @@ def _flipped(V0, V1, F) -> np.ndarray:
     return np.einsum("ij,ij->i", n0, n1) <= 0.25 * np.linalg.norm(n0, axis=1) * np.linalg.norm(n1, axis=1)
 
 
-def quad_split(Vd, Fd, faces: int, dense_vertex=None, density: float = 2.0, qualitythr: float = 0.05,
-               longer: float = 0.5, rng_key: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def quad_split(
+    Vd,
+    Fd,
+    faces: int,
+    dense_vertex=None,
+    density: float = 2.0,
+    qualitythr: float = 0.05,
+    longer: float = 0.5,
+    rng_key: int = 0,
+) -> tuple[np.ndarray, np.ndarray]:
     """Quad-dominant triangulation of the dense surface (Vd, Fd), about ``faces`` triangles."""
     Vc, Fc = graded_decimate(Vd, Fd, max(int(round(faces / 6)), 4), dense_vertex, density, qualitythr)
     nv, nf = len(Vc), len(Fc)
-    he = np.stack([Fc[:, [0, 1]], Fc[:, [1, 2]], Fc[:, [2, 0]]], axis=1)          # (T, 3, 2): edge k = (v_k, v_k+1)
+    he = np.stack([Fc[:, [0, 1]], Fc[:, [1, 2]], Fc[:, [2, 0]]], axis=1)  # (T, 3, 2): edge k = (v_k, v_k+1)
     und = np.sort(he.reshape(-1, 2), axis=1)
     uniq, inv = np.unique(und, axis=0, return_inverse=True)
-    mid = nv + inv.reshape(nf, 3)                                                # midpoint of edge k
+    mid = nv + inv.reshape(nf, 3)  # midpoint of edge k
     cen = nv + len(uniq) + np.arange(nf)
     P = np.vstack([Vc, Vc[uniq].mean(axis=1), Vc[Fc].mean(axis=1)])
     # quad of corner k: (v_k, m_k, c, m_{k-1}), oriented as the triangle

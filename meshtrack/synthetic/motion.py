@@ -47,12 +47,13 @@ walk 0.55 m * (speed / 0.7) ** 0.42 (0.55 m at 0.7 m/s, 0.78 m at 1.6 m/s:
 cadence 1.3 to 2.1 steps per second), run 1.07 m * (speed / 3) ** 0.6, both
 scaled by the height / 1.68.
 """
+
 from __future__ import annotations
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .body import J, JOINT_NAMES
+from .body import JOINT_NAMES, J
 
 MOTIONS = ("walk", "kick", "turn", "run", "jump", "wave", "reach", "crouch")
 BLEND_SCOPES = ("all", "arms")
@@ -60,20 +61,45 @@ BLEND_SCOPES = ("all", "arms")
 DEFAULTS = {
     "blend": 0.5,
     "blend_scope": "all",
-    "walk": {"speed": 0.7, "radius": 0.6, "step_length": 0.55, "arm_swing": 22.0, "arm_angle": None,
-             "gait": "sine", "centered": False, "heading": None},
+    "walk": {
+        "speed": 0.7,
+        "radius": 0.6,
+        "step_length": 0.55,
+        "arm_swing": 22.0,
+        "arm_angle": None,
+        "gait": "sine",
+        "centered": False,
+        "heading": None,
+    },
     "kick": {"period": 2.2, "first": "right", "arm_angle": None},
     "turn": {"rate": 90.0, "direction": "left", "step_rate": 1.6, "arm_angle": None},
-    "run": {"speed": 3.0, "step_length": None, "duty": 0.32, "lift": 0.3, "lean": 10.0, "arm_swing": 45.0,
-            "elbow": 90.0, "arm_angle": None, "heading": None},
+    "run": {
+        "speed": 3.0,
+        "step_length": None,
+        "duty": 0.32,
+        "lift": 0.3,
+        "lean": 10.0,
+        "arm_swing": 45.0,
+        "elbow": 90.0,
+        "arm_angle": None,
+        "heading": None,
+    },
     "jump": {"period": 1.4, "height": 0.25, "crouch": 0.18, "tuck": 0.1, "arm_swing": 1.0, "arm_angle": None},
     "wave": {"rate": 2.0, "arms": "both", "raise": 135.0, "amplitude": 25.0, "elbow": 50.0, "arm_angle": None},
     "reach": {"rate": 0.45, "amplitude": 1.0, "arm_angle": None},
     "crouch": {"rate": 0.6, "depth": 0.32, "hips_back": 0.14, "lean": 35.0, "arm_angle": None},
 }
 # arm angle from the vertical (degrees) when not given: wider in a skirt, so the hands clear it
-ARM_ANGLE = {"walk": (12.0, 22.0), "kick": (30.0, 32.0), "turn": (20.0, 27.0), "run": (14.0, 24.0),
-             "jump": (15.0, 25.0), "wave": (12.0, 22.0), "reach": (12.0, 22.0), "crouch": (15.0, 25.0)}
+ARM_ANGLE = {
+    "walk": (12.0, 22.0),
+    "kick": (30.0, 32.0),
+    "turn": (20.0, 27.0),
+    "run": (14.0, 24.0),
+    "jump": (15.0, 25.0),
+    "wave": (12.0, 22.0),
+    "reach": (12.0, 22.0),
+    "crouch": (15.0, 25.0),
+}
 ARM_JOINTS = ("l_shoulder", "l_elbow", "l_wrist", "r_shoulder", "r_elbow", "r_wrist")
 
 
@@ -127,7 +153,7 @@ def ramp_integral(t: np.ndarray, T: float) -> np.ndarray:
     if T <= 0:
         return t
     x = np.clip(t / T, 0.0, 1.0)
-    inside = T * x ** 4 * (x * x - 3 * x + 2.5)
+    inside = T * x**4 * (x * x - 3 * x + 2.5)
     return np.where(t <= T, inside, 0.5 * T + (t - T))
 
 
@@ -137,10 +163,10 @@ class _Pose:
     def __init__(self, n: int, shape):
         self.n = n
         self.shape = shape
-        self.flex = {}   # about x (forward for hanging limbs)
-        self.abd = {}    # about y
-        self.yaw = {}    # about z
-        self.roll = {}   # about the limb's own direction (unused for most)
+        self.flex = {}  # about x (forward for hanging limbs)
+        self.abd = {}  # about y
+        self.yaw = {}  # about z
+        self.roll = {}  # about the limb's own direction (unused for most)
         self.root = np.zeros((n, 3))
 
     def add(self, table: dict, joint: str, value):
@@ -191,8 +217,8 @@ def _walk(t: np.ndarray, prm: dict, shape, blend: float, bb: float):
     if step is None:  # a new setting: the hip swing grows with the step
         step = step_length(prm, shape, run=False)
         hip_amp = 18.0 * step / (0.55 * shape.height / 1.68)
-    s = v * ramp_integral(t, bb)                            # distance walked
-    phi = 2 * np.pi * s / (2 * step)                         # gait phase (left leg)
+    s = v * ramp_integral(t, bb)  # distance walked
+    phi = 2 * np.pi * s / (2 * step)  # gait phase (left leg)
     deg = np.deg2rad
     for side, ph in (("l", phi), ("r", phi + np.pi)):
         sgn = _side_sign(side)
@@ -234,6 +260,7 @@ def _path_root(s: np.ndarray, R: float, heading: np.ndarray, sway: np.ndarray, b
 
 def _kick_keys(first: str):
     """Keyframes (time in cycles, {angle name: degrees}) of two kicks, first leg then the other."""
+
     def kick(leg):
         o = "l" if leg == "r" else "r"
         sgn = _side_sign(o)  # shift the weight towards the stance leg
@@ -242,18 +269,66 @@ def _kick_keys(first: str):
         return [
             (0.00, dict(base)),
             (0.10, {"root_x": 0.05 * sgn, "pelvis_roll": 3.0 * sgn, f"{o}_knee": -8.0}),
-            (0.20, {"root_x": 0.07 * sgn, f"{leg}_hip": -28.0, f"{leg}_knee": -95.0, f"{o}_knee": -12.0,
-                    "spine1": 6.0, f"{o}_arm_abd": 35.0, f"{leg}_arm_abd": 25.0, f"{o}_arm_flex": 25.0,
-                    f"{leg}_arm_flex": -20.0, "pelvis_yaw": -10.0 * ks}),
-            (0.28, {"root_x": 0.07 * sgn, "root_y": 0.03, f"{leg}_hip": 52.0, f"{leg}_knee": -20.0,
-                    f"{o}_knee": -15.0, "spine1": -8.0, f"{o}_arm_abd": 40.0, f"{leg}_arm_abd": 30.0,
-                    f"{o}_arm_flex": -15.0, f"{leg}_arm_flex": 25.0, f"{leg}_ankle": -25.0,
-                    "pelvis_yaw": 14.0 * ks}),
-            (0.36, {"root_x": 0.06 * sgn, "root_y": 0.05, f"{leg}_hip": 60.0, f"{leg}_knee": -8.0,
-                    f"{o}_knee": -10.0, "spine1": -10.0, f"{o}_arm_abd": 30.0, f"{leg}_arm_abd": 25.0,
-                    f"{o}_arm_flex": -20.0, f"{leg}_arm_flex": 20.0, f"{leg}_ankle": -20.0}),
-            (0.46, {"root_x": 0.03 * sgn, "root_y": 0.05, f"{leg}_hip": 22.0, f"{leg}_knee": -55.0,
-                    "spine1": -2.0, f"{o}_arm_abd": 12.0, f"{leg}_arm_abd": 10.0}),
+            (
+                0.20,
+                {
+                    "root_x": 0.07 * sgn,
+                    f"{leg}_hip": -28.0,
+                    f"{leg}_knee": -95.0,
+                    f"{o}_knee": -12.0,
+                    "spine1": 6.0,
+                    f"{o}_arm_abd": 35.0,
+                    f"{leg}_arm_abd": 25.0,
+                    f"{o}_arm_flex": 25.0,
+                    f"{leg}_arm_flex": -20.0,
+                    "pelvis_yaw": -10.0 * ks,
+                },
+            ),
+            (
+                0.28,
+                {
+                    "root_x": 0.07 * sgn,
+                    "root_y": 0.03,
+                    f"{leg}_hip": 52.0,
+                    f"{leg}_knee": -20.0,
+                    f"{o}_knee": -15.0,
+                    "spine1": -8.0,
+                    f"{o}_arm_abd": 40.0,
+                    f"{leg}_arm_abd": 30.0,
+                    f"{o}_arm_flex": -15.0,
+                    f"{leg}_arm_flex": 25.0,
+                    f"{leg}_ankle": -25.0,
+                    "pelvis_yaw": 14.0 * ks,
+                },
+            ),
+            (
+                0.36,
+                {
+                    "root_x": 0.06 * sgn,
+                    "root_y": 0.05,
+                    f"{leg}_hip": 60.0,
+                    f"{leg}_knee": -8.0,
+                    f"{o}_knee": -10.0,
+                    "spine1": -10.0,
+                    f"{o}_arm_abd": 30.0,
+                    f"{leg}_arm_abd": 25.0,
+                    f"{o}_arm_flex": -20.0,
+                    f"{leg}_arm_flex": 20.0,
+                    f"{leg}_ankle": -20.0,
+                },
+            ),
+            (
+                0.46,
+                {
+                    "root_x": 0.03 * sgn,
+                    "root_y": 0.05,
+                    f"{leg}_hip": 22.0,
+                    f"{leg}_knee": -55.0,
+                    "spine1": -2.0,
+                    f"{o}_arm_abd": 12.0,
+                    f"{leg}_arm_abd": 10.0,
+                },
+            ),
         ]
 
     other = "l" if first == "r" else "r"
@@ -315,7 +390,7 @@ def _turn(t: np.ndarray, prm: dict, shape, blend: float, bb: float):
         p.add(p.flex, f"{side}_elbow", deg(20.0) + 0 * t)
         p.add(p.flex, f"{side}_shoulder", deg(6.0) * np.sin(phase + np.pi))
     p.add(p.yaw, "pelvis", yaw)
-    p.add(p.yaw, "neck", sign * deg(8.0) + 0 * t)   # looking into the turn
+    p.add(p.yaw, "neck", sign * deg(8.0) + 0 * t)  # looking into the turn
     p.add(p.yaw, "spine2", sign * deg(4.0) + 0 * t)
     w = ramp(t, bb)
     local = p.rotations(w, ramp(t, blend))
@@ -349,13 +424,13 @@ def _leg_ik(shape, side: str, target: np.ndarray):
     u1, u2 = knee - hip, ankle - knee
     l1, l2 = np.linalg.norm(u1), np.linalg.norm(u2)
     a1, a2 = np.arctan2(u1[1], u1[0]), np.arctan2(u2[1], u2[0])
-    d0 = np.angle(np.exp(1j * (a2 - a1)))                 # rest knee angle (slightly bent back)
+    d0 = np.angle(np.exp(1j * (a2 - a1)))  # rest knee angle (slightly bent back)
     d_rest = np.linalg.norm(ankle - hip)
     dist = np.linalg.norm(target, axis=1)
     d = np.clip(dist, abs(l1 - l2) + 1e-6, d_rest)
     reached = target * (d / np.maximum(dist, 1e-12))[:, None]
     gamma = np.arccos(np.clip((d * d - l1 * l1 - l2 * l2) / (2 * l1 * l2), -1.0, 1.0))
-    knee_flex = -gamma - d0                               # the shin bends backwards
+    knee_flex = -gamma - d0  # the shin bends backwards
     wy = l1 * np.cos(a1) + l2 * np.cos(a2 + knee_flex)
     wz = l1 * np.sin(a1) + l2 * np.sin(a2 + knee_flex)
     hip_flex = np.angle(np.exp(1j * (np.arctan2(reached[:, 1], reached[:, 0]) - np.arctan2(wz, wy))))
@@ -388,11 +463,11 @@ def _locomotion(t: np.ndarray, prm: dict, shape, blend: float, bb: float, run: b
     v = float(prm["speed"])
     R = float(prm.get("radius", 0.0) or 0.0)
     step = step_length(prm, shape, run)
-    S = 2.0 * step                                        # stride
-    D = float(prm["duty"]) if run else 0.62               # share of the stride a foot is on the floor
+    S = 2.0 * step  # stride
+    D = float(prm["duty"]) if run else 0.62  # share of the stride a foot is on the floor
     lift = float(prm["lift"]) * sc if run else 0.11 * sc
-    s = v * ramp_integral(t, bb)                          # distance along the path
-    u = s / S                                             # strides
+    s = v * ramp_integral(t, bb)  # distance along the path
+    u = s / S  # strides
     # pelvis height: a run bounces twice per stride, lowest in mid-stance; a walk vaults over the
     # stance leg, highest in mid-stance; both a little lower than standing (bent knees)
     if run:
@@ -401,43 +476,45 @@ def _locomotion(t: np.ndarray, prm: dict, shape, blend: float, bb: float, run: b
     else:
         bob = -0.02 * sc - 0.012 * sc * (1 - np.cos(4 * np.pi * u))
         sway_amp = 0.015 * sc
-    sway = -sway_amp * np.sin(2 * np.pi * u)              # towards the stance leg
+    sway = -sway_amp * np.sin(2 * np.pi * u)  # towards the stance leg
     P = shape.joints
-    rest_ankle_z = P[J["l_ankle"], 2]
     fw_of = {}
     for side, c0 in (("l", D / 2), ("r", D / 2 + 0.5)):
-        ph = u + c0                                       # mid-stance at frac = D/2
+        ph = u + c0  # mid-stance at frac = D/2
         k = np.floor(ph)
         fr = ph - k
         stance = fr < D
-        s_mid = S * (k + D / 2 - c0)                      # pelvis distance at this stance's middle
+        s_mid = S * (k + D / 2 - c0)  # pelvis distance at this stance's middle
         w = np.clip((fr - D) / (1 - D), 0.0, 1.0)
         q = w * w * (3 - 2 * w)
-        foot_y = np.where(stance, s_mid, s_mid + S * q)    # path coordinate of the ankle
-        wl = w ** 0.75 if run else w                      # a run kicks the heel up early
+        foot_y = np.where(stance, s_mid, s_mid + S * q)  # path coordinate of the ankle
+        wl = w**0.75 if run else w  # a run kicks the heel up early
         foot_z = np.where(stance, 0.0, lift * np.sin(np.pi * wl))
         hip = P[J[f"{side}_hip"]]
         ank = P[J[f"{side}_ankle"]]
         ty = foot_y - s + (ank[1] - hip[1])
         tz = (ank[2] + foot_z) - (hip[2] + bob)
         hf, kf, reached = _leg_ik(shape, side, np.stack([ty, tz], axis=1))
-        az = reached[:, 1] + hip[2] + bob                 # ankle height reached
+        az = reached[:, 1] + hip[2] + bob  # ankle height reached
         pitch = _foot_pitch(shape, az, ty > 0)
         # in swing: from the toe-off pitch to the heel-strike pitch
         if (~stance).any():
-            ends = np.array([D - 1e-9, 1e-9])              # lift-off, touch-down phases
-            ue = ends - c0                                  # pelvis strides at those phases
-            bobe = (-0.05 * sc - 0.035 * sc * np.cos(4 * np.pi * ue)) if run else \
-                (-0.02 * sc - 0.012 * sc * (1 - np.cos(4 * np.pi * ue)))
+            ends = np.array([D - 1e-9, 1e-9])  # lift-off, touch-down phases
+            ue = ends - c0  # pelvis strides at those phases
+            bobe = (
+                (-0.05 * sc - 0.035 * sc * np.cos(4 * np.pi * ue))
+                if run
+                else (-0.02 * sc - 0.012 * sc * (1 - np.cos(4 * np.pi * ue)))
+            )
             tye = np.array([-S * D / 2, S * D / 2]) + (ank[1] - hip[1])
             tze = ank[2] - (hip[2] + bobe)
             _, _, re = _leg_ik(shape, side, np.stack([tye, tze], axis=1))
             pe = _foot_pitch(shape, re[:, 1] + hip[2] + bobe, tye > 0)
             swing_pitch = pe[0] * (1 - q) + pe[1] * q
             if run:
-                swing_pitch = swing_pitch - deg(25.0) * np.sin(np.pi * w)   # toes pointed in flight
+                swing_pitch = swing_pitch - deg(25.0) * np.sin(np.pi * w)  # toes pointed in flight
             pitch = np.where(stance, pitch, swing_pitch)
-        ab = np.arcsin(np.clip(sway / (hip[2] - ank[2]), -0.5, 0.5))       # feet stay under the sway
+        ab = np.arcsin(np.clip(sway / (hip[2] - ank[2]), -0.5, 0.5))  # feet stay under the sway
         p.add(p.flex, f"{side}_hip", hf)
         p.add(p.flex, f"{side}_knee", kf)
         p.add(p.flex, f"{side}_ankle", pitch - hf - kf)
@@ -457,9 +534,9 @@ def _locomotion(t: np.ndarray, prm: dict, shape, blend: float, bb: float, run: b
             p.add(p.flex, f"{side}_elbow", deg(18.0) + deg(12.0) * np.maximum(arm, 0.0))
     twist = deg(12.0 if run else 7.0) * np.sin(2 * np.pi * fw_of["l"] - np.pi / 2)
     lean = deg(prm["lean"]) if run else deg(2.0)
-    p.add(p.flex, "spine1", -0.6 * lean + 0 * t)        # forward lean of the trunk (flex < 0)
+    p.add(p.flex, "spine1", -0.6 * lean + 0 * t)  # forward lean of the trunk (flex < 0)
     p.add(p.flex, "spine2", -0.4 * lean + 0 * t)
-    p.add(p.flex, "neck", 0.7 * lean + 0 * t)          # eyes ahead
+    p.add(p.flex, "neck", 0.7 * lean + 0 * t)  # eyes ahead
     p.add(p.yaw, "spine2", twist)
     p.add(p.yaw, "neck", -0.3 * twist)
     heading = s / R if R > 0 else np.zeros(n)
@@ -507,8 +584,11 @@ def jump_profile(t: np.ndarray, prm: dict, shape):
     ground_b = CubicHermiteSpline([t_land, t_abs, P], [0.0, -0.8 * c, 0.0], [-v0, 0.0, 0.0])
     fl = (tc > t_off) & (tc < t_land)
     tau = tc - t_off
-    z = np.where(tc <= t_off, ground_a(np.minimum(tc, t_off)),
-                 np.where(fl, v0 * tau - 0.5 * g * tau * tau, ground_b(np.clip(tc, t_land, P))))
+    z = np.where(
+        tc <= t_off,
+        ground_a(np.minimum(tc, t_off)),
+        np.where(fl, v0 * tau - 0.5 * g * tau * tau, ground_b(np.clip(tc, t_land, P))),
+    )
     keys = {"t_dip": t_dip, "t_off": t_off, "t_land": t_land, "t_abs": t_abs, "P": P, "Tf": Tf}
     return z, fl, keys
 
@@ -517,11 +597,11 @@ def _jump(t, prm, shape, blend, bb):
     n = len(t)
     p = _Pose(n, shape)
     deg = np.deg2rad
-    tj = np.maximum(t - 0.6 * bb, 0.0)                     # the first jump starts after the blend
+    tj = np.maximum(t - 0.6 * bb, 0.0)  # the first jump starts after the blend
     z, fl, k = jump_profile(tj, prm, shape)
     h = float(prm["height"])
     air = np.maximum(z, 0.0)
-    lift = air + float(prm["tuck"]) * np.clip(air / h, 0.0, 1.0)   # knees tucked in flight
+    lift = air + float(prm["tuck"]) * np.clip(air / h, 0.0, 1.0)  # knees tucked in flight
     root = np.zeros((n, 3))
     root[:, 2] = z
     _feet_planted(p, shape, root, lift)
@@ -549,10 +629,10 @@ def _wave(t, prm, shape, blend, bb):
     arms = {"both": ("l", "r"), "left": ("l",), "right": ("r",)}[prm["arms"]]
     for side in ("l", "r"):
         if side in arms:
-            sgn = 1.0 if side == "l" else -1.0               # the two arms mirror each other
+            sgn = 1.0 if side == "l" else -1.0  # the two arms mirror each other
             target = prm["raise"] + prm["amplitude"] * np.sin(ph) * sgn * (1 if len(arms) == 2 else 1)
             _arm_down(p, side, target, shape.arm_angle)
-            p.add(p.flex, f"{side}_shoulder", deg(15.0) + 0 * t)    # a little forward
+            p.add(p.flex, f"{side}_shoulder", deg(15.0) + 0 * t)  # a little forward
             p.add(p.roll, f"{side}_shoulder", _side_sign(side) * deg(-80.0) + 0 * t)  # elbow bends sideways
             p.add(p.flex, f"{side}_elbow", deg(prm["elbow"]) * (0.55 + 0.45 * np.sin(ph + 1.2 * sgn)))
         else:
@@ -569,11 +649,11 @@ def _wave(t, prm, shape, blend, bb):
 
 _REACH_KEYS = [  # (cycle, left raise, right raise (deg from vertical), left flex, right flex, trunk bend)
     (0.00, None, None, 0.0, 0.0, 0.0),
-    (0.18, 170.0, 170.0, 10.0, 10.0, 0.0),       # both overhead
-    (0.36, 95.0, 95.0, 0.0, 0.0, 0.0),           # both out to the sides
-    (0.54, 165.0, 80.0, 5.0, 0.0, 12.0),         # left up, right out, leaning right
-    (0.72, 80.0, 165.0, 0.0, 5.0, -12.0),        # right up, left out, leaning left
-    (0.86, 60.0, 60.0, 70.0, 70.0, 0.0),         # forward
+    (0.18, 170.0, 170.0, 10.0, 10.0, 0.0),  # both overhead
+    (0.36, 95.0, 95.0, 0.0, 0.0, 0.0),  # both out to the sides
+    (0.54, 165.0, 80.0, 5.0, 0.0, 12.0),  # left up, right out, leaning right
+    (0.72, 80.0, 165.0, 0.0, 5.0, -12.0),  # right up, left out, leaning left
+    (0.86, 60.0, 60.0, 70.0, 70.0, 0.0),  # forward
 ]
 
 
@@ -585,8 +665,13 @@ def _reach(t, prm, shape, blend, bb):
     u = np.array([k[0] for k in _REACH_KEYS] + [1.0])
     tc = np.mod(float(prm["rate"]) * ramp_integral(t, bb), 1.0)
     amp = float(prm["amplitude"])
-    col = lambda i, base: np.array([(base if k[i] is None else k[i]) for k in _REACH_KEYS] + [  # noqa: E731
-        base if _REACH_KEYS[0][i] is None else _REACH_KEYS[0][i]])
+
+    def col(i, base):
+        return np.array(
+            [(base if k[i] is None else k[i]) for k in _REACH_KEYS]
+            + [base if _REACH_KEYS[0][i] is None else _REACH_KEYS[0][i]]
+        )
+
     spl = {i: CubicSpline(u, col(i, a0), bc_type="periodic")(tc) for i in range(1, 6)}
     for side, ir, jf in (("l", 1, 3), ("r", 2, 4)):
         target = a0 + amp * (spl[ir] - a0)
@@ -604,7 +689,7 @@ def _crouch(t, prm, shape, blend, bb):
     n = len(t)
     p = _Pose(n, shape)
     deg = np.deg2rad
-    c = 0.5 - 0.5 * np.cos(2 * np.pi * float(prm["rate"]) * ramp_integral(t, bb))   # 0 up, 1 down
+    c = 0.5 - 0.5 * np.cos(2 * np.pi * float(prm["rate"]) * ramp_integral(t, bb))  # 0 up, 1 down
     root = np.zeros((n, 3))
     root[:, 1] = -float(prm["hips_back"]) * c
     root[:, 2] = -float(prm["depth"]) * c
@@ -615,7 +700,7 @@ def _crouch(t, prm, shape, blend, bb):
     p.add(p.flex, "neck", 0.6 * lean)
     for side in ("l", "r"):
         _arm_down(p, side, prm["arm_angle"], shape.arm_angle)
-        p.add(p.flex, f"{side}_shoulder", deg(75.0) * c)    # arms forward for balance
+        p.add(p.flex, f"{side}_shoulder", deg(75.0) * c)  # arms forward for balance
         p.add(p.flex, f"{side}_elbow", deg(15.0) + deg(20.0) * c)
     local = p.rotations(ramp(t, bb), ramp(t, blend))
     return local, root * ramp(t, bb)[:, None]
@@ -640,11 +725,19 @@ def pose(motion: str, t: np.ndarray, shape, params: dict | None = None) -> tuple
     if prm["blend_scope"] not in BLEND_SCOPES:
         raise ValueError(f"blend_scope must be one of {BLEND_SCOPES}, got {prm['blend_scope']!r}")
     t = np.atleast_1d(np.asarray(t, dtype=np.float64))
-    fn = {"walk": _walk, "kick": _kick, "turn": _turn, "run": _run, "jump": _jump, "wave": _wave,
-          "reach": _reach, "crouch": _crouch}[motion]
+    fn = {
+        "walk": _walk,
+        "kick": _kick,
+        "turn": _turn,
+        "run": _run,
+        "jump": _jump,
+        "wave": _wave,
+        "reach": _reach,
+        "crouch": _crouch,
+    }[motion]
     mp = dict(prm[motion])
     if mp.get("arm_angle") is None:
         mp["arm_angle"] = ARM_ANGLE[motion][1 if shape.clothing == "skirt" else 0]
     blend = float(prm["blend"])
-    bb = blend if prm["blend_scope"] == "all" else 0.0   # the body's blend
+    bb = blend if prm["blend_scope"] == "all" else 0.0  # the body's blend
     return fn(t, mp, shape, blend, bb)

@@ -4,6 +4,7 @@ Every function takes points ``p (N, 3)`` and returns ``(N,)`` signed distances
 (negative inside). The ellipsoid distance is the usual first-order bound, exact
 on the surface, which is all marching cubes and the blends need.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -54,8 +55,17 @@ def smooth_min(a: np.ndarray, b: np.ndarray, k: float) -> np.ndarray:
     return np.minimum(a, b) - h * h * k * 0.25
 
 
-def elliptic_frustum(p: np.ndarray, center_top, z_top: float, z_bottom: float, top_radii, bottom_radii,
-                     rounding: float = 0.0, folds: int = 0, fold_amplitude: float = 0.0) -> np.ndarray:
+def elliptic_frustum(
+    p: np.ndarray,
+    center_top,
+    z_top: float,
+    z_bottom: float,
+    top_radii,
+    bottom_radii,
+    rounding: float = 0.0,
+    folds: int = 0,
+    fold_amplitude: float = 0.0,
+) -> np.ndarray:
     """A solid, vertical frustum with elliptic cross-sections (a skirt's bell).
 
     Semi-axes (x, y) go linearly from ``top_radii`` at ``z_top`` to

@@ -25,6 +25,7 @@ ray coverage (shadows excluded); the ground-truth forward flow carries each
 covered pixel's surface point (same triangle, same barycentrics) to its position
 in the next frame and projects it, lens distortion included.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -33,11 +34,12 @@ import cv2
 import numpy as np
 from scipy.special import ndtri
 
-from ..cameras import Camera
-from ..errors import MeshtrackError
-from ..mesh import vertex_normals
-from ..render import MeshScene, Render
-from .texture import BodyTexture, StudioTexture
+from meshtrack.data.cameras import Camera
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.errors import MeshtrackError
+from meshtrack.imaging.render import MeshScene, Render
+
+from .solid_texture import BodyTexture, StudioTexture
 
 
 def random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -45,9 +47,13 @@ def random_rotation(rng: np.random.Generator) -> np.ndarray:
     q = rng.normal(size=4)
     q /= np.linalg.norm(q)
     w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def camera_to_world(cam: Camera, R: np.ndarray, t: np.ndarray) -> Camera:
@@ -58,8 +64,7 @@ def camera_to_world(cam: Camera, R: np.ndarray, t: np.ndarray) -> Camera:
     tc = cam.t - Rc @ t
     # through COLMAP's quaternion, so the camera equals the one read back from the calibration
     Rc = pycolmap.Rigid3d(pycolmap.Rotation3d(Rc), tc).matrix()[:, :3]
-    return Camera(name=cam.name, model=cam.model, width=cam.width, height=cam.height, params=cam.params,
-                  R=Rc, t=tc)
+    return Camera(name=cam.name, model=cam.model, width=cam.width, height=cam.height, params=cam.params, R=Rc, t=tc)
 
 
 def _rig_settings(p: dict) -> tuple[list[float], float, float, dict | None]:
@@ -82,13 +87,13 @@ def _rig_settings(p: dict) -> tuple[list[float], float, float, dict | None]:
             raise MeshtrackError("config: synthetic.cameras.cutoff must be null or {camera: <index>, zoom: <factor>}")
         cut = {"camera": int(cut.get("camera", 0)), "zoom": float(cut.get("zoom", 2.0))}
         if not 0 <= cut["camera"] < K or cut["zoom"] <= 0:
-            raise MeshtrackError(f"config: synthetic.cameras.cutoff: camera must be in 0..{K - 1} and zoom > 0, "
-                                 f"got {cut}")
+            raise MeshtrackError(
+                f"config: synthetic.cameras.cutoff: camera must be in 0..{K - 1} and zoom > 0, got {cut}"
+            )
     return heights, spacing, spread, cut
 
 
-def ring_cameras(p: dict, rng: np.random.Generator, rig_rng: np.random.Generator | None = None
-                 ) -> dict[str, Camera]:
+def ring_cameras(p: dict, rng: np.random.Generator, rig_rng: np.random.Generator | None = None) -> dict[str, Camera]:
     """K cameras on a circle around the studio origin, looking at the capture area (studio frame).
 
     ``rng`` draws today's ring (offset, jitter); ``rig_rng`` (a separate stream,
@@ -102,7 +107,7 @@ def ring_cameras(p: dict, rng: np.random.Generator, rig_rng: np.random.Generator
     heights, spacing, spread, cut = _rig_settings(p)
     K = int(p["count"])
     rig_rng = rig_rng or np.random.default_rng(0)
-    d_angle = rig_rng.uniform(-0.5, 0.5, K) * (spacing * 2 * np.pi / K)   # within half a gap: order kept
+    d_angle = rig_rng.uniform(-0.5, 0.5, K) * (spacing * 2 * np.pi / K)  # within half a gap: order kept
     d_dist = rig_rng.uniform(-1, 1, K) * spread
     focal = p.get("focal")
     model, coeffs = "PINHOLE", ()
@@ -127,8 +132,7 @@ def ring_cameras(p: dict, rng: np.random.Generator, rig_rng: np.random.Generator
         if cut is not None and cut["camera"] == k:
             f *= cut["zoom"]
         name = f"cam{k:02d}"
-        cams[name] = Camera.look_at(name, eye, target, [0.0, 0.0, 1.0], W, H, float(f), model=model,
-                                    distortion=coeffs)
+        cams[name] = Camera.look_at(name, eye, target, [0.0, 0.0, 1.0], W, H, float(f), model=model, distortion=coeffs)
     return cams
 
 
@@ -147,8 +151,8 @@ def _disc_samples(n: int) -> np.ndarray:
 class Plate:
     """One camera's view of the empty studio."""
 
-    image: np.ndarray      # (H, W, 3) float32 0..255, noise-free
-    floor_xy: np.ndarray   # (H, W, 2) float32 studio floor coordinates of floor pixels (NaN elsewhere)
+    image: np.ndarray  # (H, W, 3) float32 0..255, noise-free
+    floor_xy: np.ndarray  # (H, W, 2) float32 studio floor coordinates of floor pixels (NaN elsewhere)
 
 
 class Studio:
@@ -169,9 +173,11 @@ class Studio:
         for name, c in cams.items():
             inside = np.hypot(*c.center[:2]) < float(bg["wall_radius"])
             if not (inside and 0.0 < c.center[2] < float(bg["wall_height"])):
-                raise MeshtrackError(f"config: synthetic.cameras put {name} at {np.round(c.center, 2).tolist()} (m), "
-                                     "outside the studio (above the floor, under background.wall_height, inside "
-                                     "background.wall_radius): check cameras.heights / distance / distance_spread")
+                raise MeshtrackError(
+                    f"config: synthetic.cameras put {name} at {np.round(c.center, 2).tolist()} (m), "
+                    "outside the studio (above the floor, under background.wall_height, inside "
+                    "background.wall_radius): check cameras.heights / distance / distance_spread"
+                )
         self.cameras_studio = cams
         self.cameras = {n: camera_to_world(c, self.R, self.t) for n, c in cams.items()}
         lp = p["lighting"]
@@ -183,8 +189,10 @@ class Studio:
         self.change_exposure = float(ch.get("exposure", 0.0))
         self.change_azimuth = np.deg2rad(float(ch.get("azimuth", 0.0)))
         if self.change_exposure <= -1.0:
-            raise MeshtrackError("config: synthetic.lighting.change.exposure must be > -1 "
-                                 f"(the last frame's exposure is 1 + exposure), got {self.change_exposure}")
+            raise MeshtrackError(
+                "config: synthetic.lighting.change.exposure must be > -1 "
+                f"(the last frame's exposure is 1 + exposure), got {self.change_exposure}"
+            )
         self.frames = int(p["frames"])
         self.light_world = self.R @ self.light
         self.ambient = float(lp["ambient"])
@@ -224,7 +232,7 @@ class Studio:
             t_floor = np.where(d[:, 2] < 0, -o[2] / d[:, 2], np.inf)
             a = d[:, 0] ** 2 + d[:, 1] ** 2
             b = 2 * (o[0] * d[:, 0] + o[1] * d[:, 1])
-            c = o[0] ** 2 + o[1] ** 2 - Rw ** 2
+            c = o[0] ** 2 + o[1] ** 2 - Rw**2
             t_wall = (-b + np.sqrt(np.maximum(b * b - 4 * a * c, 0))) / (2 * np.maximum(a, 1e-12))
             t_ceil = np.where(d[:, 2] > 0, (Hc - o[2]) / d[:, 2], np.inf)
         t_wall = np.where(o[2] + t_wall * d[:, 2] <= Hc, t_wall, np.inf)
@@ -282,7 +290,7 @@ class Studio:
         margin = 0.05 + soft * float(X[:, 2].max())
         lo, hi = lo - margin, hi + margin
         cell = max(float(sp["shadow_cell"]), float(np.max(hi - lo)) / 400.0)
-        nx, ny = (np.ceil((hi - lo) / cell).astype(int) + 1)
+        nx, ny = np.ceil((hi - lo) / cell).astype(int) + 1
         gx, gy = np.meshgrid(lo[0] + cell * np.arange(nx), lo[1] + cell * np.arange(ny))
         pts = np.stack([gx.ravel(), gy.ravel(), np.full(gx.size, 1e-3)], axis=1)
         # directions towards points of a disc-shaped light of angular radius `softness`
@@ -312,8 +320,9 @@ class Studio:
         occ, x0, y0, cell = shadow
         cam = self.cameras[name]
         h, w = occ.shape
-        corners = np.array([[x0, y0, 0.0], [x0 + w * cell, y0, 0.0], [x0, y0 + h * cell, 0.0],
-                            [x0 + w * cell, y0 + h * cell, 0.0]])
+        corners = np.array(
+            [[x0, y0, 0.0], [x0 + w * cell, y0, 0.0], [x0, y0 + h * cell, 0.0], [x0 + w * cell, y0 + h * cell, 0.0]]
+        )
         uv, depth = cam.project(self.to_world(corners))
         if (depth <= 0).any() or not np.isfinite(uv).all():
             c0, r0, c1, r1 = 0, 0, cam.width, cam.height
@@ -330,12 +339,20 @@ class Studio:
         return img
 
     # ------------------------------------------------------------------ the subject
-    def render(self, t: int, vertices: np.ndarray, faces: np.ndarray, rest: np.ndarray, texture: BodyTexture,
-               vertices_studio: np.ndarray, scene: MeshScene | None = None):
+    def render(
+        self,
+        t: int,
+        vertices: np.ndarray,
+        faces: np.ndarray,
+        rest: np.ndarray,
+        texture: BodyTexture,
+        vertices_studio: np.ndarray,
+        scene: MeshScene | None = None,
+    ):
         """Frame ``t`` of every camera for world ``vertices (V, 3)``.
 
         Returns {camera: (image (H, W, 3) uint8, render)}; ``render`` is the
-        :class:`~meshtrack.render.Render` (its mask is the ground-truth silhouette).
+        :class:`~meshtrack.imaging.render.Render` (its mask is the ground-truth silhouette).
         """
         scene = scene or MeshScene(vertices, faces)
         normals = vertex_normals(vertices, faces)

@@ -1,0 +1,724 @@
+"""The tracking loop of the paper's Fig. 3, shared by RAWFL, Step A and Step B.
+
+For every pair of frames t, t+1 (paper Section 3.2 steps 1-8, Section 3.4 I-XI):
+
+1/I.   projectively texture the model at t from the images I_t (texture
+       coordinates, visibility and blending weights fixed for this pair);
+2/II.  render the textured, currently deformed model into every camera (T_k),
+       composited over the camera's clean plate so its background matches I_{t+1};
+3/III. optical flow T_k -> I_{t+1}^k (the first iteration, where the model is
+       still at its pose of t, may take the cached frame-to-frame flow I_t -> I_{t+1});
+4/IV.  scene flow of every vertex visible in >= 2 cameras;
+5/V.   filter it (silhouette consistency at t+1, geodesic Gaussian, invalid -> 0);
+       RAWFL skips this and moves along the unfiltered flow;
+6/VI-IX. deform: Step A moves every vertex by its filtered displacement; Step B
+       moves the markers' targets by theirs and reconstructs the mesh with the
+       Laplacian scheme (meshtrack.tracking.deformation.LaplacianDeformer);
+7/X.   repeat from 2 until the silhouette overlap error E_ov(t+1) is below
+       ``tr_ov``, stops improving by ``min_improvement`` (relative), or after
+       ``max_iterations``; the iterate with the lowest E_ov is kept;
+8/XI.  d(t+1) = d(t) + d_ACCUM, i.e. the kept iterate is the model at t+1.
+
+Everything is vectorised over vertices and pixels; the per-iteration cost is
+the flows plus about a second at the paper's scale (bench/bench_track.py).
+
+    tracker = Tracker(cameras, faces, frames, flow=FlowProvider("dis"), params=TrackParams())
+    result = tracker.run(aligned_scan_vertices, deformation=StepA())
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from meshtrack.data.cameras import Camera
+from meshtrack.data.mesh import vertex_normals
+from meshtrack.errors import MeshtrackError
+from meshtrack.evaluation.metrics import overlap_error
+from meshtrack.imaging.flow import compute_flow
+from meshtrack.imaging.render import MeshScene, Render
+from meshtrack.tracking.projective_texture import ProjectiveTexture
+from meshtrack.tracking.rim_constraints import (
+    merge_constraints,
+    outside_constraints,
+    rigid_step,
+    rim_constraints,
+    signed_distance,
+)
+from meshtrack.tracking.sceneflow import scene_flow
+from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements
+
+log = logging.getLogger("meshtrack.tracking.loop")
+
+VARIANTS = ("rawfl", "step_a", "step_b")
+MASK_GREY = 128.0
+"""Background grey of both flow images with ``background: mask``."""
+
+
+# ------------------------------------------------------------------ parameters
+@dataclass
+class TrackParams:
+    """The tracking loop's parameters (config section ``track``; see schema.yaml)."""
+
+    tr_ov: float = 0.02
+    max_iterations: int = 6
+    min_improvement: float = 0.01
+    keep_best: bool = True
+    predict: float = 1.0
+    predict_variants: tuple = ("step_b",)
+    cached_flow_first_iteration: bool = True
+    background: str = "mask"
+    background_margin_px: int = 3
+    texture_alpha: float = 4.0
+    texture_band_px: float = 2.0
+    flow_mask_dilation_px: int = 24
+    sceneflow_weights: str = "cosine"
+    gauss_newton: int = 2
+    min_condition: float = 0.01
+    min_views: int = 2
+    filter_sigma: float = 0.03
+    filter_method: str = "dijkstra"
+    filter_tolerance_px: float = 2.0
+    filter_camera_tolerance: int = 1
+    filter_max_step_m: float = 0.25
+    filter_fill_invalid: bool = True
+    silhouette_weight: float = 0.5
+    silhouette_band_px: float = 1.5
+    silhouette_max_px: float = 8.0
+    silhouette_max_cos: float = 0.5
+    silhouette_pull: float = 0.5
+    silhouette_pull_min_px: float = 1.0
+    filter_accept_closer: bool = True
+    coarse_iterations: int = 3
+    coarse_max_px: float = 24.0
+    coarse_min_px: float = 2.0
+    coarse_variants: tuple = ("step_b",)
+    reference_every: int = 1
+    reference_variants: tuple = ("step_b",)
+    reference_max_rise: float = 0.1
+    reference_gain_sigma_px: float = 0.0
+    nthreads: int = 0
+
+    @classmethod
+    def paper(cls, **overrides) -> TrackParams:
+        """The paper's loop, without meshtrack's additions (config/faithful.yaml): no
+        prediction, the rendering over the clean plate, the silhouette test in all cameras
+        with 1 px of slack, no bound on a displacement, invalid displacements zeroed, no
+        silhouette rim or pull rows, no coarse step."""
+        base = dict(
+            predict=0.0,
+            predict_variants=(),
+            background="plate",
+            filter_tolerance_px=1.0,
+            filter_camera_tolerance=0,
+            filter_max_step_m=0.0,
+            filter_fill_invalid=False,
+            filter_accept_closer=False,
+            silhouette_weight=0.0,
+            silhouette_pull=0.0,
+            coarse_iterations=0,
+            reference_every=0,
+        )
+        return cls(**{**base, **overrides})
+
+    @classmethod
+    def from_config(cls, section: dict) -> TrackParams:
+        flat = {}
+        for key, value in section.items():
+            if isinstance(value, dict):
+                for k2, v2 in value.items():
+                    flat[f"{key}_{k2}"] = v2
+            else:
+                flat[key] = value
+        known = set(cls.__dataclass_fields__)
+        for key in ("predict_variants", "coarse_variants", "reference_variants"):
+            if key in flat:
+                flat[key] = tuple(flat[key])
+        return cls(**{k: v for k, v in flat.items() if k in known})
+
+
+# ------------------------------------------------------------------ inputs
+class FrameSource(Protocol):
+    """What the loop reads per frame (K cameras, in the order of ``cameras``)."""
+
+    def images(self, t: int) -> list[np.ndarray]: ...  # K (H, W, 3) uint8 RGB
+    def silhouettes(self, t: int) -> list[np.ndarray]: ...  # K (H, W) bool
+    def backgrounds(self) -> list[np.ndarray | tuple]: ...  # K plates (H, W, 3) or colours
+    def cached_flows(self, t: int) -> list[np.ndarray] | None: ...  # K (H, W, 2): I_t -> I_{t+1}
+
+
+FlowFn = Callable[[int, int, np.ndarray, np.ndarray, np.ndarray, "IterationState"], np.ndarray]
+
+
+@dataclass
+class FlowProvider:
+    """Optical flow of a registered method (meshtrack.imaging.flow) between T_k and I_{t+1}^k."""
+
+    method: str
+    params: dict | None = None
+
+    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+        return compute_flow(self.method, rendered, next_image, self.params, mask=mask)
+
+
+@dataclass
+class OracleFlow:
+    """Exact flow from the ground truth, for validating the geometry chain apart
+    from flow quality: every rendered fragment of the current model (triangle,
+    barycentrics) is carried to where that surface point is at t+1 in the ground
+    truth ``truth`` (F, V, 3), projected into camera k."""
+
+    truth: np.ndarray
+    faces: np.ndarray
+    cameras: Sequence[Camera]
+
+    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+        r = state.renders[k]
+        cam = self.cameras[k]
+        flow = np.full(r.tri.shape + (2,), np.nan, dtype=np.float32)
+        m = r.mask
+        pts = np.einsum("nk,nkd->nd", r.bary[m], np.asarray(self.truth[t + 1], dtype=np.float64)[self.faces[r.tri[m]]])
+        uv, _ = cam.project(pts)
+        jj, ii = np.nonzero(m)
+        flow[m] = (uv - np.stack([ii + 0.5, jj + 0.5], axis=1)).astype(np.float32)
+        return flow
+
+
+# ------------------------------------------------------------------ deformations
+class Deformation(Protocol):
+    """How a displacement field moves the model (Step A: directly; Step B: Laplacian)."""
+
+    filtered: bool
+    name: str  # the variant: rawfl, step_a, step_b
+
+    def start(self, t: int, vertices: np.ndarray) -> None: ...
+    def apply(self, vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray) -> np.ndarray: ...
+
+
+class RawFlow:
+    """RAWFL: move every vertex along its unfiltered scene flow (0 where unsolvable)."""
+
+    filtered = False
+    name = "rawfl"
+
+    def start(self, t, vertices):
+        pass
+
+    def apply(self, vertices, displacement, valid):
+        return vertices + np.where(valid[:, None], displacement, 0.0)
+
+
+class StepA(RawFlow):
+    """Step A: move every vertex along its filtered scene flow (paper step 6)."""
+
+    filtered = True
+    name = "step_a"
+
+
+class StepB:
+    """Step B: the markers' targets move by their filtered flow; the Laplacian
+    scheme reconstructs the whole mesh from them (paper steps VI-IX).
+
+    ``deformer`` is a meshtrack.tracking.deformation.LaplacianDeformer built on the rest mesh
+    with the marker indices ``deformer.markers``.
+    """
+
+    filtered = True
+    name = "step_b"
+
+    def __init__(self, deformer):
+        self.deformer = deformer
+        self.markers = np.asarray(deformer.markers)
+
+    def start(self, t, vertices):
+        pass
+
+    def apply(self, vertices, displacement, valid):
+        # b_i = p_i + d(t, m_i) + d_ACCUM(m_i): the markers' current positions plus
+        # this iteration's filtered displacement (IX resets d_ACCUM to p_REC - p - d(t)).
+        targets = vertices[self.markers] + displacement[self.markers]
+        dense = vertices + displacement if self.deformer.dense_weight > 0 else None
+        return self.deformer.deform(targets, dense_targets=dense).vertices
+
+
+# ------------------------------------------------------------------ the loop
+@dataclass
+class IterationState:
+    """What one iteration sees: the current model and its renders."""
+
+    t: int
+    iteration: int
+    vertices: np.ndarray
+    renders: list[Render]
+
+
+@dataclass
+class PairResult:
+    vertices: np.ndarray
+    overlap_error: float
+    overlap_start: float
+    iterations: int
+    seconds: float
+    history: list[float] = field(default_factory=list)
+
+
+@dataclass
+class TrackResult:
+    """vertices (F, V, 3) float32; overlap_error (F,) E_ov of each frame's model
+    against that frame's silhouettes; iterations (F,) int (0 at frame 0);
+    seconds (F,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
+
+    vertices: np.ndarray
+    overlap_error: np.ndarray
+    iterations: np.ndarray
+    seconds: np.ndarray
+    timing: dict
+
+    def to_npz_dict(self, faces: np.ndarray) -> dict:
+        out = {
+            "vertices": self.vertices.astype(np.float32, copy=False),
+            "faces": np.asarray(faces, dtype=np.int32),
+            "overlap_error": self.overlap_error.astype(np.float64),
+            "iterations": self.iterations.astype(np.int32),
+            "seconds": self.seconds.astype(np.float64),
+        }
+        for k, v in self.timing.items():
+            out[f"time_{k}"] = np.float64(v)
+        return out
+
+
+def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray, sigma_px: float) -> np.ndarray:
+    """(H, W, 3) per-pixel colour gain that gives the reference rendering ``reference`` the
+    low frequencies of ``current`` (both (H, W, 3), 0-255, the same mesh state drawn with two
+    textures) over ``mask`` (H, W) bool: the ratio of their Gaussian blurs (``sigma_px``)
+    normalised by the blurred mask, clipped to [0.5, 2]. The light on a surface point
+    changes as the body turns, so the texture of frame 0 differs from frame t+1 by a smooth
+    shading field (13.6 grey levels on the suite's walk after 30 frames, which biased the
+    reference flow by 0.55 px on the true pose; 0.17 px with the gain at 3 px). An error of a
+    pixel or two along the surface, what the reference pass is there to see, hardly changes
+    a blur that wide."""
+    import cv2
+
+    m = mask.astype(np.float32)
+    w = cv2.GaussianBlur(m, (0, 0), sigma_px) + 1e-6
+    a = cv2.GaussianBlur(np.asarray(current, np.float32) * m[..., None], (0, 0), sigma_px) / w[..., None]
+    b = cv2.GaussianBlur(np.asarray(reference, np.float32) * m[..., None], (0, 0), sigma_px) / w[..., None]
+    return np.clip((a + 1.0) / (b + 1.0), 0.5, 2.0)
+
+
+class Tracker:
+    """The loop of the paper's Fig. 3 over a sequence (module docstring).
+
+    cameras: K Camera; faces (T, 3); frames: a FrameSource; flow: a FlowFn
+    (FlowProvider of a registered method, or OracleFlow); params: TrackParams;
+    rest_vertices (V, 3): the rest mesh (aligned scan) on which the filter's
+    geodesic kernel is built once.
+    """
+
+    def __init__(
+        self,
+        cameras: Sequence[Camera],
+        faces: np.ndarray,
+        frames: FrameSource,
+        flow: FlowFn,
+        params: TrackParams,
+        rest_vertices: np.ndarray,
+    ):
+        self.cameras = list(cameras)
+        self.faces = np.asarray(faces, dtype=np.int32)
+        self.frames = frames
+        self.flow = flow
+        self.p = params
+        self.timing = dict.fromkeys(("render", "texture", "flow", "sceneflow", "filter", "deform", "io"), 0.0)
+        self._gauss = None
+        self._rest = np.asarray(rest_vertices, dtype=np.float64)
+        self._tex_ref = None
+
+    @property
+    def gauss(self) -> MeshGaussian:
+        if self._gauss is None:
+            self._gauss = MeshGaussian(self._rest, self.faces, sigma=self.p.filter_sigma, method=self.p.filter_method)
+        return self._gauss
+
+    def _tick(self, part: str, t0: float) -> float:
+        t1 = time.perf_counter()
+        self.timing[part] += t1 - t0
+        return t1
+
+    def render(self, vertices: np.ndarray) -> list[Render]:
+        scene = MeshScene(vertices, self.faces, self.p.nthreads)
+        return [scene.render(c) for c in self.cameras]
+
+    def _masked(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px."""
+        import cv2
+
+        d = int(self.p.background_margin_px)
+        m = mask.astype(np.uint8)
+        if d > 0:
+            m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
+        out = np.asarray(image, dtype=np.float32).copy()
+        out[m == 0] = MASK_GREY
+        return out
+
+    def _flow_mask(self, rendered_mask: np.ndarray, sil_next: np.ndarray) -> np.ndarray:
+        import cv2
+
+        m = (rendered_mask | sil_next).astype(np.uint8)
+        d = int(self.p.flow_mask_dilation_px)
+        if d > 0:
+            m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
+        return m > 0
+
+    def _silhouette_rows(
+        self, Y: np.ndarray, renders: list[Render], sdf_n, rim_weight: float, pull_weight: float, max_px: float
+    ):
+        """The silhouette rows of the state Y (meshtrack.tracking.rim_constraints): rim rows of weight
+        ``rim_weight`` reaching ``max_px``, and pull rows of weight ``pull_weight``, which take
+        precedence where a vertex has both; a weight of 0 leaves that kind out (None: none)."""
+        p = self.p
+        rows = None
+        if rim_weight > 0:
+            rows = rim_constraints(
+                Y,
+                vertex_normals(Y, self.faces),
+                self.cameras,
+                renders,
+                sdf_n,
+                weight=rim_weight,
+                band_px=p.silhouette_band_px,
+                max_px=max_px,
+                max_cos=p.silhouette_max_cos,
+            )
+        if pull_weight > 0:
+            pull = outside_constraints(
+                Y,
+                self.cameras,
+                sdf_n,
+                weight=pull_weight,
+                min_px=p.silhouette_pull_min_px,
+                camera_tolerance=p.filter_camera_tolerance,
+            )
+            rows = pull if rows is None else merge_constraints(rows, pull)
+        return rows
+
+    def _coarse(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n):
+        """The coarse step before the flow iterations (an addition to the paper): up to
+        ``coarse_iterations`` rigid motions of the whole model, each the least-squares fit of
+        its silhouette rows (rim rows reaching ``coarse_max_px``, pull rows; those asking for
+        less than ``coarse_min_px`` left out) in every camera
+        (silhouette_fit.rigid_step), kept while E_ov falls. A take-off or a landing moves
+        the body by more than the flow can bridge; the silhouettes see it at once."""
+        p = self.p
+        for _ in range(int(p.coarse_iterations)):
+            t0 = time.perf_counter()
+            rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
+            Y_new = rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
+            t0 = self._tick("deform", t0)
+            renders_new = self.render(Y_new)
+            self._tick("render", t0)
+            e_new = overlap_error([r.mask for r in renders_new], sil_n)
+            if not e_new < e:
+                break
+            Y, renders, e = Y_new, renders_new, e_new
+        return Y, renders, e
+
+    def _flows(
+        self,
+        tex: ProjectiveTexture,
+        renders: list[Render],
+        images_n,
+        sil_n,
+        plates,
+        t: int,
+        state: IterationState,
+        textured_only: bool = False,
+        shading: ProjectiveTexture | None = None,
+    ) -> list[np.ndarray]:
+        """The flow of every camera from the textured rendering of the state (``tex`` drawn
+        on ``renders``) to the frame t+1; with ``textured_only`` NaN where no camera saw the
+        surface when ``tex`` was taken (its fill colour would be matched otherwise); with
+        ``shading`` (the texture of frame t) the rendering's low frequencies are matched to
+        that texture's first (reference_gain)."""
+        masked = self.p.background == "mask"
+        flows = []
+        for k in range(len(self.cameras)):
+            t0 = time.perf_counter()
+            T = tex.render(k, renders[k], background=plates[k])
+            image = T.image
+            if shading is not None:
+                S = shading.render(k, renders[k], background=plates[k])
+                gain = reference_gain(S.image, T.image, T.textured & S.textured, self.p.reference_gain_sigma_px)
+                image = np.where(T.mask[..., None], T.image * gain, T.image).astype(np.float32)
+            image = self._masked(image, T.mask) if masked else image
+            t0 = self._tick("texture", t0)
+            fl = self.flow(k, t, image, images_n[k], self._flow_mask(T.mask, sil_n[k]), state)
+            if textured_only:
+                fl = np.where((T.mask & ~T.textured)[..., None], np.float32(np.nan), fl)
+            flows.append(fl)
+            self._tick("flow", t0)
+        return flows
+
+    def _step(self, Y, renders, flows, deformation, sil_n, sdf_n, weights):
+        """One deformation iteration from the flows of the state Y: scene flow (with the
+        silhouette rows), the filter, the deformation and the renders of the result."""
+        p = self.p
+        t0 = time.perf_counter()
+        lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull, p.silhouette_max_px)
+        sf = scene_flow(
+            Y,
+            self.faces,
+            self.cameras,
+            flows,
+            weights=weights,
+            min_views=p.min_views,
+            min_condition=p.min_condition,
+            gauss_newton=p.gauss_newton,
+            renders=renders,
+            nthreads=p.nthreads,
+            lines=lines,
+        )
+        t0 = self._tick("sceneflow", t0)
+        if deformation.filtered:
+            fr = filter_displacements(
+                Y,
+                sf.displacement,
+                sf.valid,
+                self.cameras,
+                sil_n,
+                self.gauss,
+                tolerance_px=p.filter_tolerance_px,
+                camera_tolerance=p.filter_camera_tolerance,
+                max_step_m=p.filter_max_step_m,
+                fill_invalid=p.filter_fill_invalid,
+                closer_sdf=sdf_n if p.filter_accept_closer else None,
+            )
+            disp, valid = fr.displacement, fr.moved
+        else:
+            disp, valid = sf.displacement, sf.valid
+        t0 = self._tick("filter", t0)
+        Y_new = deformation.apply(Y, disp, valid)
+        t0 = self._tick("deform", t0)
+        renders_new = self.render(Y_new)
+        self._tick("render", t0)
+        return Y_new, renders_new, overlap_error([r.mask for r in renders_new], sil_n)
+
+    def track_pair(
+        self,
+        t: int,
+        X_t: np.ndarray,
+        deformation: Deformation,
+        renders_t: list[Render] | None = None,
+        X_prev: np.ndarray | None = None,
+    ) -> tuple[PairResult, list[Render]]:
+        """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
+        renders of the kept model (they are the renders at t+1 of the next pair).
+
+        With ``params.predict`` > 0 and the model of t-1 ``X_prev``, the iterations
+        start from the constant-velocity prediction X_t + predict (X_t - X_prev)
+        when its silhouettes fit frame t+1 better than X_t's: the flow then only
+        has to measure the change of velocity, which matters for fast limbs."""
+        p = self.p
+        start = time.perf_counter()
+        t0 = start
+        images_t = self.frames.images(t)
+        images_n = self.frames.images(t + 1)
+        sil_n = self.frames.silhouettes(t + 1)
+        plates = self.frames.backgrounds()
+        masked = p.background == "mask"
+        # the flow stage's frame-to-frame flows see the plates: only for background plate
+        cached = self.frames.cached_flows(t) if p.cached_flow_first_iteration and not masked else None
+        if masked:
+            images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
+        t0 = self._tick("io", t0)
+        need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
+        sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
+        if renders_t is None:
+            renders_t = self.render(X_t)
+            t0 = self._tick("render", t0)
+        tex = ProjectiveTexture(
+            X_t,
+            self.faces,
+            self.cameras,
+            images_t,
+            renders=renders_t,
+            alpha=p.texture_alpha,
+            band_px=p.texture_band_px,
+            nthreads=p.nthreads,
+        )
+        t0 = self._tick("texture", t0)
+        deformation.start(t, X_t)
+        Y, renders = X_t, renders_t
+        e_start = overlap_error([r.mask for r in renders], sil_n)
+        if p.predict > 0 and X_prev is not None and deformation.name in p.predict_variants:
+            Y_pred = X_t + p.predict * (X_t - X_prev)
+            t0 = time.perf_counter()
+            renders_pred = self.render(Y_pred)
+            self._tick("render", t0)
+            e_pred = overlap_error([r.mask for r in renders_pred], sil_n)
+            if e_pred < e_start:
+                Y, renders, e_start = Y_pred, renders_pred, e_pred
+                cached = None  # the model has left its pose of t
+        if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
+            Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
+            if e_c < e_start:
+                Y, renders, e_start = Yc, renders_c, e_c
+                cached = None
+        best = (e_start, Y, renders, 0)
+        history = [e_start]
+        e_prev = e_start
+        it = 0
+        weights = tex.weights if p.sceneflow_weights == "texture" else p.sceneflow_weights
+        for it in range(1, p.max_iterations + 1):
+            state = IterationState(t=t, iteration=it, vertices=Y, renders=renders)
+            if it == 1 and cached is not None:
+                flows = cached
+            else:
+                flows = self._flows(tex, renders, images_n, sil_n, plates, t, state)
+            Y_new, renders_new, e = self._step(Y, renders, flows, deformation, sil_n, sdf_n, weights)
+            history.append(e)
+            if e < best[0] or not p.keep_best:
+                best = (e, Y_new, renders_new, it)
+            Y, renders = Y_new, renders_new
+            if e < p.tr_ov:
+                break
+            if e_prev - e < p.min_improvement * e_prev:
+                break
+            e_prev = e
+        if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
+            # the reference pass (an addition to the paper): the flow from the model drawn with
+            # the texture of frame 0 to frame t+1 measures where each surface point is now,
+            # not only how it moved since t, so drift along the surface does not accumulate
+            e_b, Y_b, renders_b, _ = best
+            state = IterationState(t=t, iteration=it + 1, vertices=Y_b, renders=renders_b)
+            flows = self._flows(
+                self._tex_ref,
+                renders_b,
+                images_n,
+                sil_n,
+                plates,
+                t,
+                state,
+                textured_only=True,
+                shading=tex if p.reference_gain_sigma_px > 0 else None,
+            )
+            Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
+            history.append(e_r)
+            kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
+            if log.isEnabledFor(logging.DEBUG):
+                log.debug(
+                    "pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s",
+                    t,
+                    e_b,
+                    e_r,
+                    1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(),
+                    "kept" if kept else "dropped",
+                )
+            if kept:
+                best = (e_r, Y_r, renders_r, it + 1)
+        e_best, Y_best, renders_best, _ = best
+        res = PairResult(
+            vertices=Y_best,
+            overlap_error=e_best,
+            overlap_start=e_start,
+            iterations=it,
+            seconds=time.perf_counter() - start,
+            history=history,
+        )
+        return res, renders_best
+
+    def run(
+        self,
+        X0: np.ndarray,
+        deformation: Deformation,
+        n_frames: int,
+        progress: Callable[[int, PairResult], None] | None = None,
+    ) -> TrackResult:
+        """Track frames 0..n_frames-1 from the model X0 (V, 3) at frame 0."""
+        X0 = np.asarray(X0, dtype=np.float64)
+        F, V = int(n_frames), len(X0)
+        out = np.empty((F, V, 3), dtype=np.float32)
+        out[0] = X0
+        e_ov = np.zeros(F)
+        iters = np.zeros(F, dtype=np.int32)
+        secs = np.zeros(F)
+        renders = self.render(X0)
+        e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
+        # the reference pass's texture: frame 0 of this run (none for the other variants)
+        self._tex_ref = None
+        if self.p.reference_every > 0 and deformation.name in self.p.reference_variants:
+            self._tex_ref = ProjectiveTexture(
+                X0,
+                self.faces,
+                self.cameras,
+                self.frames.images(0),
+                renders=renders,
+                alpha=self.p.texture_alpha,
+                band_px=self.p.texture_band_px,
+                nthreads=self.p.nthreads,
+            )
+        X, X_prev = X0, None
+        for t in range(F - 1):
+            res, renders = self.track_pair(t, X, deformation, renders, X_prev)
+            X_prev, X = X, res.vertices
+            if not np.isfinite(X).all():
+                raise MeshtrackError(f"tracking diverged at frame {t + 1}: non-finite vertex positions")
+            out[t + 1] = X
+            e_ov[t + 1], iters[t + 1], secs[t + 1] = res.overlap_error, res.iterations, res.seconds
+            if progress is not None:
+                progress(t + 1, res)
+        return TrackResult(vertices=out, overlap_error=e_ov, iterations=iters, seconds=secs, timing=dict(self.timing))
+
+
+# ------------------------------------------------------------------ reading frames
+class DatasetFrames:
+    """A FrameSource over a Dataset, silhouette masks and (optionally) cached flows.
+
+    silhouette(camera, t) -> (H, W) bool and flow(camera, t) -> (H, W, 2) are
+    callables (e.g. reading results/<seq>/silhouettes and results/<seq>/flow);
+    the last two frames read are kept, since every frame is the next frame of
+    one pair and the current frame of the following one.
+    """
+
+    def __init__(
+        self,
+        dataset,
+        silhouette: Callable[[str, int], np.ndarray],
+        flow: Callable[[str, int], np.ndarray] | None = None,
+        cameras: Sequence[str] | None = None,
+    ):
+        self.ds = dataset
+        self.names = list(cameras or dataset.camera_names)
+        self._sil = silhouette
+        self._flow = flow
+        self._cache: dict = {}
+        self._plates = None
+
+    def _cached(self, key, make):
+        if key not in self._cache:
+            if len(self._cache) >= 4:
+                self._cache.pop(next(iter(self._cache)))
+            self._cache[key] = make()
+        return self._cache[key]
+
+    def images(self, t):
+        return self._cached(("img", t), lambda: [self.ds.frame(c, t) for c in self.names])
+
+    def silhouettes(self, t):
+        return self._cached(("sil", t), lambda: [self._sil(c, t) for c in self.names])
+
+    def backgrounds(self):
+        if self._plates is None:
+            plates = [self.ds.background(c) for c in self.names]
+            self._plates = [p if p is not None else (0.0, 0.0, 0.0) for p in plates]
+        return self._plates
+
+    def cached_flows(self, t):
+        if self._flow is None:
+            return None
+        return [self._flow(c, t) for c in self.names]

@@ -1,0 +1,230 @@
+"""Silhouette rim constraints for the scene flow (an addition to the paper).
+
+The paper uses the silhouettes only to validate displacements and to stop the
+iterations. Its tracker therefore has no force that pulls a model that has
+drifted off the silhouettes back onto them: fast limbs (a foot in its swing
+phase moves 15 cm per frame), whose flow is missed once, stay lost. Later
+work of the same group (de Aguiar et al., SIGGRAPH 2008) fits the model's
+silhouette rim to the video silhouettes; this module supplies that as extra
+rows of the per-vertex scene-flow least squares (meshtrack.tracking.sceneflow):
+
+For camera k, a *rim vertex* is a vertex that projects into the band of width
+``band_px`` inside the outer boundary of the model's rendered silhouette and is
+seen nearly edge-on (|cos| of its normal to the viewing direction below
+``max_cos``). Its normal, carried into the image by the projection Jacobian,
+gives the outward direction n (unit, pixels). The difference s between the
+signed distances (pixels, positive outside) of the video silhouette and of
+the model's rendered silhouette at its projection u says how far the video
+contour lies beyond the model's own, along n; the constraint is that the
+vertex moves along n by that much:
+
+    n . (pi_k(x + f) - u) = -s          (one scalar equation per rim vertex and camera)
+
+only where |s| <= ``max_px`` (farther contours belong to something else).
+Taking the difference (not the video distance alone) matters: a rim vertex
+lies a fraction of a pixel inside its own contour (it is seldom exactly on
+the contour generator), and the video distance alone would push every rim
+outward by that much, iteration after iteration.
+With ``weight`` w the row enters the normal equations as w (J^T n)(n^T J).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from meshtrack.data.cameras import Camera
+from meshtrack.imaging.render import Render
+from meshtrack.tracking.projective_texture import sample_bilinear
+
+
+@dataclass
+class LineConstraints:
+    """Per camera and vertex: weight (K, V) (0 = no constraint), unit image
+    direction normal (K, V, 2) and the target point (K, V, 2) that the vertex's
+    projection should reach along that direction (pixels, DATASET.md convention)."""
+
+    weight: np.ndarray
+    normal: np.ndarray
+    target: np.ndarray
+
+    @property
+    def count(self) -> np.ndarray:
+        """(V,) number of cameras constraining each vertex."""
+        return (self.weight > 0).sum(axis=0)
+
+
+def signed_distance(mask: np.ndarray) -> np.ndarray:
+    """(H, W) float32 signed distance to the mask's contour in pixels: positive
+    outside, negative inside, +-0.5 at the pixels on either side of the contour."""
+    m = np.asarray(mask, dtype=np.uint8)
+    outside = cv2.distanceTransform((1 - m).astype(np.uint8), cv2.DIST_L2, 5)
+    inside = cv2.distanceTransform(m, cv2.DIST_L2, 5)
+    return (np.where(m > 0, -inside, outside) + np.where(m > 0, 0.5, -0.5)).astype(np.float32)
+
+
+def rim_constraints(
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    cameras: Sequence[Camera],
+    renders: Sequence[Render],
+    video_sdf: Sequence[np.ndarray],
+    weight: float = 0.5,
+    band_px: float = 1.5,
+    max_px: float = 8.0,
+    max_cos: float = 0.5,
+) -> LineConstraints:
+    """Rim constraints of the mesh state ``vertices`` (V, 3) with unit ``normals`` (V, 3).
+
+    renders: K Render of this state (the rendered silhouettes); video_sdf: K (H, W)
+    signed distances of the video silhouettes at t+1 (:func:`signed_distance`).
+    See the module docstring for the construction.
+    """
+    X = np.asarray(vertices, dtype=np.float64)
+    K, V = len(cameras), len(X)
+    w = np.zeros((K, V))
+    nrm = np.zeros((K, V, 2))
+    tgt = np.zeros((K, V, 2))
+    r = int(np.ceil(band_px))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    for k, cam in enumerate(cameras):
+        mask = renders[k].mask
+        band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
+        uv, z = cam.project(X)
+        view = cam.center - X
+        cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
+        ok = (z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos)
+        idx = np.flatnonzero(ok)
+        px = np.floor(uv[idx]).astype(np.int64)
+        idx = idx[band[px[:, 1], px[:, 0]]]
+        if not len(idx):
+            continue
+        # depth check: the rendered surface at the pixel is this vertex's (not an occluder)
+        px = np.floor(uv[idx]).astype(np.int64)
+        d_map = renders[k].depth[px[:, 1], px[:, 0]]
+        idx = idx[np.abs(d_map - z[idx]) < 0.02 + 0.01 * z[idx]]
+        if not len(idx):
+            continue
+        J = cam.jacobian(X[idx])  # (n, 2, 3)
+        n2 = np.einsum("nij,nj->ni", J, normals[idx])
+        length = np.linalg.norm(n2, axis=1)
+        good = length > 1e-9
+        idx, n2 = idx[good], n2[good] / length[good, None]
+        s = sample_bilinear(video_sdf[k], uv[idx]).reshape(-1) - sample_bilinear(
+            signed_distance(mask), uv[idx]
+        ).reshape(-1)
+        good = np.isfinite(s) & (np.abs(s) <= max_px)
+        idx, n2, s = idx[good], n2[good], s[good]
+        w[k, idx] = weight
+        nrm[k, idx] = n2
+        tgt[k, idx] = uv[idx] - s[:, None] * n2
+    return LineConstraints(weight=w, normal=nrm, target=tgt)
+
+
+def outside_constraints(
+    vertices: np.ndarray,
+    cameras: Sequence[Camera],
+    video_sdf: Sequence[np.ndarray],
+    weight: float = 0.5,
+    min_px: float = 1.0,
+    camera_tolerance: int = 1,
+) -> LineConstraints:
+    """Pull rows for the vertices of ``vertices`` (V, 3) that project outside the video silhouettes.
+
+    The rim rows above only act within ``max_px`` of the model's own contour, so a
+    limb the flow has lost by more than that keeps no force towards the subject. A
+    point of the surface can never project outside the subject's silhouette,
+    visible or not, so wherever a vertex does by more than ``min_px`` in more than
+    ``camera_tolerance`` cameras (one camera's silhouette may miss a thin limb),
+    each such camera k gets the row n . (pi_k(x + f) - u) = -s: the vertex moves
+    along the video signed distance's gradient n (unit, outward) by the distance
+    s it lies outside. Together these rows pull it towards the visual hull of
+    t+1; once inside, a vertex has none. ``video_sdf``: K (H, W) signed distances
+    (:func:`signed_distance`).
+    """
+    X = np.asarray(vertices, dtype=np.float64)
+    K, V = len(cameras), len(X)
+    s_all = np.full((K, V), np.nan)
+    n_all = np.zeros((K, V, 2))
+    uv_all = np.zeros((K, V, 2))
+    for k, cam in enumerate(cameras):
+        uv, z = cam.project(X)
+        ok = (z > 0) & cam.in_image(uv, margin=1.0)
+        idx = np.flatnonzero(ok)
+        sdf = np.asarray(video_sdf[k], dtype=np.float32)
+        s = sample_bilinear(sdf, uv[idx]).reshape(-1)
+        out = np.isfinite(s) & (s > min_px)
+        idx, s = idx[out], s[out]
+        if not len(idx):
+            continue
+        gy, gx = np.gradient(sdf)
+        g = np.stack([sample_bilinear(gx, uv[idx]).reshape(-1), sample_bilinear(gy, uv[idx]).reshape(-1)], axis=1)
+        length = np.linalg.norm(g, axis=1)
+        good = np.isfinite(length) & (length > 1e-6)
+        idx, s, g = idx[good], s[good], g[good] / length[good, None]
+        s_all[k, idx] = s
+        n_all[k, idx] = g
+        uv_all[k, idx] = uv[idx]
+    outside = np.isfinite(s_all)
+    pulled = outside & (outside.sum(axis=0) > camera_tolerance)[None, :]
+    w = np.where(pulled, float(weight), 0.0)
+    s_all = np.where(pulled, s_all, 0.0)
+    return LineConstraints(
+        weight=w,
+        normal=np.where(pulled[..., None], n_all, 0.0),
+        target=np.where(pulled[..., None], uv_all - s_all[..., None] * n_all, 0.0),
+    )
+
+
+def merge_constraints(first: LineConstraints, second: LineConstraints) -> LineConstraints:
+    """One row per camera and vertex: ``second``'s where it has one, else ``first``'s."""
+    use = second.weight > 0
+    return LineConstraints(
+        weight=np.where(use, second.weight, first.weight),
+        normal=np.where(use[..., None], second.normal, first.normal),
+        target=np.where(use[..., None], second.target, first.target),
+    )
+
+
+def rigid_step(
+    vertices: np.ndarray, cameras: Sequence[Camera], rows: LineConstraints, damping: float = 1e-6, min_px: float = 0.0
+) -> np.ndarray:
+    """The rigid motion that best satisfies the silhouette rows ``rows`` (rim and pull rows of
+    the mesh state ``vertices`` (V, 3)) in least squares; returns the moved vertices.
+
+    Each row n . J_k (w x (x - c) + tau) = n . (target - u) is linear in the small rotation w
+    and translation tau about the centroid c (a . (w x y) = w . (y x a) with a = J^T n), so
+    all rows of all cameras stack into one 6 x 6 system. The rotation is applied exactly
+    (Rodrigues), so the result is a rigid copy of ``vertices``. Rows that ask for less than
+    ``min_px`` pixels are left out: within the silhouettes' quantisation they carry no
+    information about the pose, and a model that fits has no row left and does not move.
+    """
+    from meshtrack.alignment.align import rotation_from_vector
+
+    X = np.asarray(vertices, dtype=np.float64)
+    c = X.mean(axis=0)
+    A = np.zeros((6, 6))
+    b = np.zeros(6)
+    for k, cam in enumerate(cameras):
+        idx = np.flatnonzero(rows.weight[k] > 0)
+        if not len(idx):
+            continue
+        uv, _ = cam.project(X[idx])
+        J = cam.jacobian(X[idx])  # (n, 2, 3)
+        a = np.einsum("ni,nij->nj", rows.normal[k, idx], J)  # (n, 3)
+        y = X[idx] - c
+        M = np.concatenate([np.cross(y, a), a], axis=1)  # (n, 6)
+        r = np.einsum("ni,ni->n", rows.normal[k, idx], rows.target[k, idx] - uv)
+        ok = np.isfinite(M).all(axis=1) & np.isfinite(r) & (np.abs(r) > min_px)
+        w = rows.weight[k, idx][ok]
+        A += (M[ok] * w[:, None]).T @ M[ok]
+        b += (M[ok] * w[:, None]).T @ r[ok]
+    if not np.any(A):
+        return X.copy()
+    scale = np.trace(A) / 6.0
+    x = np.linalg.solve(A + damping * scale * np.eye(6), b)
+    R = rotation_from_vector(x[:3])
+    return (X - c) @ R.T + c + x[3:]
