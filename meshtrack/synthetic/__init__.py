@@ -2,7 +2,7 @@
 
 A human-like template with a skeleton and smooth skinning (body.py), procedural
 motions that start from the scan pose (motion.py), a skirt with secondary motion
-(cloth.py), solid textures evaluated per ray hit (texture.py), a studio with a
+(cloth.py), solid textures evaluated per ray hit (solid_texture.py), a studio with a
 ring of cameras, shading, soft shadows and sensor noise (studio.py), and the
 dataset writer tying them together (generate.py).
 """
