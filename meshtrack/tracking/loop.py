@@ -5,7 +5,9 @@ For every pair of frames t, t+1 (paper Section 3.2 steps 1-8, Section 3.4 I-XI):
 1/I.   projectively texture the model at t from the images I_t (texture
        coordinates, visibility and blending weights fixed for this pair);
 2/II.  render the textured, currently deformed model into every camera (T_k),
-       composited over the camera's clean plate so its background matches I_{t+1};
+       with a background that matches I_{t+1} off the model: both images masked to grey outside
+       their silhouettes (``track.background: mask``, the default) or the camera's clean plate
+       (``plate``, the paper's);
 3/III. optical flow T_k -> I_{t+1}^k (the first iteration, where the model is
        still at its pose of t, may take the cached frame-to-frame flow I_t -> I_{t+1});
 4/IV.  scene flow of every vertex visible in >= 2 cameras;
