@@ -7,10 +7,10 @@ import pytest
 
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene
+from meshtrack.imaging.sampling import sample_bilinear, signed_distance
 from meshtrack.tracking.deformation import LaplacianDeformer
 from meshtrack.tracking.loop import DatasetFrames, FlowProvider, StepB, Tracker, TrackParams
-from meshtrack.tracking.projective_texture import sample_bilinear
-from meshtrack.tracking.rim_constraints import outside_constraints, signed_distance
+from meshtrack.tracking.rim_constraints import outside_constraints
 from meshtrack.tracking.sceneflow_filter import outside_excess
 
 
@@ -29,7 +29,7 @@ def _offset_px(cams, points, other):
 def test_pull_rows_point_into_the_silhouette(ball):
     """Every pulled vertex's row moves it towards the silhouette by the distance it lies outside."""
     ds, cams, V, F, gt = ball
-    sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
+    sdf = [signed_distance(ds.gt_silhouette(c, 0), precise=False) for c in ds.camera_names]
     X = gt[0] + np.array([0.0, 0.0, 0.4])  # 0.4 m up: the top cap is outside everywhere
     rows = outside_constraints(X, cams, sdf, weight=0.5, min_px=1.0, camera_tolerance=1)
     excess = outside_excess(X, cams, sdf)
@@ -53,7 +53,7 @@ def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
     from meshtrack.tracking.rim_constraints import merge_constraints, rigid_step, rim_constraints
 
     ds, cams, V, F, gt = ball
-    sdf = [signed_distance(ds.gt_silhouette(c, 0)) for c in ds.camera_names]
+    sdf = [signed_distance(ds.gt_silhouette(c, 0), precise=False) for c in ds.camera_names]
     R = rotation_from_vector(np.radians(10.0) * np.array([0.3, 0.4, 0.87]))
     c = gt[0].mean(axis=0)
     X = (gt[0] - c) @ R.T + c + np.array([0.08, -0.06, 0.07])

@@ -3,7 +3,8 @@ from helpers import ball, ring_cameras
 
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene
-from meshtrack.tracking.rim_constraints import rim_constraints, signed_distance
+from meshtrack.imaging.sampling import signed_distance
+from meshtrack.tracking.rim_constraints import rim_constraints
 from meshtrack.tracking.sceneflow import solve_scene_flow
 
 
@@ -13,14 +14,16 @@ def setup(shift):
     truth = [MeshScene(V, F).render(c).mask for c in cams]
     X = V + shift
     renders = [MeshScene(X, F).render(c) for c in cams]
-    lines = rim_constraints(X, vertex_normals(X, F), cams, renders, [signed_distance(m) for m in truth], weight=1.0)
+    lines = rim_constraints(
+        X, vertex_normals(X, F), cams, renders, [signed_distance(m, precise=False) for m in truth], weight=1.0
+    )
     return cams, V, F, X, lines
 
 
 def test_signed_distance_convention():
     m = np.zeros((9, 9), bool)
     m[3:6, 3:6] = True
-    s = signed_distance(m)
+    s = signed_distance(m, precise=False)
     assert s[4, 4] < 0 and s[3, 4] == -0.5 and s[2, 4] == 0.5 and s[0, 4] == 2.5
 
 

@@ -7,12 +7,11 @@ from helpers import background_plate, four_cameras, ring_cameras
 
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene
+from meshtrack.imaging.sampling import sample_bilinear, sample_image
 from meshtrack.tracking.projective_texture import (
     ProjectiveTexture,
     blending_weights,
     mask_image,
-    sample_bilinear,
-    sample_image,
     silhouette_band,
 )
 

@@ -30,9 +30,10 @@ from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.evaluation.metrics import overlap_error
 from meshtrack.imaging.render import MeshScene
+from meshtrack.imaging.sampling import signed_distance
 from meshtrack.tracking.deformation import LaplacianDeformer
 from meshtrack.tracking.projective_texture import ProjectiveTexture
-from meshtrack.tracking.rim_constraints import rim_constraints, signed_distance
+from meshtrack.tracking.rim_constraints import rim_constraints
 from meshtrack.tracking.sceneflow import scene_flow
 from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements
 
@@ -73,7 +74,7 @@ def refine_alignment(
         V0, F, markers, weights=float(params["marker_weight"]), dense_weight=float(params["dense_weight"])
     )
     gauss = MeshGaussian(V0, F, sigma=float(params["filter_sigma"]))
-    sdf = [signed_distance(s) for s in silhouettes]
+    sdf = [signed_distance(s, precise=False) for s in silhouettes]
 
     def render(X):
         scene = MeshScene(X, F)

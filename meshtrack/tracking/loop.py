@@ -42,13 +42,13 @@ from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.metrics import overlap_error
 from meshtrack.imaging.flow import compute_flow
 from meshtrack.imaging.render import MeshScene, Render
+from meshtrack.imaging.sampling import signed_distance
 from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
     merge_constraints,
     outside_constraints,
     rigid_step,
     rim_constraints,
-    signed_distance,
 )
 from meshtrack.tracking.sceneflow import scene_flow
 from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements
@@ -537,7 +537,7 @@ class Tracker:
             images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
         need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
-        sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
+        sdf_n = [signed_distance(s, precise=False) for s in sil_n] if need_sdf else None
         if renders_t is None:
             renders_t = self.render(X_t)
             t0 = self._tick("render", t0)

@@ -40,8 +40,7 @@ longer reproduce I_t^k. Fragments that no camera saw at t (surface revealed by
 the motion) get the ``fill`` colour and are reported by ``TexturedRender.textured``.
 
 Pixel convention (DATASET.md): the centre of pixel (row j, column i) is at
-(i + 0.5, j + 0.5); OpenCV's remap puts it at (i, j), so 0.5 is subtracted when
-sampling with it.
+(i + 0.5, j + 0.5); the images are sampled with meshtrack.imaging.sampling.sample_image.
 
 Background: T_k has to show the same background as I_{t+1}^k, or the flow
 latches onto the silhouette edge (METHODS 1a). Pass the camera's clean plate
@@ -60,91 +59,13 @@ import numpy as np
 from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene, Render
+from meshtrack.imaging.sampling import sample_image
 
-# cv2.remap cannot take maps wider than SHRT_MAX; point lists are laid out in rows of this width.
-_REMAP_ROW = 4096
 # Fragments processed at a time by ProjectiveTexture.fragment_weights.
 _FRAGMENT_BLOCK = 4096
 
 
-# ---------------------------------------------------------------------------- sampling
-def sample_bilinear(
-    image: np.ndarray, uv: np.ndarray, fill: float = np.nan, min_support: float | None = None, accept=None
-) -> np.ndarray:
-    """Bilinear samples of ``image`` (H, W[, C]) at pixel coordinates ``uv`` (N, 2).
-
-    Exact float64 arithmetic in numpy (use it for flows; :func:`sample_image` is
-    the faster, 1/32-pixel-quantised OpenCV path for colours). Pixel coordinates
-    follow DATASET.md: the centre of pixel (row j, column i) is (i + 0.5, j + 0.5).
-    Points outside the image ([0, W] x [0, H]) or NaN get ``fill``; between the
-    outermost pixel centres and the image border the edge value is used.
-    NaN pixels (undefined flow): with ``min_support`` None, a NaN among the four
-    neighbours makes the sample NaN; otherwise the NaN neighbours are left out and
-    the bilinear weights of the others renormalised, and the sample is NaN only
-    when their total weight is below ``min_support`` (in (0, 1]). ``accept``
-    (with ``min_support``): a function (rows (n,), cols (n,), point indices (n,))
-    -> (n,) bool that can reject further neighbours (e.g. pixels of another surface).
-    Returns (N,) or (N, C) float64.
-    """
-    image = np.asarray(image)
-    uv = np.asarray(uv, dtype=np.float64).reshape(-1, 2)
-    H, W = image.shape[:2]
-    flat = image.reshape(H * W, -1)
-    C = flat.shape[1]
-    out = np.full((len(uv), C), fill, dtype=np.float64)
-    with np.errstate(invalid="ignore"):
-        inside = (uv[:, 0] >= 0) & (uv[:, 0] <= W) & (uv[:, 1] >= 0) & (uv[:, 1] <= H)
-    idx = np.flatnonzero(inside)
-    if len(idx):
-        x = np.clip(uv[idx, 0] - 0.5, 0.0, W - 1.0)
-        y = np.clip(uv[idx, 1] - 0.5, 0.0, H - 1.0)
-        x0 = np.minimum(np.floor(x).astype(np.int64), max(W - 2, 0))
-        y0 = np.minimum(np.floor(y).astype(np.int64), max(H - 2, 0))
-        x1 = np.minimum(x0 + 1, W - 1)
-        y1 = np.minimum(y0 + 1, H - 1)
-        fx = (x - x0)[:, None]
-        fy = (y - y0)[:, None]
-        if min_support is None:
-            top = flat[y0 * W + x0] * (1.0 - fx) + flat[y0 * W + x1] * fx
-            bottom = flat[y1 * W + x0] * (1.0 - fx) + flat[y1 * W + x1] * fx
-            out[idx] = top * (1.0 - fy) + bottom * fy
-        else:
-            acc = np.zeros((len(idx), C))
-            support = np.zeros((len(idx), C))
-            for yy, xx, wgt in (
-                (y0, x0, (1 - fx) * (1 - fy)),
-                (y0, x1, fx * (1 - fy)),
-                (y1, x0, (1 - fx) * fy),
-                (y1, x1, fx * fy),
-            ):
-                val = flat[yy * W + xx].astype(np.float64)
-                ok = np.isfinite(val)
-                if accept is not None:
-                    ok &= np.asarray(accept(yy, xx, idx), dtype=bool)[:, None]
-                acc += np.where(ok, val, 0.0) * wgt
-                support += ok * wgt
-            enough = support >= float(min_support) - 1e-12
-            out[idx] = np.where(enough, acc / np.where(enough, support, 1.0), np.nan)
-    return out[:, 0] if image.ndim == 2 else out
-
-
-def sample_image(image: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear samples of ``image`` (H, W, C) float32 at pixel coordinates ``uv`` (N, 2).
-
-    cv2.remap (multi-threaded; positions quantised to 1/32 pixel, which is
-    immaterial for colours), edge values replicated beyond the outermost pixel
-    centres. Returns (N, C) float32. Callers make sure the points are inside.
-    """
-    n = len(uv)
-    rows = -(-n // _REMAP_ROW)
-    maps = np.zeros((rows * _REMAP_ROW, 2), dtype=np.float32)
-    maps[:n] = uv
-    maps -= 0.5  # DATASET.md pixel centres -> OpenCV's
-    maps = maps.reshape(rows, _REMAP_ROW, 2)
-    out = cv2.remap(image, maps, None, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
-    return out.reshape(rows * _REMAP_ROW, -1)[:n]
-
-
+# ---------------------------------------------------------------------------- images
 def mask_image(image: np.ndarray, silhouette: np.ndarray, color=(0, 0, 0)) -> np.ndarray:
     """``image`` (H, W, 3) with every pixel outside ``silhouette`` (H, W) bool set to ``color``.
 

@@ -38,7 +38,7 @@ import numpy as np
 
 from meshtrack.data.cameras import Camera
 from meshtrack.imaging.render import Render
-from meshtrack.tracking.projective_texture import sample_bilinear
+from meshtrack.imaging.sampling import sample_bilinear, signed_distance
 
 
 @dataclass
@@ -57,15 +57,6 @@ class LineConstraints:
         return (self.weight > 0).sum(axis=0)
 
 
-def signed_distance(mask: np.ndarray) -> np.ndarray:
-    """(H, W) float32 signed distance to the mask's contour in pixels: positive
-    outside, negative inside, +-0.5 at the pixels on either side of the contour."""
-    m = np.asarray(mask, dtype=np.uint8)
-    outside = cv2.distanceTransform((1 - m).astype(np.uint8), cv2.DIST_L2, 5)
-    inside = cv2.distanceTransform(m, cv2.DIST_L2, 5)
-    return (np.where(m > 0, -inside, outside) + np.where(m > 0, 0.5, -0.5)).astype(np.float32)
-
-
 def rim_constraints(
     vertices: np.ndarray,
     normals: np.ndarray,
@@ -80,7 +71,8 @@ def rim_constraints(
     """Rim constraints of the mesh state ``vertices`` (V, 3) with unit ``normals`` (V, 3).
 
     renders: K Render of this state (the rendered silhouettes); video_sdf: K (H, W)
-    signed distances of the video silhouettes at t+1 (:func:`signed_distance`).
+    signed distances of the video silhouettes at t+1 (meshtrack.imaging.sampling.signed_distance,
+    ``precise=False``).
     See the module docstring for the construction.
     """
     X = np.asarray(vertices, dtype=np.float64)
@@ -114,7 +106,7 @@ def rim_constraints(
         good = length > 1e-9
         idx, n2 = idx[good], n2[good] / length[good, None]
         s = sample_bilinear(video_sdf[k], uv[idx]).reshape(-1) - sample_bilinear(
-            signed_distance(mask), uv[idx]
+            signed_distance(mask, precise=False), uv[idx]
         ).reshape(-1)
         good = np.isfinite(s) & (np.abs(s) <= max_px)
         idx, n2, s = idx[good], n2[good], s[good]
@@ -143,7 +135,7 @@ def outside_constraints(
     along the video signed distance's gradient n (unit, outward) by the distance
     s it lies outside. Together these rows pull it towards the visual hull of
     t+1; once inside, a vertex has none. ``video_sdf``: K (H, W) signed distances
-    (:func:`signed_distance`).
+    (meshtrack.imaging.sampling.signed_distance, ``precise=False``).
     """
     X = np.asarray(vertices, dtype=np.float64)
     K, V = len(cameras), len(X)

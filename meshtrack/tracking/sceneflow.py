@@ -38,7 +38,7 @@ import numpy as np
 from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene, Render
-from meshtrack.tracking.projective_texture import sample_bilinear
+from meshtrack.imaging.sampling import sample_bilinear
 
 
 @dataclass
@@ -83,7 +83,7 @@ def vertex_flows(
     ``flows``: K arrays (H, W, 2). NaN outside the image. NaN flow pixels are left
     out of the bilinear interpolation (the others renormalised) as long as the
     remaining neighbours carry ``min_support`` of the weight, else NaN; None makes
-    any NaN neighbour give NaN (see texture.sample_bilinear). A vertex on the rim
+    any NaN neighbour give NaN (see meshtrack.imaging.sampling.sample_bilinear). A vertex on the rim
     of the model projects within a pixel of the silhouette, where a ground-truth
     flow is NaN on the background side: the support rule keeps its camera.
 

@@ -112,9 +112,9 @@ def outside_excess(
 ) -> np.ndarray:
     """(N,) pixels by which ``points`` (N, 3) lie outside the silhouettes, summed over the
     cameras: max(0, sdf_k(pi_k(p)) - tolerance_px) with ``sdfs`` K (H, W) signed distances
-    (positive outside; meshtrack.tracking.rim_constraints.signed_distance). Outside an image or
+    (positive outside; meshtrack.imaging.sampling.signed_distance). Outside an image or
     behind a camera counts the image's diagonal."""
-    from meshtrack.tracking.projective_texture import sample_bilinear
+    from meshtrack.imaging.sampling import sample_bilinear
 
     points = np.asarray(points, dtype=np.float64)
     total = np.zeros(len(points))
