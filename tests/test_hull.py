@@ -5,8 +5,9 @@ import open3d as o3d
 import pytest
 from helpers import ring_cameras, subject_world
 
-from meshtrack.alignment.hull import bounding_box, mesh_volume, silhouette_consistency, visual_hull
+from meshtrack.alignment.hull import bounding_box, silhouette_consistency, visual_hull
 from meshtrack.errors import MeshtrackError
+from meshtrack.evaluation.metrics import signed_volume
 from meshtrack.imaging.render import MeshScene
 
 CENTER = np.array([0.3, -0.2, 0.5])
@@ -63,7 +64,7 @@ def test_sphere_hull_contains_the_sphere_and_matches_the_exact_visual_hull(spher
     v_exact = exact_hull_volume(cams, margin_px=0.5)
     assert hull.stats["volume_m3"] == pytest.approx(v_exact, rel=0.015)
     assert v_sphere <= hull.stats["volume_m3"] <= 1.07 * v_sphere
-    assert mesh_volume(hull.vertices, hull.faces) > 0  # outward-facing triangles
+    assert signed_volume(hull.vertices, hull.faces) > 0  # outward-facing triangles
     assert_watertight(hull.faces)
     rng = np.random.default_rng(1)
     u = rng.normal(size=(20000, 3))

@@ -289,7 +289,7 @@ def test_given_plates_are_used_and_checked(capture, tmp_path):
 
 # ------------------------------------------------------------------ without a scan
 def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
-    from meshtrack.alignment.hull import mesh_volume
+    from meshtrack.evaluation.metrics import signed_volume
     from meshtrack.synthetic.body import mesh_topology
 
     root, ds, frames = capture
@@ -306,7 +306,7 @@ def test_without_a_scan_the_visual_hull_is_the_template(capture, tmp_path):
     assert abs(len(F) / 1500 - 1) < 0.1  # measured 1508 faces
     # four cameras in a ring carve a 1 m ball into a rounded box: bigger than the ball, not smaller
     ball = 4 / 3 * np.pi * 0.5**3
-    assert 1.2 * ball < mesh_volume(V, F) < 1.7 * ball  # measured 1.46 x the ball (1.47 x from the true masks)
+    assert 1.2 * ball < signed_volume(V, F) < 1.7 * ball  # measured 1.46 x the ball (1.47 x from the true masks)
     assert r["template"]["source"] == "visual hull of frame 0"
 
 
@@ -503,7 +503,7 @@ def test_masks_follow_offsets_steps_and_resize(capture, tmp_path):
 
 
 def test_masks_make_the_hull_template(capture, tmp_path):
-    from meshtrack.alignment.hull import mesh_volume
+    from meshtrack.evaluation.metrics import signed_volume
 
     root, ds, frames = capture
     write_masks(tmp_path / "masks", ds)
@@ -519,7 +519,7 @@ def test_masks_make_the_hull_template(capture, tmp_path):
     V, F = Dataset(tmp_path / "ds").scan
     ball = 4 / 3 * np.pi * 0.5**3
     # the true masks' hull: the rounded box of the plates' case (1.46 x against estimated plates)
-    assert 1.3 * ball < mesh_volume(V, F) < 1.6 * ball, mesh_volume(V, F) / ball  # measured 1.46
+    assert 1.3 * ball < signed_volume(V, F) < 1.6 * ball, signed_volume(V, F) / ball  # measured 1.46
     assert r["template"]["source"] == "visual hull of frame 0" and not (tmp_path / "ds" / "background").exists()
 
 

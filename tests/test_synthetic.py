@@ -19,7 +19,9 @@ from synthetic_checks import (
 from meshtrack.data.cameras import mean_up
 from meshtrack.data.dataset import Dataset
 from meshtrack.data.mesh import edges
+from meshtrack.defaults import with_defaults
 from meshtrack.errors import MeshtrackError
+from meshtrack.evaluation.metrics import signed_volume
 from meshtrack.imaging.render import MeshScene
 from meshtrack.synthetic import DEFAULTS, Sequence, resolve, synthesize
 from meshtrack.synthetic import generate as gen
@@ -32,9 +34,9 @@ from meshtrack.synthetic.body import (
     leg_clearance,
     mesh_topology,
     segment_distance,
-    signed_volume,
 )
-from meshtrack.synthetic.cloth import SkirtModel, cloth_params
+from meshtrack.synthetic.cloth import DEFAULTS as CLOTH_DEFAULTS
+from meshtrack.synthetic.cloth import SkirtModel
 from meshtrack.synthetic.solid_texture import BOTTOM, SKIRT, TOP, BodyTexture
 from meshtrack.synthetic.studio import Studio
 from meshtrack.workflow.config import deep_merge
@@ -225,7 +227,7 @@ def test_skirt_deviates_from_any_rigid_leg_skinning(skirt_walk):
             out.append(np.sqrt(np.mean((A @ w - b) ** 2)))
         return np.array(out)
 
-    model = SkirtModel(tpl, cloth_params(None))
+    model = SkirtModel(tpl, with_defaults(CLOTH_DEFAULTS, None))
     hem = np.flatnonzero(model.amplitude > 0.6)
     control = np.flatnonzero((tpl.weights[:, bones].sum(axis=1) > 0.999) & (model.amplitude <= 1e-4))
     assert len(hem) > 30 and len(control) > 30
@@ -243,7 +245,7 @@ def test_skirt_does_not_pass_through_the_legs(skirt_walk):
     import pymeshlab
 
     tpl, an = skirt_walk
-    prm = cloth_params(None)
+    prm = with_defaults(CLOTH_DEFAULTS, None)
     model = SkirtModel(tpl, prm)
     a = np.flatnonzero(model.amplitude > 0.05)
     rest = tpl.skeleton.rest

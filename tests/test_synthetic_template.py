@@ -13,9 +13,9 @@ from synthetic_checks import (
 )
 from test_synthetic import tiny_params
 
-from meshtrack.evaluation.metrics import triangle_quality
+from meshtrack.evaluation.metrics import signed_volume, triangle_quality
 from meshtrack.synthetic import synthesize
-from meshtrack.synthetic.body import J, build_template, mesh_topology, signed_volume
+from meshtrack.synthetic.body import J, build_template, mesh_topology
 from meshtrack.synthetic.solid_texture import HAIR, BodyTexture
 
 FACES = 3000

@@ -3,11 +3,13 @@
 import json
 from pathlib import Path
 
-from meshtrack.alignment.align import align_scan, disagreeing_cameras, fit_verdict, overlap_errors, params_with_defaults
-from meshtrack.alignment.hull import camera_outliers, mesh_volume
+from meshtrack.alignment.align import DEFAULTS, align_scan, disagreeing_cameras, fit_verdict, overlap_errors
+from meshtrack.alignment.hull import camera_outliers
 from meshtrack.data.atomic import write_json
 from meshtrack.data.dataset import Dataset, read_mask
 from meshtrack.data.mesh import read_mesh, write_ply
+from meshtrack.defaults import with_defaults
+from meshtrack.evaluation.metrics import signed_volume
 from meshtrack.workflow.runtime import stage
 
 with stage(snakemake.log[0], "align") as log:
@@ -29,7 +31,7 @@ with stage(snakemake.log[0], "align") as log:
     # a poor fit stops before the overlays exist: point at the silhouette the stage read
     see = str(Path(snakemake.input.masks[0]).parent.parent / "{camera}" / "000000.png")
     outliers = None
-    if errors["total"] > params_with_defaults(snakemake.params.align)["max_overlap_error"] or disagreeing_cameras(
+    if errors["total"] > with_defaults(DEFAULTS, snakemake.params.align)["max_overlap_error"] or disagreeing_cameras(
         {n: errors[n]["relative"] for n in names}
     ):
         # the joint fit is dragged by a bad camera: the leave-one-out hulls say which one it is
@@ -46,7 +48,7 @@ with stage(snakemake.log[0], "align") as log:
             "silhouette_consistency": outliers,
             "hull": {k: hull_stats[k] for k in ("volume_m3", "extent_m", "resolution", "faces")},
             # enclosed volume of the aligned scan (meaningful when the scan is closed)
-            "scan_volume_m3": abs(mesh_volume(a.vertices, F)),
+            "scan_volume_m3": abs(signed_volume(a.vertices, F)),
         }
     )
     write_ply(snakemake.output.scan, a.vertices, F)

@@ -48,6 +48,7 @@ from pathlib import Path
 import numpy as np
 
 from meshtrack.data.cameras import Camera
+from meshtrack.defaults import with_defaults
 from meshtrack.errors import MeshtrackError
 
 DEFAULTS = {
@@ -65,12 +66,6 @@ DEFAULTS = {
     "poor_fit": "warn",
     "seed": 0,
 }
-
-
-def params_with_defaults(params: dict | None) -> dict:
-    p = dict(DEFAULTS)
-    p.update(params or {})
-    return p
 
 
 # ------------------------------------------------------------------ geometry helpers
@@ -307,7 +302,7 @@ def fit_verdict(
     dragged by a bad camera (a good camera can end worst), so when it names a camera that one
     is the cause, ahead of the cameras the fit's errors single out.
     """
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     rel = {n: float(errors[n]["relative"]) for n in names}
     med = float(np.median(list(rel.values())))
     odd = disagreeing_cameras(rel)
@@ -411,7 +406,7 @@ def align_scan(
     scan_path: str | Path | None = None,
 ) -> Alignment:
     """Register the scan to the subject of frame 0 (module docstring)."""
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     rng = np.random.default_rng(int(p["seed"]))
     Vs = np.asarray(scan_vertices, dtype=np.float64)
     Fs = np.asarray(scan_faces, dtype=np.int32)
@@ -513,7 +508,7 @@ def refine_silhouette(
     """Nelder-Mead over (log-scale, rotation vector, translation), coarse to fine."""
     from scipy.optimize import minimize
 
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     c = scan_vertices.mean(axis=0)
     step = float(p["refine_step"])
     info = []

@@ -39,7 +39,10 @@ import cv2
 import numpy as np
 
 from meshtrack.data.cameras import Camera
+from meshtrack.defaults import with_defaults
 from meshtrack.errors import MeshtrackError
+from meshtrack.evaluation.metrics import signed_volume
+from meshtrack.imaging.sampling import sample_image, signed_distance
 
 DEFAULTS = {
     "resolution": 0.01,
@@ -53,12 +56,6 @@ DEFAULTS = {
 
 _OUTSIDE = -1.0e3  # field value (metres) of points behind a camera
 _FAR = 50.0  # normalised-coordinate offset opening a viewing cone where a silhouette leaves the image
-
-
-def params_with_defaults(params: dict | None) -> dict:
-    p = dict(DEFAULTS)
-    p.update(params or {})
-    return p
 
 
 @dataclass
@@ -196,36 +193,6 @@ def bounding_box(
 
 
 # ------------------------------------------------------------------ carving
-def signed_distance_image(mask: np.ndarray) -> np.ndarray:
-    """(H, W) float32 signed distance (pixels) to the silhouette boundary, positive inside."""
-    m = np.ascontiguousarray(mask, dtype=np.uint8)
-    d_in = cv2.distanceTransform(m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    d_out = cv2.distanceTransform(1 - m, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return np.where(m > 0, d_in - 0.5, 0.5 - d_out).astype(np.float32)
-
-
-def _sample(img: np.ndarray, uv: np.ndarray) -> np.ndarray:
-    """Bilinear samples of (H, W) float32 ``img`` at (N, 2) pixel coordinates (centre convention).
-
-    Outside the image the border's values continue (replicated).
-    """
-    n = len(uv)
-    H, W = img.shape
-    uv = np.column_stack([np.clip(uv[:, 0], 0.0, W), np.clip(uv[:, 1], 0.0, H)])
-    w = 1024
-    rows = -(-n // w)
-    pad = rows * w - n
-    mx = np.pad(uv[:, 0] - 0.5, (0, pad)).astype(np.float32).reshape(rows, w)
-    my = np.pad(uv[:, 1] - 0.5, (0, pad)).astype(np.float32).reshape(rows, w)
-    out = np.empty((rows, w), np.float32)
-    step = 30000  # cv2.remap's maps must stay under SHRT_MAX rows
-    for r0 in range(0, rows, step):
-        out[r0 : r0 + step] = cv2.remap(
-            img, mx[r0 : r0 + step], my[r0 : r0 + step], cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE
-        )
-    return out.ravel()[:n]
-
-
 def camera_field(camera: Camera, sdf: np.ndarray, points: np.ndarray, margin_px: float = 0.0) -> np.ndarray:
     """(N,) float32 signed distance in metres of ``points`` (N, 3) to camera's silhouette cone.
 
@@ -239,7 +206,7 @@ def camera_field(camera: Camera, sdf: np.ndarray, points: np.ndarray, margin_px:
     ok = (depth > 0) & np.isfinite(uv).all(axis=1)
     out = np.full(len(points), _OUTSIDE, np.float32)
     if ok.any():
-        px = _sample(sdf, uv[ok]) + np.float32(margin_px)
+        px = sample_image(sdf, uv[ok], clip=True) + np.float32(margin_px)
         out[ok] = px * (depth[ok] / float(np.mean(camera.focal))).astype(np.float32)
     return out
 
@@ -312,7 +279,7 @@ def carve(
             f"hull.max_voxels = {max_voxels:,}: the silhouettes' cones barely constrain it; "
             f"{_open_cones(cameras, masks)}"
         )
-    sdfs = [signed_distance_image(m) for m in masks]
+    sdfs = [-signed_distance(m) for m in masks]  # positive inside
 
     def grid_points(idx: np.ndarray) -> np.ndarray:
         return origin + r * idx.astype(np.float64)
@@ -364,17 +331,11 @@ def _keep_components(field_: np.ndarray, fraction: float) -> tuple[np.ndarray, i
     return field_, n, n - len(small)
 
 
-def mesh_volume(vertices: np.ndarray, faces: np.ndarray) -> float:
-    """Signed volume of a closed triangle mesh (positive for outward-facing triangles)."""
-    v0, v1, v2 = (vertices[faces[:, k]] for k in range(3))
-    return float(np.einsum("ij,ij->i", v0, np.cross(v1, v2)).sum() / 6.0)
-
-
 def visual_hull(cameras: list[Camera], masks: list[np.ndarray], params: dict | None = None, log=None) -> Hull:
     """Carve and mesh the visual hull of ``masks`` ((H, W) bool, one per camera)."""
     from skimage.measure import marching_cubes
 
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     r = float(p["resolution"])
     tol = int(p["tolerance"])
     for cam, m in zip(cameras, masks):
@@ -408,7 +369,7 @@ def visual_hull(cameras: list[Camera], masks: list[np.ndarray], params: dict | N
     verts, faces, _, _ = marching_cubes(F, level=0.0, spacing=(r, r, r), allow_degenerate=False)
     verts = verts.astype(np.float64) + (origin - r)
     faces = faces.astype(np.int32)
-    vol = mesh_volume(verts, faces)
+    vol = signed_volume(verts, faces)
     if vol < 0:
         faces = faces[:, ::-1].copy()
         vol = -vol
@@ -486,7 +447,7 @@ def camera_outliers(cameras: list[Camera], masks: list[np.ndarray], params: dict
     fraction of the others' silhouettes outside their hull}, "total": that fraction for all,
     "outliers": [the camera] or [], "line": one line saying so}.
     """
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     names = [c.name for c in cameras]
     unc, total = _uncovered(cameras, masks, p)
     without = {}

@@ -187,7 +187,7 @@ def silhouette_overlap(
 
     cameras: K Camera; masks: K (H, W) bool video silhouettes. Returns the
     relative error over all cameras (metrics.overlap_error) and per camera (K,)
-    (NaN for a camera whose silhouette is empty).
+    (metrics.overlap_counts; NaN for a camera whose silhouette is empty).
     """
     from meshtrack.evaluation import metrics as M
 

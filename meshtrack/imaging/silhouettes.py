@@ -58,6 +58,7 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
+from meshtrack.defaults import with_defaults
 from meshtrack.errors import MeshtrackError
 
 DEFAULTS = {
@@ -89,12 +90,6 @@ DEFAULTS = {
 _RAYLEIGH_HWHM = 0.9316
 _GAUSS_HWHM = 1.1774
 _BIN = 0.25  # histogram bin width, 0-255 intensity units
-
-
-def params_with_defaults(params: dict | None) -> dict:
-    p = dict(DEFAULTS)
-    p.update(dict((params or {}).items()))
-    return p
 
 
 @dataclass
@@ -187,7 +182,7 @@ def compensate_plate(
     they come from the frame's own median distortions. With too few such pixels (a plate
     that does not fit the frame at all) the plate is returned unchanged.
     """
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     mode = p["lighting_compensation"]
     if mode not in ("none", "gain", "field"):
         raise MeshtrackError(f"silhouettes.lighting_compensation must be none, gain or field, got {mode!r}")
@@ -326,7 +321,7 @@ def estimate_thresholds(
     the silhouette into a shadow. ``lossy`` (JPEG frames): the spreads are at least those of
     the distortions' 95th percentiles away from the subject (:func:`_tail_spreads`).
     """
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     cm, cs, bm, bs = [], [], [], []
     dist = [distortions(img, compensate_plate(img, plate, p)) for img in images]
     for _, cd, beta in dist:
@@ -378,7 +373,7 @@ def estimate_thresholds(
 
 def raw_foreground(image: np.ndarray, plate: np.ndarray, thr: Thresholds, params: dict | None = None) -> np.ndarray:
     """(H, W) bool per-pixel decision (with hysteresis), before any clean-up."""
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     alpha, cd, beta = distortions(image, plate)
     fg = _strong(alpha, cd, beta, thr.chroma, thr.brightness, p)
     weak = cd > thr.chroma_weak if thr.chroma_weak < thr.chroma else np.zeros_like(fg)
@@ -400,7 +395,7 @@ def _disk(radius: int) -> np.ndarray:
 
 def clean_mask(raw: np.ndarray, params: dict | None = None) -> np.ndarray:
     """Median filter, closing, large components kept, small holes filled: (H, W) bool."""
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     m = raw.astype(np.uint8) * 255
     k = int(p["median_size"])
     if k >= 3:
@@ -433,7 +428,7 @@ def clean_mask(raw: np.ndarray, params: dict | None = None) -> np.ndarray:
 
 def check_mask(mask: np.ndarray, camera: str, frame: int, params: dict | None = None, where: str = "") -> None:
     """Raise MeshtrackError if a silhouette is (nearly) empty or covers (nearly) the whole image."""
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     frac = float(mask.mean())
     tag = f"camera {camera}, frame {frame:06d}{' (' + where + ')' if where else ''}"
     if frac < float(p["min_area_fraction"]):
@@ -458,7 +453,7 @@ def check_plate(thr: Thresholds, camera: str, params: dict | None = None, plate_
     frame and plate is sensor noise, a few units; tens of units mean the plate
     does not fit the frames.
     """
-    p = params_with_defaults(params)
+    p = with_defaults(DEFAULTS, params)
     worst = max(thr.chroma_mode, abs(thr.brightness_mode))
     if worst > float(p["max_background_difference"]):
         where = f" ({plate_path})" if plate_path else ""
@@ -496,7 +491,7 @@ def silhouette(
     ``match_jpeg``): its outline refined against chroma spill (:func:`refine_boundary`)."""
     plate = compensate_plate(image, plate, params, thr)
     m = clean_mask(raw_foreground(image, plate, thr, params), params)
-    if lossy and params_with_defaults(params)["match_jpeg"]:
+    if lossy and with_defaults(DEFAULTS, params)["match_jpeg"]:
         m = clean_mask(refine_boundary(image, plate, m), params)
     return m
 
@@ -517,7 +512,7 @@ def use_dataset_silhouettes(ds, params: dict | None = None) -> bool:
     """Whether the stage takes the dataset's own silhouettes (``source``) or subtracts."""
     from meshtrack.errors import DatasetError
 
-    src = params_with_defaults(params)["source"]
+    src = with_defaults(DEFAULTS, params)["source"]
     if src == "dataset":
         if not ds.has_silhouettes:
             raise DatasetError(
@@ -549,7 +544,7 @@ class CameraSilhouettes:
         from meshtrack.errors import DatasetError
 
         self.ds, self.camera = ds, camera
-        self.params = params_with_defaults(params)
+        self.params = with_defaults(DEFAULTS, params)
         self.from_dataset = use_dataset_silhouettes(ds, self.params)
         self.thresholds: Thresholds | None = None
         self.plate = None

@@ -33,6 +33,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from meshtrack.evaluation.metrics import signed_volume
+
 from . import sdf
 
 log = logging.getLogger("meshtrack.synthetic")
@@ -505,11 +507,6 @@ def mesh_topology(faces: np.ndarray, n_vertices: int) -> dict:
         "components": int(ncomp - (n_vertices - used)),
         "euler": int(used - len(uniq) + len(F)),
     }
-
-
-def signed_volume(V: np.ndarray, F: np.ndarray) -> float:
-    a, b, c = V[F[:, 0]], V[F[:, 1]], V[F[:, 2]]
-    return float(np.einsum("ij,ij->i", a, np.cross(b, c)).sum() / 6.0)
 
 
 def mesh_body(

@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from meshtrack.defaults import with_defaults
+
 from .body import LEG_SEGMENTS, J, Template, leg_clearance, linear_blend, segment_distance, smoothstep
 
 DEFAULTS = {
@@ -38,12 +40,6 @@ DEFAULTS = {
     "margin": 0.012,  # m, clearance kept between the skirt and the legs
     "substep": 0.002,  # s, integration step
 }
-
-
-def cloth_params(params: dict | None) -> dict:
-    out = dict(DEFAULTS)
-    out.update(params or {})
-    return out
 
 
 class SkirtModel:
@@ -180,7 +176,7 @@ def skirt_vertices(
     tpl: Template, times: np.ndarray, joints_at, params: dict | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Posed vertices (N, V, 3) with the skirt's secondary motion, and the rigid LBS ones."""
-    prm = cloth_params(params)
+    prm = with_defaults(DEFAULTS, params)
     G = joints_at(times)
     M = tpl.skeleton.skinning_matrices(G)
     rigid = linear_blend(tpl.vertices, tpl.weights, M)
