@@ -6,16 +6,14 @@ import math
 import numpy as np
 import pytest
 
-from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset import Dataset, silhouette_reader
+from meshtrack.data.motion import Motion
 from meshtrack.errors import DatasetError, MeshtrackError
 from meshtrack.evaluation.evaluate import (
-    Motion,
     evaluate_motion,
     json_clean,
-    load_motion,
     read_benchmark_seconds,
     read_per_frame_csv,
-    silhouette_reader,
     timing,
     write_metrics_json,
     write_per_frame_csv,
@@ -29,12 +27,12 @@ def ds(ball_dataset):
 
 
 def motion_of(vertices, faces, iterations=None):
-    F = len(vertices)
+    n_frames = len(vertices)
     return Motion(
         vertices=np.asarray(vertices, dtype=np.float32),
         faces=faces,
-        overlap_error=np.linspace(0.01, 0.03, F),
-        iterations=np.arange(F, dtype=float) if iterations is None else iterations,
+        overlap_error=np.linspace(0.01, 0.03, n_frames),
+        iterations=np.arange(n_frames, dtype=float) if iterations is None else iterations,
     )
 
 
@@ -165,38 +163,6 @@ def test_timing_from_benchmarks(tmp_path):
     assert partial["flow_benchmarks_found"] == 5 and math.isnan(partial["flow_seconds"])
     assert math.isnan(partial["seconds_per_frame_pair"]) and partial["track_seconds_per_frame_pair"] == 2.0
     assert math.isnan(timing(1, tmp_path / "track.tsv", flows)["seconds_per_frame_pair"])
-
-
-def test_load_motion_reads_extras_and_rejects_bad_files(tmp_path, ds):
-    V, Fc = ds.scan
-    gt = np.asarray(ds.gt_vertices)
-    p = tmp_path / "motion.npz"
-    np.savez(
-        p,
-        vertices=gt,
-        faces=Fc,
-        overlap_error=np.zeros(3),
-        iterations=np.ones(3),
-        seconds=np.ones(3),
-        markers=np.arange(5),
-    )
-    m = load_motion(p, n_vertices=len(V))
-    assert m.num_frames == 3 and m.seconds.tolist() == [1, 1, 1] and list(m.extra) == ["markers"]
-    cases = {
-        "lacks the array 'faces'": dict(vertices=gt),
-        "vertices must be": dict(vertices=gt[0], faces=Fc),
-        "but the scan has": dict(vertices=gt[:, :10], faces=Fc[:2] * 0),
-        "frame 2 holds NaN": dict(vertices=np.where(np.arange(3)[:, None, None] == 2, np.nan, gt), faces=Fc),
-        "iterations has 2 entries": dict(vertices=gt, faces=Fc, iterations=np.ones(2)),
-        "faces index vertices outside": dict(vertices=gt, faces=Fc + len(V)),
-    }
-    for message, arrays in cases.items():
-        np.savez(p, **arrays)
-        with pytest.raises(DatasetError, match=message) as err:
-            load_motion(p, n_vertices=len(V))
-        assert str(p) in str(err.value)
-    with pytest.raises(DatasetError, match="motion file is missing"):
-        load_motion(tmp_path / "nope.npz")
 
 
 def test_silhouette_size_mismatch_names_the_file(tmp_path, ds):

@@ -212,7 +212,7 @@ def test_a_marker_shortfall_names_the_camera_30_degrees_off(tiny, tmp_path):
     ds = Dataset(root)
     V, F = ds.scan
     write_ply(tmp_path / "aligned.ply", ds.gt_vertices[0], F)
-    np.savez(tmp_path / "motion.npz", vertices=ds.gt_vertices)
+    np.savez(tmp_path / "motion.npz", vertices=ds.gt_vertices, faces=F)
     for n in ds.camera_names:
         for t in range(ds.num_frames):
             write_mask(tmp_path / "sil" / n / f"{t:06d}.png", ds.gt_silhouette(n, t))

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from helpers import ball, ring_cameras
 
-from meshtrack.data.dataset import Dataset
-from meshtrack.evaluation.evaluate import silhouette_reader, write_per_frame_csv
+from meshtrack.data.dataset import Dataset, silhouette_reader
+from meshtrack.evaluation.evaluate import write_per_frame_csv
 from meshtrack.export.formats import check_glb
 from meshtrack.imaging.render import MeshScene
 from meshtrack.report.page import (

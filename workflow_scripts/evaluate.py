@@ -1,9 +1,8 @@
-from meshtrack.data.dataset import Dataset
+from meshtrack.data.dataset import Dataset, silhouette_reader
+from meshtrack.data.motion import read_motion
 from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.evaluate import (
     evaluate_motion,
-    load_motion,
-    silhouette_reader,
     timing,
     write_metrics_json,
     write_per_frame_csv,
@@ -13,18 +12,18 @@ from meshtrack.workflow.runtime import Progress, stage
 w, p = snakemake.wildcards, snakemake.params
 with stage(snakemake.log[0], "evaluate") as log:
     ds = Dataset(p.dataset, check_frames=False)
-    motion = load_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
-    F = motion.num_frames
-    if F > ds.num_frames:
-        raise MeshtrackError(f"{snakemake.input.motion}: {F} frames but the dataset has {ds.num_frames}")
+    motion = read_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
+    n_frames = motion.n_frames
+    if n_frames > ds.num_frames:
+        raise MeshtrackError(f"{snakemake.input.motion}: {n_frames} frames but the dataset has {ds.num_frames}")
     cams = [ds.cameras[c] for c in ds.camera_names]
-    gt = ds.gt_frames[:F] if ds.has_ground_truth else None  # read frame by frame
+    gt = ds.gt_frames[:n_frames] if ds.has_ground_truth else None  # read frame by frame
     log.info(
         "%s/%s/%s: %d frames, %d vertices, %d cameras, ground truth: %s, silhouettes: %s",
         w.seq,
         w.method,
         w.variant,
-        F,
+        n_frames,
         motion.vertices.shape[1],
         len(cams),
         "yes" if gt is not None else "no",
@@ -36,7 +35,7 @@ with stage(snakemake.log[0], "evaluate") as log:
         silhouette_reader(p.silhouette_dir, ds.cameras),
         gt=gt,
         nthreads=snakemake.threads,
-        progress=Progress(log, F, "frame"),
+        progress=Progress(log, n_frames, "frame"),
     )
     summary = {
         "sequence": w.seq,
@@ -45,7 +44,7 @@ with stage(snakemake.log[0], "evaluate") as log:
         "motion": str(snakemake.input.motion),
         "silhouettes": p.evaluate["silhouettes"],
         **summary,
-        "time": timing(F, p.track_benchmark, list(p.flow_benchmarks), motion.seconds),
+        "time": timing(n_frames, p.track_benchmark, list(p.flow_benchmarks), motion.seconds),
     }
     write_per_frame_csv(snakemake.output.per_frame, columns)
     write_metrics_json(snakemake.output.metrics, summary)

@@ -1,13 +1,13 @@
 from meshtrack.data.atomic import atomic_dir, write_json
 from meshtrack.data.dataset import Dataset
-from meshtrack.evaluation.evaluate import load_motion
+from meshtrack.data.motion import read_motion
 from meshtrack.export.formats import write_exports
 from meshtrack.workflow.runtime import stage
 
 w, p = snakemake.wildcards, snakemake.params
 with stage(snakemake.log[0], "export") as log:
     ds = Dataset(p.dataset, check_frames=False)
-    motion = load_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
+    motion = read_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
     with atomic_dir(snakemake.output[0]) as tmp:
         summary = write_exports(
             tmp,

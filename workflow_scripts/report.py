@@ -1,15 +1,15 @@
 import json
 
 from meshtrack.data.atomic import atomic_dir
-from meshtrack.data.dataset import Dataset
-from meshtrack.evaluation.evaluate import load_motion, silhouette_reader
+from meshtrack.data.dataset import Dataset, silhouette_reader
+from meshtrack.data.motion import read_motion
 from meshtrack.report.page import build_report
 from meshtrack.workflow.runtime import Progress, stage
 
 w, p = snakemake.wildcards, snakemake.params
 with stage(snakemake.log[0], "report") as log:
     ds = Dataset(p.dataset, check_frames=False)
-    motion = load_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
+    motion = read_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
     metrics = json.loads(open(snakemake.input.metrics).read())
     sil = silhouette_reader(p.silhouette_dir, ds.cameras) if p.report["silhouettes"] else None
     with atomic_dir(snakemake.output[0]) as tmp:

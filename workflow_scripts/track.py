@@ -1,7 +1,8 @@
 from pathlib import Path
 
-from meshtrack.data.atomic import atomic_dir, write_npz
+from meshtrack.data.atomic import atomic_dir
 from meshtrack.data.mesh import read_mesh, write_ply
+from meshtrack.data.motion import write_motion
 from meshtrack.workflow.runtime import stage
 from meshtrack.workflow.stages import run_track
 
@@ -25,4 +26,4 @@ with stage(snakemake.log[0], f"track {variant}") as log:
         with atomic_dir(snakemake.output.meshes) as tmp:
             for t, X in enumerate(result.vertices):
                 write_ply(Path(tmp) / f"{t:06d}.ply", X, faces)
-    write_npz(snakemake.output[0], **result.to_npz_dict(faces))
+    write_motion(snakemake.output[0], result.motion(faces))

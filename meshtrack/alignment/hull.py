@@ -196,6 +196,9 @@ def bounding_box(
 def camera_field(camera: Camera, sdf: np.ndarray, points: np.ndarray, margin_px: float = 0.0) -> np.ndarray:
     """(N,) float32 signed distance in metres of ``points`` (N, 3) to camera's silhouette cone.
 
+    ``sdf`` (H, W) float32: the silhouette's signed distance in pixels, positive inside
+    (meshtrack.imaging.sampling.signed_distance negated), sampled bilinearly.
+
     ``margin_px`` grows the silhouette: 0.5 px makes the hull hold the true
     subject although the mask only samples pixel centres. Beyond the image
     border the border's verdict continues: where the silhouette touches the

@@ -21,6 +21,7 @@ from __future__ import annotations
 import difflib
 import re
 import struct
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
@@ -147,6 +148,25 @@ def read_mask(path: Path) -> np.ndarray:
     if m.ndim == 3:
         m = m[..., 0]
     return m > 127
+
+
+def silhouette_reader(folder: str | Path, cameras: dict) -> Callable[[str, int], np.ndarray]:
+    """silhouette(camera, t) -> (H, W) bool from ``folder/<camera>/<frame>.png`` (the
+    silhouettes stage's layout), checked against the camera's image size: a missing or
+    wrongly sized mask is a DatasetError naming the file. ``cameras``: name -> Camera."""
+    folder = Path(folder)
+
+    def silhouette(cam: str, t: int) -> np.ndarray:
+        p = folder / cam / f"{t:06d}.png"
+        if not p.is_file():
+            raise DatasetError(p, "silhouette is missing")
+        m = read_mask(p)
+        c = cameras[cam]
+        if m.shape != (c.height, c.width):
+            raise DatasetError(p, f"silhouette is {m.shape[1]}x{m.shape[0]} but camera {cam} is {c.width}x{c.height}")
+        return m
+
+    return silhouette
 
 
 # ------------------------------------------------------------------ sequence.yaml

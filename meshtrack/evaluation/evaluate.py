@@ -1,6 +1,6 @@
 """Evaluating a tracked motion: per-frame and overall metrics, as the paper's Table 1.
 
-For a motion (``vertices (F, V, 3)`` world positions in metres, fixed
+For a motion (``vertices (n_frames, V, 3)`` world positions in metres, fixed
 ``faces (T, 3)``) this computes, per frame t:
 
 - vertex position error against ground truth (when the dataset has it): mean
@@ -19,7 +19,7 @@ Overall figures follow Table 1: means over all frames (frame 0 included), the
 run time per frame pair from the Snakemake benchmark files of the tracking and
 flow stages (:func:`timing`).
 
-    motion = load_motion("results/walk/brox/step_b/motion.npz")
+    motion = read_motion("results/walk/brox/step_b/motion.npz")  # meshtrack.data.motion
     summary, per_frame = evaluate_motion(motion, cameras, silhouette, gt=gt)
 """
 
@@ -27,86 +27,14 @@ from __future__ import annotations
 
 import csv
 import math
-from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from meshtrack.data.atomic import atomic_path
+from meshtrack.data.motion import Motion
 from meshtrack.errors import DatasetError, MeshtrackError
 from meshtrack.imaging.render import MeshScene
-
-
-# ------------------------------------------------------------------ motion.npz
-@dataclass
-class Motion:
-    """A tracked sequence as motion.npz holds it (docs/FORMATS.md).
-
-    vertices (F, V, 3) float32 metres; faces (T, 3) int32; overlap_error (F,)
-    and iterations (F,) of the tracking loop; seconds (F,) or None; extra: any
-    other arrays in the file.
-    """
-
-    vertices: np.ndarray
-    faces: np.ndarray
-    overlap_error: np.ndarray
-    iterations: np.ndarray
-    seconds: np.ndarray | None = None
-    extra: dict = field(default_factory=dict)
-
-    @property
-    def num_frames(self) -> int:
-        return len(self.vertices)
-
-
-def load_motion(path: str | Path, n_vertices: int | None = None) -> Motion:
-    """Read and check a motion.npz; DatasetError naming the file if it is malformed.
-
-    ``n_vertices``: the scan's vertex count, checked when given.
-    """
-    path = Path(path)
-    if not path.is_file():
-        raise DatasetError(path, "motion file is missing")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            data = {k: z[k] for k in z.files}
-    except Exception as exc:
-        raise DatasetError(path, f"cannot be read as an NPZ archive ({exc})") from exc
-    for key in ("vertices", "faces"):
-        if key not in data:
-            raise DatasetError(path, f"lacks the array {key!r} (has {sorted(data)})")
-    V, Fc = data.pop("vertices"), data.pop("faces")
-    if V.ndim != 3 or V.shape[2] != 3 or len(V) == 0:
-        raise DatasetError(path, f"vertices must be (F, V, 3), got {V.shape}")
-    if Fc.ndim != 2 or Fc.shape[1] != 3 or len(Fc) == 0:
-        raise DatasetError(path, f"faces must be (T, 3), got {Fc.shape}")
-    if Fc.min() < 0 or Fc.max() >= V.shape[1]:
-        raise DatasetError(path, f"faces index vertices outside 0..{V.shape[1] - 1}")
-    if n_vertices is not None and V.shape[1] != n_vertices:
-        raise DatasetError(path, f"has {V.shape[1]} vertices per frame but the scan has {n_vertices}")
-    bad = ~np.isfinite(V).all(axis=(1, 2))
-    if bad.any():
-        raise DatasetError(path, f"frame {int(np.flatnonzero(bad)[0])} holds NaN or infinite positions")
-    F = len(V)
-
-    def per_frame(key, default):
-        a = data.pop(key, None)
-        if a is None:
-            return default
-        a = np.asarray(a, dtype=np.float64).reshape(-1)
-        if len(a) != F:
-            raise DatasetError(path, f"{key} has {len(a)} entries for {F} frames")
-        return a
-
-    nan = np.full(F, np.nan)
-    return Motion(
-        vertices=V.astype(np.float32, copy=False),
-        faces=Fc.astype(np.int32),
-        overlap_error=per_frame("overlap_error", nan.copy()),
-        iterations=per_frame("iterations", nan.copy()),
-        seconds=per_frame("seconds", None),
-        extra=data,
-    )
 
 
 # ------------------------------------------------------------------ benchmarks
@@ -144,7 +72,7 @@ def timing(
     motion_seconds: np.ndarray | None = None,
 ) -> dict:
     """TIME per frame pair = (tracking seconds + the method's flow seconds over all
-    cameras) / (F - 1), with both parts.
+    cameras) / (n_frames - 1), with both parts.
 
     Tracking seconds come from the track rule's benchmark, else from the sum of
     motion.npz's ``seconds``; flow seconds are the sum over the flow stage's
@@ -210,24 +138,24 @@ def evaluate_motion(
     """Per-frame and overall metrics of a motion (see the module docstring).
 
     cameras: list of Camera; silhouette(camera_name, t) -> (H, W) bool video
-    silhouette of frame t; gt: (F, V, 3) ground-truth positions or None;
+    silhouette of frame t; gt: (n_frames, V, 3) ground-truth positions or None;
     progress: a meshtrack.workflow.runtime.Progress over the frames, or None.
 
     Returns (summary, columns): the JSON-ready overall figures and the
-    per-frame columns (name -> (F,) float64) of per_frame.csv.
+    per-frame columns (name -> (n_frames,) float64) of per_frame.csv.
     """
     from meshtrack.evaluation import metrics as M
 
     V, faces = motion.vertices, motion.faces
-    F = motion.num_frames
+    n_frames = motion.n_frames
     if gt is not None and (gt.shape != V.shape):
         raise MeshtrackError(f"ground truth is {tuple(gt.shape)} but the motion is {tuple(V.shape)}")
-    cols: dict[str, np.ndarray] = {"frame": np.arange(F, dtype=np.float64)}
-    nan = np.full(F, np.nan)
+    cols: dict[str, np.ndarray] = {"frame": np.arange(n_frames, dtype=np.float64)}
+    nan = np.full(n_frames, np.nan)
     err_mean, err_max = nan.copy(), nan.copy()
     eov = nan.copy()
-    eov_cam = np.full((F, len(cameras)), np.nan)
-    for t in range(F):
+    eov_cam = np.full((n_frames, len(cameras)), np.nan)
+    for t in range(n_frames):
         x = np.asarray(V[t], dtype=np.float64)
         if gt is not None:
             e = M.vertex_errors(x, np.asarray(gt[t], dtype=np.float64))
@@ -255,9 +183,9 @@ def evaluate_motion(
     cols["seconds_track"] = np.asarray(motion.seconds, dtype=np.float64) if motion.seconds is not None else nan.copy()
 
     has_gt = gt is not None
-    later = slice(1, None) if F > 1 else slice(0, None)
+    later = slice(1, None) if n_frames > 1 else slice(0, None)
     summary = {
-        "frames": F,
+        "frames": n_frames,
         "vertices": int(V.shape[1]),
         "faces": int(len(faces)),
         "cameras": [c.name for c in cameras],
@@ -323,14 +251,14 @@ def _opt(x) -> float | None:
 
 
 def write_per_frame_csv(path: str | Path, columns: dict[str, np.ndarray]) -> None:
-    """Columns (name -> (F,) array) as CSV, one line per frame; NaN as an empty cell."""
+    """Columns (name -> (n_frames,) array) as CSV, one line per frame; NaN as an empty cell."""
     names = list(columns)
-    F = len(columns[names[0]])
+    n_frames = len(columns[names[0]])
     with atomic_path(path) as tmp:
         with open(tmp, "w", newline="") as f:
             w = csv.writer(f, lineterminator="\n")
             w.writerow(names)
-            for t in range(F):
+            for t in range(n_frames):
                 row = []
                 for n in names:
                     v = float(columns[n][t])
@@ -344,7 +272,7 @@ def write_per_frame_csv(path: str | Path, columns: dict[str, np.ndarray]) -> Non
 
 
 def read_per_frame_csv(path: str | Path) -> dict[str, np.ndarray]:
-    """A per_frame.csv as columns: name -> (F,) float64 (empty cells are NaN)."""
+    """A per_frame.csv as columns: name -> (n_frames,) float64 (empty cells are NaN)."""
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
     if not rows:
@@ -370,23 +298,3 @@ def write_metrics_json(path: str | Path, summary: dict) -> None:
     from meshtrack.data.atomic import write_json
 
     write_json(path, json_clean(summary))
-
-
-def silhouette_reader(folder: str | Path, cameras: dict):
-    """silhouette(camera, t) -> (H, W) bool from ``folder/<camera>/<frame>.png``,
-    checked against the camera's image size (DatasetError naming the file)."""
-    from meshtrack.data.dataset import read_mask
-
-    folder = Path(folder)
-
-    def silhouette(cam: str, t: int) -> np.ndarray:
-        p = folder / cam / f"{t:06d}.png"
-        if not p.is_file():
-            raise DatasetError(p, "silhouette is missing")
-        m = read_mask(p)
-        c = cameras[cam]
-        if m.shape != (c.height, c.width):
-            raise DatasetError(p, f"silhouette is {m.shape[1]}x{m.shape[0]} but camera {cam} is {c.width}x{c.height}")
-        return m
-
-    return silhouette

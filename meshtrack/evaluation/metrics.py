@@ -10,7 +10,7 @@
   baseline;
 * silhouette overlap error ``E_ov = sum_k |S_mod xor S_vid| / sum_k |S_vid|``.
 
-Every function works on plain arrays: motion (F, V, 3), faces (T, 3), masks (H, W) bool.
+Every function works on plain arrays: motion (n_frames, V, 3), faces (T, 3), masks (H, W) bool.
 """
 
 from __future__ import annotations
@@ -32,9 +32,9 @@ Q_MAX = 1e3
 
 
 def vertex_errors(motion: np.ndarray, truth: np.ndarray) -> np.ndarray:
-    """Per-frame, per-vertex distance |x_t(v) - x*_t(v)|: (F, V) float64.
+    """Per-frame, per-vertex distance |x_t(v) - x*_t(v)|: (n_frames, V) float64.
 
-    motion, truth (F, V, 3) (or (V, 3) for one frame, giving (V,)).
+    motion, truth (n_frames, V, 3) (or (V, 3) for one frame, giving (V,)).
     """
     a = np.asarray(motion, dtype=np.float64)
     b = np.asarray(truth, dtype=np.float64)
@@ -44,9 +44,9 @@ def vertex_errors(motion: np.ndarray, truth: np.ndarray) -> np.ndarray:
 
 
 def position_error(motion: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Mean and max vertex error per frame: ((F,), (F,)) float64, in motion units.
+    """Mean and max vertex error per frame: ((n_frames,), (n_frames,)) float64, in motion units.
 
-    One frame at a time (memory (V,), not (F, V)): ``truth`` may be a memory-mapped
+    One frame at a time (memory (V,), not (n_frames, V)): ``truth`` may be a memory-mapped
     ground truth of any length of sequence."""
     if np.ndim(motion) == 2:
         e = vertex_errors(motion, truth)
@@ -127,7 +127,7 @@ class CappedVolume:
         self._all = np.concatenate([F, self.cap_faces])
 
     def __call__(self, vertices: np.ndarray) -> np.ndarray | float:
-        """Signed volume of vertices (V, 3) -> float, or of a motion (F, V, 3) -> (F,)
+        """Signed volume of vertices (V, 3) -> float, or of a motion (n_frames, V, 3) -> (n_frames,)
         (converted to float64 one frame at a time)."""
         X = np.asarray(vertices)
         if X.ndim == 2:
@@ -145,14 +145,14 @@ class CappedVolume:
 def volume_change(motion: np.ndarray, faces: np.ndarray) -> dict:
     """Volume per frame and its change against frame 0 (docs/METHODS.md 8).
 
-    motion (F, V, 3). Returns ``volume`` (F,) (capped, made positive: if V(0) < 0 the
+    motion (n_frames, V, 3). Returns ``volume`` (n_frames,) (capped, made positive: if V(0) < 0 the
     faces are inward-oriented and every volume's sign is flipped, ``flipped`` says so),
-    ``change_pct`` (F,) = |V(t) - V(0)| / |V(0)| * 100, ``volchg`` = mean of change_pct over
+    ``change_pct`` (n_frames,) = |V(t) - V(0)| / |V(0)| * 100, ``volchg`` = mean of change_pct over
     the frames (the paper's VOLCHG, frame 0 included), ``holes`` = number of capped loops.
     """
     M = np.asarray(motion)  # any dtype: CappedVolume takes one frame at a time in float64
     if M.ndim != 3 or M.shape[2] != 3:
-        raise MeshtrackError(f"motion must be (F, V, 3), got {M.shape}")
+        raise MeshtrackError(f"motion must be (n_frames, V, 3), got {M.shape}")
     cv = CappedVolume(faces, M.shape[1])
     vol = np.asarray(cv(M), dtype=np.float64)
     flipped = bool(vol[0] < 0)
@@ -192,7 +192,7 @@ def triangle_quality(vertices: np.ndarray, faces: np.ndarray, q_max: float = Q_M
 
 
 def mesh_quality(motion: np.ndarray, faces: np.ndarray, q_max: float = Q_MAX) -> dict:
-    """MQLT per frame (docs/METHODS.md 7): ``mqlt`` (F,) mean q_T, ``median`` (F,) median q_T,
+    """MQLT per frame (docs/METHODS.md 7): ``mqlt`` (n_frames,) mean q_T, ``median`` (n_frames,) median q_T,
     ``mean`` (the paper's MQLT: mean over frames), ``baseline`` = MQLT of frame 0 and
     ``delta`` = mean - baseline."""
     M = np.asarray(motion)  # triangle_quality converts each frame to float64
@@ -266,10 +266,10 @@ def overlap_by_camera(model: Sequence[np.ndarray], video: Sequence[np.ndarray], 
 
 
 def motion_metrics(motion: np.ndarray, faces: np.ndarray, truth: np.ndarray | None = None) -> dict:
-    """All geometric measures of a motion (F, V, 3) at once.
+    """All geometric measures of a motion (n_frames, V, 3) at once.
 
-    Returns per-frame arrays ``mean_error``, ``max_error`` (F,) (only with truth),
-    ``volume``, ``volume_change_pct``, ``mqlt``, ``mqlt_median`` (F,) and the summary
+    Returns per-frame arrays ``mean_error``, ``max_error`` (n_frames,) (only with truth),
+    ``volume``, ``volume_change_pct``, ``mqlt``, ``mqlt_median`` (n_frames,) and the summary
     ``error`` (mean over frames of the mean error), ``error_peak`` (max over frames of the
     mean error), ``error_max`` (max vertex error anywhere), ``volchg`` (%), ``mqlt_mean``,
     ``mqlt_baseline``, ``mqlt_delta``, ``holes``, ``volume_flipped``.

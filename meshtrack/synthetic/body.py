@@ -79,8 +79,8 @@ class Skeleton:
     rest: np.ndarray
 
     def forward(self, local: np.ndarray, root_offset: np.ndarray) -> np.ndarray:
-        """Global joint transforms (F, J, 4, 4) of poses ``local (F, J, 3, 3)``, with the
-        root displaced from its rest position by ``root_offset (F, 3)``."""
+        """Global joint transforms (n_frames, J, 4, 4) of poses ``local (n_frames, J, 3, 3)``, with the
+        root displaced from its rest position by ``root_offset (n_frames, 3)``."""
         local = np.asarray(local, dtype=np.float64)
         n, nj = local.shape[:2]
         G = np.zeros((n, nj, 4, 4))
@@ -97,7 +97,7 @@ class Skeleton:
         return G
 
     def skinning_matrices(self, G: np.ndarray) -> np.ndarray:
-        """(F, J, 3, 4) matrices taking rest positions to posed positions per joint."""
+        """(n_frames, J, 3, 4) matrices taking rest positions to posed positions per joint."""
         M = G[..., :3, :].copy()
         # G_rest = translation by rest[j], identity rotation: M = G @ inv(G_rest)
         M[..., 3] -= np.einsum("fjab,jb->fja", G[..., :3, :3], self.rest)
@@ -106,8 +106,8 @@ class Skeleton:
 
 def linear_blend(vertices: np.ndarray, weights: np.ndarray, M: np.ndarray) -> np.ndarray:
     """Linear blend skinning: rest ``vertices (V, 3)``, ``weights (V, J)``,
-    ``M (F, J, 3, 4)`` -> posed vertices (F, V, 3)."""
-    A = np.einsum("vj,fjab->fvab", weights, M)  # (F, V, 3, 4)
+    ``M (n_frames, J, 3, 4)`` -> posed vertices (n_frames, V, 3)."""
+    A = np.einsum("vj,fjab->fvab", weights, M)  # (n_frames, V, 3, 4)
     return np.einsum("fvab,vb->fva", A[..., :3], vertices) + A[..., 3]
 
 

@@ -38,6 +38,7 @@ import numpy as np
 
 from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
+from meshtrack.data.motion import Motion
 from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.metrics import overlap_error
 from meshtrack.imaging.flow import compute_flow
@@ -171,7 +172,7 @@ class OracleFlow:
     """Exact flow from the ground truth, for validating the geometry chain apart
     from flow quality: every rendered fragment of the current model (triangle,
     barycentrics) is carried to where that surface point is at t+1 in the ground
-    truth ``truth`` (F, V, 3), projected into camera k."""
+    truth ``truth`` (n_frames, V, 3), projected into camera k."""
 
     truth: np.ndarray
     faces: np.ndarray
@@ -269,9 +270,9 @@ class PairResult:
 
 @dataclass
 class TrackResult:
-    """vertices (F, V, 3) float32; overlap_error (F,) E_ov of each frame's model
-    against that frame's silhouettes; iterations (F,) int (0 at frame 0);
-    seconds (F,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
+    """vertices (n_frames, V, 3) float32; overlap_error (n_frames,) E_ov of each frame's model
+    against that frame's silhouettes; iterations (n_frames,) int (0 at frame 0);
+    seconds (n_frames,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
 
     vertices: np.ndarray
     overlap_error: np.ndarray
@@ -279,17 +280,17 @@ class TrackResult:
     seconds: np.ndarray
     timing: dict
 
-    def to_npz_dict(self, faces: np.ndarray) -> dict:
-        out = {
-            "vertices": self.vertices.astype(np.float32, copy=False),
-            "faces": np.asarray(faces, dtype=np.int32),
-            "overlap_error": self.overlap_error.astype(np.float64),
-            "iterations": self.iterations.astype(np.int32),
-            "seconds": self.seconds.astype(np.float64),
-        }
-        for k, v in self.timing.items():
-            out[f"time_{k}"] = np.float64(v)
-        return out
+    def motion(self, faces: np.ndarray) -> Motion:
+        """The run as a :class:`meshtrack.data.motion.Motion` of the mesh ``faces`` (T, 3)
+        (meshtrack.data.motion.write_motion writes it as motion.npz)."""
+        return Motion(
+            vertices=self.vertices,
+            faces=np.asarray(faces, dtype=np.int32),
+            overlap_error=self.overlap_error,
+            iterations=self.iterations,
+            seconds=self.seconds,
+            times=dict(self.timing),
+        )
 
 
 def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray, sigma_px: float) -> np.ndarray:
@@ -641,12 +642,12 @@ class Tracker:
     ) -> TrackResult:
         """Track frames 0..n_frames-1 from the model X0 (V, 3) at frame 0."""
         X0 = np.asarray(X0, dtype=np.float64)
-        F, V = int(n_frames), len(X0)
-        out = np.empty((F, V, 3), dtype=np.float32)
+        n_frames, V = int(n_frames), len(X0)
+        out = np.empty((n_frames, V, 3), dtype=np.float32)
         out[0] = X0
-        e_ov = np.zeros(F)
-        iters = np.zeros(F, dtype=np.int32)
-        secs = np.zeros(F)
+        e_ov = np.zeros(n_frames)
+        iters = np.zeros(n_frames, dtype=np.int32)
+        secs = np.zeros(n_frames)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
         # the reference pass's texture: frame 0 of this run (none for the other variants)
@@ -663,7 +664,7 @@ class Tracker:
                 nthreads=self.p.nthreads,
             )
         X, X_prev = X0, None
-        for t in range(F - 1):
+        for t in range(n_frames - 1):
             res, renders = self.track_pair(t, X, deformation, renders, X_prev)
             X_prev, X = X, res.vertices
             if not np.isfinite(X).all():

@@ -13,9 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from meshtrack.data.dataset import Dataset, read_mask
+from meshtrack.data.dataset import Dataset, silhouette_reader
 from meshtrack.data.flow_exr import read_flow
 from meshtrack.data.mesh import read_mesh
+from meshtrack.data.motion import read_motion
 from meshtrack.errors import DatasetError, MeshtrackError
 from meshtrack.tracking.loop import (
     DatasetFrames,
@@ -31,12 +32,6 @@ from meshtrack.tracking.loop import (
 from meshtrack.workflow.runtime import Progress
 
 log = logging.getLogger("meshtrack.workflow.stages")
-
-
-def silhouette_reader(folder: str | Path) -> Callable[[str, int], np.ndarray]:
-    """(camera, t) -> (H, W) bool from ``folder/<camera>/<frame>.png`` (the silhouettes stage)."""
-    folder = Path(folder)
-    return lambda cam, t: read_mask(folder / cam / f"{t:06d}.png")
 
 
 def flow_reader(folder: str | Path) -> Callable[[str, int], np.ndarray]:
@@ -91,9 +86,9 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
 
     ds = Dataset(dataset_dir, check_frames=False)
     V, F = load_aligned(aligned_ply)
-    with np.load(step_a_motion) as z:
-        motion = z["vertices"]
-        eov = np.asarray(z["overlap_error"], dtype=np.float64) if "overlap_error" in z.files else None
+    step_a = read_motion(step_a_motion)
+    motion = step_a.vertices
+    eov = step_a.overlap_error if np.isfinite(step_a.overlap_error).any() else None
     if motion.shape[1] != len(V):
         raise DatasetError(step_a_motion, f"has {motion.shape[1]} vertices, the aligned scan {len(V)}")
     frames_used = judged_frames(eov, params.get("max_step_a_overlap"), len(motion))
@@ -124,7 +119,7 @@ def run_markers(dataset_dir, aligned_ply, step_a_motion, silhouettes_dir, params
         100 * seg.imbalance,
         seg.iterations,
     )
-    silhouette = silhouette_reader(silhouettes_dir)
+    silhouette = silhouette_reader(silhouettes_dir, ds.cameras)
     inside = silhouette_inside(ds, silhouette)
     # topped up whatever too_few says: a shortfall is explained (cameras first) before it stops the stage
     sel = select_markers(
@@ -302,7 +297,9 @@ def run_track(
     p = TrackParams.from_config(track)
     if flows_dir is None:
         p.cached_flow_first_iteration = False
-    source = DatasetFrames(ds, silhouette_reader(silhouettes_dir), flow_reader(flows_dir) if flows_dir else None)
+    source = DatasetFrames(
+        ds, silhouette_reader(silhouettes_dir, ds.cameras), flow_reader(flows_dir) if flows_dir else None
+    )
     if oracle:
         if not ds.has_ground_truth:
             raise MeshtrackError("the oracle flow needs ground truth (synthetic data)")
@@ -351,7 +348,7 @@ def run_refine(dataset_dir, aligned_ply, silhouettes_dir, params: dict, flow_par
     ds = Dataset(dataset_dir, check_frames=False)
     V, F = load_aligned(aligned_ply, len(ds.scan[0]))
     cams = [ds.cameras[c] for c in ds.camera_names]
-    sil = silhouette_reader(silhouettes_dir)
+    sil = silhouette_reader(silhouettes_dir, ds.cameras)
     images = [ds.frame(c, 0) for c in ds.camera_names]
     sils = [sil(c, 0) for c in ds.camera_names]
     plates = [p if p is not None else (0.0, 0.0, 0.0) for p in (ds.background(c) for c in ds.camera_names)]
