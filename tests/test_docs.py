@@ -15,7 +15,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 # Modules that are being added on another branch: the documents name them already. Empty this
 # set once they are in the tree (then (a) and (c) check them like every other path).
-PENDING = {
+PENDING: set[str] = set()
     "meshtrack/data/motion.py",
     "meshtrack/imaging/sampling.py",
 }

@@ -40,17 +40,18 @@ import numpy as np
 
 from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
+from meshtrack.data.motion import Motion
 from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.metrics import overlap_error
 from meshtrack.imaging.flow import compute_flow
 from meshtrack.imaging.render import MeshScene, Render
+from meshtrack.imaging.sampling import signed_distance
 from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
     merge_constraints,
     outside_constraints,
     rigid_step,
     rim_constraints,
-    signed_distance,
 )
 from meshtrack.tracking.sceneflow import scene_flow
 from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements
@@ -173,7 +174,7 @@ class OracleFlow:
     """Exact flow from the ground truth, for validating the geometry chain apart
     from flow quality: every rendered fragment of the current model (triangle,
     barycentrics) is carried to where that surface point is at t+1 in the ground
-    truth ``truth`` (F, V, 3), projected into camera k."""
+    truth ``truth`` (n_frames, V, 3), projected into camera k."""
 
     truth: np.ndarray
     faces: np.ndarray
@@ -271,9 +272,9 @@ class PairResult:
 
 @dataclass
 class TrackResult:
-    """vertices (F, V, 3) float32; overlap_error (F,) E_ov of each frame's model
-    against that frame's silhouettes; iterations (F,) int (0 at frame 0);
-    seconds (F,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
+    """vertices (n_frames, V, 3) float32; overlap_error (n_frames,) E_ov of each frame's model
+    against that frame's silhouettes; iterations (n_frames,) int (0 at frame 0);
+    seconds (n_frames,) per frame pair (0 at frame 0); timing: seconds per part over the run."""
 
     vertices: np.ndarray
     overlap_error: np.ndarray
@@ -281,17 +282,17 @@ class TrackResult:
     seconds: np.ndarray
     timing: dict
 
-    def to_npz_dict(self, faces: np.ndarray) -> dict:
-        out = {
-            "vertices": self.vertices.astype(np.float32, copy=False),
-            "faces": np.asarray(faces, dtype=np.int32),
-            "overlap_error": self.overlap_error.astype(np.float64),
-            "iterations": self.iterations.astype(np.int32),
-            "seconds": self.seconds.astype(np.float64),
-        }
-        for k, v in self.timing.items():
-            out[f"time_{k}"] = np.float64(v)
-        return out
+    def motion(self, faces: np.ndarray) -> Motion:
+        """The run as a :class:`meshtrack.data.motion.Motion` of the mesh ``faces`` (T, 3)
+        (meshtrack.data.motion.write_motion writes it as motion.npz)."""
+        return Motion(
+            vertices=self.vertices,
+            faces=np.asarray(faces, dtype=np.int32),
+            overlap_error=self.overlap_error,
+            iterations=self.iterations,
+            seconds=self.seconds,
+            times=dict(self.timing),
+        )
 
 
 def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray, sigma_px: float) -> np.ndarray:
@@ -539,7 +540,7 @@ class Tracker:
             images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
         need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
-        sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
+        sdf_n = [signed_distance(s, precise=False) for s in sil_n] if need_sdf else None
         if renders_t is None:
             renders_t = self.render(X_t)
             t0 = self._tick("render", t0)
@@ -643,12 +644,12 @@ class Tracker:
     ) -> TrackResult:
         """Track frames 0..n_frames-1 from the model X0 (V, 3) at frame 0."""
         X0 = np.asarray(X0, dtype=np.float64)
-        F, V = int(n_frames), len(X0)
-        out = np.empty((F, V, 3), dtype=np.float32)
+        n_frames, V = int(n_frames), len(X0)
+        out = np.empty((n_frames, V, 3), dtype=np.float32)
         out[0] = X0
-        e_ov = np.zeros(F)
-        iters = np.zeros(F, dtype=np.int32)
-        secs = np.zeros(F)
+        e_ov = np.zeros(n_frames)
+        iters = np.zeros(n_frames, dtype=np.int32)
+        secs = np.zeros(n_frames)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
         # the reference pass's texture: frame 0 of this run (none for the other variants)
@@ -665,7 +666,7 @@ class Tracker:
                 nthreads=self.p.nthreads,
             )
         X, X_prev = X0, None
-        for t in range(F - 1):
+        for t in range(n_frames - 1):
             res, renders = self.track_pair(t, X, deformation, renders, X_prev)
             X_prev, X = X, res.vertices
             if not np.isfinite(X).all():
