@@ -13,12 +13,8 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 
-# Modules that are being added on another branch: the documents name them already. Empty this
-# set once they are in the tree (then (a) and (c) check them like every other path).
+# Paths the documents may name before they exist (none at present).
 PENDING: set[str] = set()
-    "meshtrack/data/motion.py",
-    "meshtrack/imaging/sampling.py",
-}
 
 # Folders of generated or installed files, never part of the repository's text.
 SKIP_DIRS = {
