@@ -457,6 +457,7 @@ def test_a_motion_of_evaluate_motions_is_a_valid_report_method(ball_dataset):
 
 
 # ------------------------------------------------------------------ one snakemake case per mechanism
+@pytest.mark.slow
 def test_snakemake_stops_a_bad_sequence_yaml_while_planning(ball_dataset, tmp_path):
     root = broken_copy(ball_dataset, tmp_path, lambda r: seq_yaml(r, frames="six"))
     cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"bad": {"path": str(root)}}})
@@ -467,6 +468,7 @@ def test_snakemake_stops_a_bad_sequence_yaml_while_planning(ball_dataset, tmp_pa
     assert "Traceback" not in proc.stderr and not (tmp_path / "results").exists()
 
 
+@pytest.mark.slow
 def test_snakemake_stops_a_config_naming_nothing_while_planning(ball_dataset, tmp_path):
     cfg = write_config(
         tmp_path / "cfg.yaml", {"sequences": {"ds": {"path": str(ball_dataset)}}, "report": {"methods": ["foo"]}}
@@ -477,6 +479,7 @@ def test_snakemake_stops_a_config_naming_nothing_while_planning(ball_dataset, tm
     assert len(proc.stderr.strip().splitlines()) <= 2  # the profile's notice and the message (measured: 2)
 
 
+@pytest.mark.slow
 def test_snakemake_unknown_key_is_one_line(ball_dataset, tmp_path):
     cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ds": {"path": str(ball_dataset)}}, "chek": {}})
     proc = run_snakemake(tmp_path, cfg, "-n", check=False)

@@ -223,6 +223,7 @@ def test_json_clean():
     }
 
 
+@pytest.mark.slow
 def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball_dataset, tmp_path):
     """evaluate on a motion.npz for another mesh: one clear line in the log, no output; and the
     default target (rule all) asks for the evaluation and report of a configured motion."""

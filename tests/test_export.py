@@ -261,6 +261,7 @@ def test_write_exports_every_format_reads_back(tmp_path):
         write_exports(tmp_path / "bad", verts, faces, fps=25, params={"formats": ["fbx"]})
 
 
+@pytest.mark.slow
 def test_export_stage_alone_in_the_workflow(ball_dataset, tmp_path):
     """results/<seq>/<method>/export: the export files of a motion without evaluation or report."""
     pytest.importorskip("pxr")

@@ -15,6 +15,8 @@ from meshtrack.data.dataset import Dataset
 from meshtrack.data.flow_exr import read_flow
 from meshtrack.imaging.flow import METHODS
 
+pytestmark = pytest.mark.slow  # runs snakemake
+
 STEP = (0.02, 0.05, 0.02)  # ball motion per frame (m): 1.5-3 px of flow in both cameras
 # EPE inside the GT silhouettes of the 160x120 ball, whose flow averages 3.5 px over a
 # static background: measured 0.29 (farneback) to 0.58 (ba) px, outliers > 3 px at most

@@ -396,6 +396,7 @@ def test_wrong_units_and_unwritable_places(capture, tmp_path):
 
 
 # ------------------------------------------------------------------ the workflow
+@pytest.mark.slow
 def test_ingest_and_check_through_snakemake(capture, tmp_path):
     from workflow_utils import run_snakemake, write_config
 

@@ -186,6 +186,7 @@ def _shots(report) -> Path:
     return d
 
 
+@pytest.mark.slow
 def test_page_opens_from_file_without_errors_and_draws(browser, report):
     _open(browser, report, "")
     assert browser.errors == []
@@ -221,6 +222,7 @@ def test_page_opens_from_file_without_errors_and_draws(browser, report):
     shutil.rmtree(copy.parent)
 
 
+@pytest.mark.slow
 def test_frames_differ_where_the_mesh_moved_and_nowhere_else(browser, report):
     ds, verts = report["ds"], report["verts"]
     cam = ds.cameras["cam01"]  # the ball moves across this camera's view
@@ -245,6 +247,7 @@ def test_frames_differ_where_the_mesh_moved_and_nowhere_else(browser, report):
     assert changed[~near_mesh].mean() < 0.001  # away from it, nothing did (measured 0.0)
 
 
+@pytest.mark.slow
 def test_camera_button_view_lines_up_with_the_silhouette(browser, report):
     ds = report["ds"]
     cam = ds.cameras["cam02"]
@@ -265,6 +268,7 @@ def test_camera_button_view_lines_up_with_the_silhouette(browser, report):
     assert browser.errors == []
 
 
+@pytest.mark.slow
 def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
     ds = report["ds"]
     cam = ds.cameras["cam01"]
@@ -290,6 +294,7 @@ def test_frame_behind_the_mesh_and_colour_by_error(browser, report):
     assert browser.errors == []
 
 
+@pytest.mark.slow
 def test_distorted_camera_view_lines_up_with_the_undistorted_silhouette(browser, tmp_path):
     """A camera with lens distortion: the player shows its pinhole part over the undistorted frame."""
     root = tmp_path / "ball"

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 from workflow_utils import run_snakemake, write_config
 
+pytestmark = pytest.mark.slow  # runs snakemake
+
 
 @pytest.fixture(scope="module")
 def jittered(tmp_path_factory):

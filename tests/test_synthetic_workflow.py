@@ -15,6 +15,8 @@ from meshtrack.data.dataset_check import summarize
 from meshtrack.synthetic import resolve
 from meshtrack.workflow.config import WorkflowConfig
 
+pytestmark = pytest.mark.slow  # runs snakemake
+
 REPO = Path(__file__).resolve().parents[1]
 
 

@@ -129,6 +129,7 @@ def test_figures_are_written(tmp_path):
         assert img is not None and img.shape[0] > 300 and img.shape[1] > 600
 
 
+@pytest.mark.slow
 def test_table1_and_report_targets_run_through_snakemake(tmp_path):
     """One run of the real workflow: `results/ball/table1.md` and `results/ball/brox/report` on a tiny
     dataset, with constructed motions named in evaluate.motions (so the test stands whether or not a

@@ -4,6 +4,8 @@ import shutil
 import pytest
 from workflow_utils import run_snakemake, write_config
 
+pytestmark = pytest.mark.slow  # runs snakemake
+
 
 def test_check_rule_summarises_the_dataset(ball_dataset, tmp_path):
     cfg = write_config(tmp_path / "cfg.yaml", {"sequences": {"ball": {"path": str(ball_dataset)}}})

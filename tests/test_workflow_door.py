@@ -7,8 +7,11 @@ from __future__ import annotations
 import re
 import shutil
 
+import pytest
 from test_bad_input import digest, nan_vertex
 from workflow_utils import run_snakemake, write_config
+
+pytestmark = pytest.mark.slow  # runs snakemake
 
 # rules that run before (or are) the check stage, and rule all's aggregates
 BEFORE_THE_DOOR = {"check", "synthesize", "ingest", "all", "table1_all"}

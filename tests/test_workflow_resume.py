@@ -19,6 +19,8 @@ import numpy as np
 import pytest
 from workflow_utils import SNAKEMAKE_ENV, run_snakemake, snakemake_command, write_config
 
+pytestmark = pytest.mark.slow  # runs snakemake
+
 TARGET = "results/ball/dis/step_b/motion.npz"
 
 
