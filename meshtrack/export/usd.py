@@ -84,28 +84,8 @@ def _matrix(Gf, A: np.ndarray):
     return Gf.Matrix4d(np.asarray(A, dtype=np.float64).T.tolist())
 
 
-def write_usd(
-    path: str | Path,
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    fps: float,
-    cameras: dict[str, Camera] | None = None,
-    placement: np.ndarray | None = None,
-    normals: bool = True,
-    clipping=(0.01, 1000.0),
-) -> dict:
-    """Write the sequence (and cameras) as a USD stage, atomically; returns a summary.
-
-    vertices (F, V, 3) world positions (metres); faces (T, 3); fps > 0;
-    cameras: name -> Camera (None: none); placement (4, 4): the root prim's
-    transform (e.g. export.y_up_placement; None: identity); normals: also
-    store time-sampled per-vertex normals; clipping: camera near/far (metres).
-
-    Returns {"frames", "vertices", "faces", "cameras", "fps", "normals", "bytes"}.
-    """
-    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
-    vertices = np.asarray(vertices)
-    faces = np.asarray(faces)
+def _check_usd_input(path, vertices: np.ndarray, faces: np.ndarray, fps: float) -> None:
+    """UsdExportError unless vertices is (F, V, 3) finite, faces (T, 3) indices of its vertices, fps > 0."""
     if vertices.ndim != 3 or vertices.shape[2] != 3 or len(vertices) == 0:
         raise UsdExportError(f"{path}: vertices must be (F, V, 3), got {vertices.shape}")
     if faces.ndim != 2 or faces.shape[1] != 3 or len(faces) == 0 or faces.min() < 0 or faces.max() >= vertices.shape[1]:
@@ -114,20 +94,27 @@ def write_usd(
         raise UsdExportError(f"{path}: the motion holds NaN or infinite positions")
     if not fps > 0:
         raise UsdExportError(f"{path}: fps must be positive, got {fps}")
-    F, V, _ = vertices.shape
-    cameras = cameras or {}
 
+
+def _new_stage(fps: float, n_frames: int, placement: np.ndarray | None):
+    """An in-memory Y-up stage in metres, timed at ``fps``, with the root prim /Tracked holding ``placement``."""
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     stage = Usd.Stage.CreateInMemory()
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     stage.SetTimeCodesPerSecond(float(fps))
     stage.SetFramesPerSecond(float(fps))
     stage.SetStartTimeCode(0.0)
-    stage.SetEndTimeCode(float(F - 1))
+    stage.SetEndTimeCode(float(n_frames - 1))
     root = UsdGeom.Xform.Define(stage, "/Tracked")
     stage.SetDefaultPrim(root.GetPrim())
     root.AddTransformOp().Set(_matrix(Gf, np.eye(4) if placement is None else placement))
+    return stage
 
+
+def _define_mesh(stage, vertices: np.ndarray, faces: np.ndarray, normals: bool) -> None:
+    """/Tracked/mesh: the fixed triangles and one time sample of points, extent (and normals) per frame."""
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     mesh = UsdGeom.Mesh.Define(stage, "/Tracked/mesh")
     mesh.CreateSubdivisionSchemeAttr(UsdGeom.Tokens.none)
     mesh.CreateOrientationAttr(UsdGeom.Tokens.rightHanded)
@@ -140,7 +127,7 @@ def write_usd(
     if normals:
         mesh.SetNormalsInterpolation(UsdGeom.Tokens.vertex)
         nattr = mesh.CreateNormalsAttr()
-    for f in range(F):  # one time sample per frame
+    for f in range(len(vertices)):  # one time sample per frame
         p = np.ascontiguousarray(vertices[f], dtype=np.float32)
         points.Set(Vt.Vec3fArray.FromNumpy(p), Usd.TimeCode(f))
         extent.Set(Vt.Vec3fArray.FromNumpy(np.stack([p.min(axis=0), p.max(axis=0)])), Usd.TimeCode(f))
@@ -148,6 +135,13 @@ def write_usd(
             n = vertex_normals(p.astype(np.float64), faces).astype(np.float32)
             nattr.Set(Vt.Vec3fArray.FromNumpy(n), Usd.TimeCode(f))
 
+
+def _define_cameras(stage, path, cameras: dict[str, Camera], clipping) -> dict[str, str]:
+    """/Tracked/cameras/<name>: each capture camera with its pose, intrinsics and meshtrack custom data.
+
+    Returns camera name -> prim name (UsdExportError when two names map to one prim name).
+    """
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
     if cameras:
         UsdGeom.Scope.Define(stage, "/Tracked/cameras")
     names = {}
@@ -175,7 +169,13 @@ def write_usd(
             "cy": cy,
         }.items():
             ucam.GetPrim().SetCustomDataByKey(f"meshtrack:{key}", value)
+    return names
 
+
+def _export_stage(path, stage, n_frames: int, n_vertices: int) -> int:
+    """Write the stage atomically after reading it back (every frame, every point); its size in bytes."""
+    Gf, Sdf, Tf, Usd, UsdGeom, Vt = _pxr()
+    F, V = n_frames, n_vertices
     with atomic_path(path) as tmp:
         if not stage.GetRootLayer().Export(str(tmp)):
             raise UsdExportError(f"{path}: pxr could not write the stage")
@@ -183,7 +183,37 @@ def write_usd(
         got = UsdGeom.Mesh(check.GetPrimAtPath("/Tracked/mesh")).GetPointsAttr()
         if got.GetNumTimeSamples() != F or len(got.Get(Usd.TimeCode(F - 1))) != V:
             raise UsdExportError(f"{path}: the written stage does not read back with {F} frames of {V} points")
-        nbytes = tmp.stat().st_size
+        return tmp.stat().st_size
+
+
+def write_usd(
+    path: str | Path,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    fps: float,
+    cameras: dict[str, Camera] | None = None,
+    placement: np.ndarray | None = None,
+    normals: bool = True,
+    clipping=(0.01, 1000.0),
+) -> dict:
+    """Write the sequence (and cameras) as a USD stage, atomically; returns a summary.
+
+    vertices (F, V, 3) world positions (metres); faces (T, 3); fps > 0;
+    cameras: name -> Camera (None: none); placement (4, 4): the root prim's
+    transform (e.g. export.y_up_placement; None: identity); normals: also
+    store time-sampled per-vertex normals; clipping: camera near/far (metres).
+
+    Returns {"frames", "vertices", "faces", "cameras", "fps", "normals", "bytes"}.
+    """
+    _pxr()
+    vertices = np.asarray(vertices)
+    faces = np.asarray(faces)
+    _check_usd_input(path, vertices, faces, fps)
+    F, V, _ = vertices.shape
+    stage = _new_stage(fps, F, placement)
+    _define_mesh(stage, vertices, faces, normals)
+    names = _define_cameras(stage, path, cameras or {}, clipping)
+    nbytes = _export_stage(path, stage, F, V)
     return {
         "frames": F,
         "vertices": V,
