@@ -344,6 +344,152 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
     return rows
 
 
+def _listed(out: Path, path: Path, what: str) -> dict:
+    """A manifest entry: ``path`` relative to the report folder ``out`` and what it holds."""
+    return {"path": str(Path(path).relative_to(out)), "what": what}
+
+
+def _check_report_cameras(cameras: dict, wanted) -> None:
+    """MeshtrackError naming the first camera of ``wanted`` that the sequence does not have."""
+    for c in wanted:
+        if c not in cameras:
+            from meshtrack.errors import MeshtrackError
+
+            raise MeshtrackError(f"report: camera {c!r} is not in the sequence (cameras: {list(cameras)})")
+
+
+def _write_metrics(out: Path, files: list, per_frame_csv, metrics: dict, title: str) -> dict:
+    """Copy the evaluation's per_frame.csv and metrics.json and plot the former; its columns."""
+    shutil.copyfile(per_frame_csv, out / "per_frame.csv")
+    files.append(_listed(out, out / "per_frame.csv", "per-frame metrics (copy of the evaluation's)"))
+    write_json(out / "metrics.json", metrics)
+    files.append(_listed(out, out / "metrics.json", "overall metrics (copy of the evaluation's)"))
+    columns = read_per_frame_csv(out / "per_frame.csv")
+    plot_per_frame(columns, out / "plots" / "per_frame.png", title=title)
+    files.append(_listed(out, out / "plots" / "per_frame.png", "per-frame metrics plot"))
+    return columns
+
+
+def _open_videos(out: Path, cameras: dict, video_cams, params: dict, fps: float, n_frames: int, log):
+    """The overlay video (and preview) sinks of each video camera: (videos, previews, video_size)."""
+    videos, previews, video_size = {}, {}, {}
+    if not params.get("video", True):
+        return videos, previews, video_size
+    scale = float(params.get("video_scale", 1.0))
+    for c in video_cams:
+        cam = cameras[c]
+        w, h = max(2, int(round(cam.width * scale))), max(2, int(round(cam.height * scale)))
+        video_size[c] = (w, h)
+        videos[c] = VideoSink(out / "video" / f"{c}.mp4", fps, w, h)
+        if log and videos[c].path is None:
+            log.warning("report: no video for %s (%s)", c, videos[c].reason)
+        if params.get("preview_width", 0):
+            previews[c] = PreviewSink(out / "video" / f"{c}_preview.webp", fps, params["preview_width"], n_frames)
+    return videos, previews, video_size
+
+
+def _video_frame(over: np.ndarray, camera: Camera, name: str, t: int, size: tuple[int, int]) -> np.ndarray:
+    """The overlay resized to the video's ``size`` (w, h) with the camera and frame written in its corner."""
+    import cv2
+
+    v = over.copy()
+    if size != (camera.width, camera.height):
+        v = cv2.resize(over, size, interpolation=cv2.INTER_AREA)
+    s = max(1.0, v.shape[0] / 500)
+    cv2.putText(
+        v,
+        f"{name}  frame {t:06d}",
+        (8, 8 + int(14 * s)),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.45 * s,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
+    return v
+
+
+def _close_videos(out: Path, files: list, videos: dict, previews: dict, fps: float) -> list[dict]:
+    """Close every sink, list the files written; the manifest's video rows (with why a video is missing)."""
+    video_rows = []
+    for c, sink in videos.items():
+        path = sink.close()
+        if path is not None:
+            files.append(
+                _listed(out, path, f"overlay video of camera {c} ({sink.codec}, {sink.frames} frames at {fps:g} fps)")
+            )
+        prev = previews[c].close() if c in previews else None
+        if prev is not None:
+            files.append(_listed(out, prev, f"animated WebP preview of camera {c}'s overlay video"))
+        video_rows.append(
+            {
+                "camera": c,
+                "video": str(path.relative_to(out)) if path else None,
+                "preview": str(prev.relative_to(out)) if prev else None,
+                "codec": sink.codec,
+                "reason": sink.reason if path is None else "",
+            }
+        )
+    return video_rows
+
+
+def _render_pass(
+    out: Path,
+    files: list,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    cameras: dict,
+    frame,
+    silhouette,
+    *,
+    panel_frames: list[int],
+    panel_cams,
+    sinks: tuple[dict, dict, dict],
+    up: np.ndarray,
+    thickness: int | None,
+    nthreads: int,
+    progress,
+) -> list[dict]:
+    """One pass over the sequence: each frame of the video cameras into their sinks, and the
+    Fig.-7 panels of the panel frames and cameras written; the manifest's panel rows."""
+    videos, previews, video_size = sinks
+    panels = []
+    render_cams = [c for c in cameras if c in videos or c in panel_cams]
+    for t in range(len(vertices)):
+        want_panel = t in panel_frames
+        cams_now = [c for c in render_cams if c in videos or (want_panel and c in panel_cams)]
+        if cams_now:
+            scene = MeshScene(vertices[t], faces, nthreads=nthreads)
+            vn = vertex_normals(np.asarray(vertices[t], dtype=np.float64), faces)
+        for c in cams_now:
+            cam = cameras[c]
+            r = scene.render(cam)
+            img = frame(c, t)
+            sil = silhouette(c, t) if silhouette is not None else None
+            over = draw_overlay(img, r.mask, sil, thickness)
+            if c in videos:
+                v = _video_frame(over, cam, c, t, video_size[c])
+                videos[c].write(v)
+                if c in previews:
+                    previews[c].write(v)
+            if want_panel and c in panel_cams:
+                shaded = shade_mesh(r, vertices[t], faces, cam, up=up, normals=vn)
+                p = out / "panels" / f"{t:06d}_{c}.png"
+                write_image(p, fig7_panel(img, shaded, over))
+                panels.append({"frame": t, "camera": c, "path": str(p.relative_to(out))})
+                files.append(
+                    _listed(
+                        out,
+                        p,
+                        f"Fig.-7 panel, frame {t}, camera {c}: input | tracked mesh | outline over input "
+                        f"({3 * cam.width}x{cam.height})",
+                    )
+                )
+        if progress:
+            progress.step()
+    return panels
+
+
 def build_report(
     out: str | Path,
     *,
@@ -383,22 +529,10 @@ def build_report(
     names = list(cameras)
     panel_cams = params.get("cameras") or names
     video_cams = params.get("video_cameras") or names
-    for c in set(panel_cams) | set(video_cams):
-        if c not in cameras:
-            from meshtrack.errors import MeshtrackError
-
-            raise MeshtrackError(f"report: camera {c!r} is not in the sequence (cameras: {names})")
+    _check_report_cameras(cameras, set(panel_cams) | set(video_cams))
     panel_frames = choose_frames(F, params.get("frames"), params.get("panel_count", 4))
     up = mean_up(list(cameras.values()))
-    files: list[dict] = []
 
-    def add(path: Path, what: str):
-        files.append({"path": str(Path(path).relative_to(out)), "what": what})
-
-    def progress(total, what):
-        return progress_cls(total, what) if progress_cls else None
-
-    # exports -------------------------------------------------------------
     exports = write_exports(
         out,
         vertices,
@@ -410,14 +544,8 @@ def build_report(
         name=title.replace(" ", "_"),
         log=log,
     )
-    files += exports["files"]
-    shutil.copyfile(per_frame_csv, out / "per_frame.csv")
-    add(out / "per_frame.csv", "per-frame metrics (copy of the evaluation's)")
-    write_json(out / "metrics.json", metrics)
-    add(out / "metrics.json", "overall metrics (copy of the evaluation's)")
-    columns = read_per_frame_csv(out / "per_frame.csv")
-    plot_per_frame(columns, out / "plots" / "per_frame.png", title=title)
-    add(out / "plots" / "per_frame.png", "per-frame metrics plot")
+    files: list[dict] = list(exports["files"])
+    columns = _write_metrics(out, files, per_frame_csv, metrics, title)
     player = {"available": False, "reason": "off (report.player)", "files": []}
     if params.get("player", True):
         player = write_player(
@@ -425,84 +553,24 @@ def build_report(
         )
         files += player["files"]
 
-    # rendering pass over the sequence: panels, videos, previews ------------
-    thickness = int(params.get("contour_px", 0)) or None
-    videos, previews, video_size = {}, {}, {}
-    if params.get("video", True):
-        scale = float(params.get("video_scale", 1.0))
-        for c in video_cams:
-            cam = cameras[c]
-            w, h = max(2, int(round(cam.width * scale))), max(2, int(round(cam.height * scale)))
-            video_size[c] = (w, h)
-            videos[c] = VideoSink(out / "video" / f"{c}.mp4", fps, w, h)
-            if log and videos[c].path is None:
-                log.warning("report: no video for %s (%s)", c, videos[c].reason)
-            if params.get("preview_width", 0):
-                previews[c] = PreviewSink(out / "video" / f"{c}_preview.webp", fps, params["preview_width"], F)
-    panels = []
-    prog = progress(F, "frame")
-    render_cams = [c for c in names if c in videos or c in panel_cams]
-    for t in range(F):
-        want_panel = t in panel_frames
-        cams_now = [c for c in render_cams if c in videos or (want_panel and c in panel_cams)]
-        if cams_now:
-            scene = MeshScene(vertices[t], faces, nthreads=nthreads)
-            vn = vertex_normals(np.asarray(vertices[t], dtype=np.float64), faces)
-        for c in cams_now:
-            cam = cameras[c]
-            r = scene.render(cam)
-            img = frame(c, t)
-            sil = silhouette(c, t) if silhouette is not None else None
-            over = draw_overlay(img, r.mask, sil, thickness)
-            if c in videos:
-                import cv2
-
-                v = over.copy()
-                if video_size[c] != (cam.width, cam.height):
-                    v = cv2.resize(over, video_size[c], interpolation=cv2.INTER_AREA)
-                s = max(1.0, v.shape[0] / 500)
-                cv2.putText(
-                    v,
-                    f"{c}  frame {t:06d}",
-                    (8, 8 + int(14 * s)),
-                    cv2.FONT_HERSHEY_SIMPLEX,
-                    0.45 * s,
-                    (255, 255, 255),
-                    1,
-                    cv2.LINE_AA,
-                )
-                videos[c].write(v)
-                if c in previews:
-                    previews[c].write(v)
-            if want_panel and c in panel_cams:
-                shaded = shade_mesh(r, vertices[t], faces, cam, up=up, normals=vn)
-                p = out / "panels" / f"{t:06d}_{c}.png"
-                write_image(p, fig7_panel(img, shaded, over))
-                panels.append({"frame": t, "camera": c, "path": str(p.relative_to(out))})
-                add(
-                    p,
-                    f"Fig.-7 panel, frame {t}, camera {c}: input | tracked mesh | outline over input "
-                    f"({3 * cam.width}x{cam.height})",
-                )
-        if prog:
-            prog.step()
-    video_rows = []
-    for c, sink in videos.items():
-        path = sink.close()
-        if path is not None:
-            add(path, f"overlay video of camera {c} ({sink.codec}, {sink.frames} frames at {fps:g} fps)")
-        prev = previews[c].close() if c in previews else None
-        if prev is not None:
-            add(prev, f"animated WebP preview of camera {c}'s overlay video")
-        video_rows.append(
-            {
-                "camera": c,
-                "video": str(path.relative_to(out)) if path else None,
-                "preview": str(prev.relative_to(out)) if prev else None,
-                "codec": sink.codec,
-                "reason": sink.reason if path is None else "",
-            }
-        )
+    sinks = _open_videos(out, cameras, video_cams, params, fps, F, log)
+    panels = _render_pass(
+        out,
+        files,
+        vertices,
+        faces,
+        cameras,
+        frame,
+        silhouette,
+        panel_frames=panel_frames,
+        panel_cams=panel_cams,
+        sinks=sinks,
+        up=up,
+        thickness=int(params.get("contour_px", 0)) or None,
+        nthreads=nthreads,
+        progress=progress_cls(F, "frame") if progress_cls else None,
+    )
+    video_rows = _close_videos(out, files, sinks[0], sinks[1], fps)
 
     manifest = {
         "title": title,
@@ -519,7 +587,7 @@ def build_report(
         "files": files,
     }
     write_index_html(out / "index.html", manifest, metrics)
-    add(out / "index.html", "this report's page")
+    files.append(_listed(out, out / "index.html", "this report's page"))
     write_json(out / "manifest.json", manifest)
     return manifest
 
