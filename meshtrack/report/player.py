@@ -114,53 +114,33 @@ def _floats(a) -> list:
     return [None if not np.isfinite(x) else round(float(x), 4) for x in np.asarray(a, dtype=np.float64)]
 
 
-def write_player(
-    out: str | Path,
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    cameras: dict[str, Camera],
-    frame,
-    fps: float,
-    columns: dict[str, np.ndarray],
-    up: np.ndarray,
-    params: dict,
-    gt_vertices: np.ndarray | None = None,
-    log=None,
-) -> dict:
-    """Write ``out``/player/ (module docstring) and return what the page needs to know.
-
-    vertices (F, V, 3) metres; faces (T, 3); frame(cam, t) -> (H, W, 3) uint8; columns:
-    the per-frame CSV's columns (``eov_pct``, ``error_mean_mm`` when there); up (3,):
-    world up for the orbit view; gt_vertices (F, V, 3) or None: colour by per-vertex
-    error; params: the report section (``player_frame_width``, ``player_max_mb``).
-    Returns {"available": bool, "reason", "files": [...], "step", "frames", "three"}.
-    """
-    out = Path(out)
-    bundle, reason = find_bundle()
-    if bundle is None:
-        if log:
-            log.warning("report: no 3D player: %s", reason)
-        return {"available": False, "reason": reason, "files": []}
-    vertices = np.asarray(vertices, dtype=np.float64)
-    F, V = vertices.shape[:2]
-    faces = np.asarray(faces)
+def _check_player_input(vertices: np.ndarray, faces: np.ndarray, gt_vertices) -> None:
+    """MeshtrackError unless faces index the vertices and the ground truth (if any) has the motion's shape."""
+    V = vertices.shape[1]
     if faces.ndim != 2 or faces.shape[1] != 3 or faces.min() < 0 or faces.max() >= V:
         raise MeshtrackError(f"player: faces must be (T, 3) indices into {V} vertices")
-    has_gt = gt_vertices is not None
-    if has_gt and np.shape(gt_vertices) != vertices.shape:
+    if gt_vertices is not None and np.shape(gt_vertices) != vertices.shape:
         raise MeshtrackError(f"player: ground truth {np.shape(gt_vertices)} does not match the motion {vertices.shape}")
-    step = frame_step(F, V, float(params.get("player_max_mb", 64)), 6 + (1 if has_gt else 0))
+
+
+def _kept_frames(n_frames: int, n_vertices: int, max_mb: float, has_gt: bool) -> tuple[int, np.ndarray]:
+    """The frame step under the data budget and the frames the player keeps (always the last one)."""
+    F = n_frames
+    step = frame_step(F, n_vertices, max_mb, 6 + (1 if has_gt else 0))
     keep = np.arange(0, F, step)
     if keep[-1] != F - 1 and step > 1:
         keep = np.append(keep, F - 1)
-    dest = out / "player"
-    dest.mkdir(parents=True, exist_ok=True)
-    files = []
+    return step, keep
 
-    def add(path: Path, what: str):
-        files.append({"path": str(path.relative_to(out)), "what": what})
 
-    # positions: 16 bit over the sequence's box (error <= box / 131070 per axis)
+def _mesh_data(vertices, faces, keep, step, fps, up, columns, gt_vertices) -> tuple[dict, np.ndarray, np.ndarray]:
+    """data.js's mesh part: 16-bit positions over the sequence's box (error <= box / 131070 per axis),
+    the view's centre and radius, the per-frame columns and, with ground truth, 8-bit per-vertex errors.
+
+    Returns (data, lo, hi): lo and hi (3,) are the box of the kept frames.
+    """
+    F, V = vertices.shape[:2]
+    has_gt = gt_vertices is not None
     v = vertices[keep]
     lo, hi = v.reshape(-1, 3).min(axis=0), v.reshape(-1, 3).max(axis=0)
     scale = np.where(hi > lo, (hi - lo) / 65535.0, 1.0)
@@ -199,42 +179,105 @@ def write_player(
         emax = float(err.max()) or 1.0
         data["error"] = _b64(np.rint(err / emax * 255).astype(np.uint8))
         data["error_max_mm"] = emax
+    return data, lo, hi
 
-    # cameras and the frames behind the mesh
+
+def _camera_data(name: str, cam: Camera, lo: np.ndarray, hi: np.ndarray) -> dict:
+    """data.js's entry of one camera: size, clipping range and its three.js matrices (column-major)."""
+    near, far = clip_range(cam, lo, hi)
+    return {
+        "name": name,
+        "width": cam.width,
+        "height": cam.height,
+        "near": near,
+        "far": far,
+        # three.js Matrix4.fromArray reads column-major
+        "matrix_world": gl_camera_matrix(cam).T.ravel().tolist(),
+        "projection": gl_projection(cam, near, far).T.ravel().tolist(),
+        "frames": None,
+    }
+
+
+def _write_camera_frames(dest: Path, name: str, cam: Camera, frame, keep: np.ndarray, width: int) -> str:
+    """The kept input frames of one camera as JPEGs at most ``width`` wide (undistorted); what they are."""
+    import cv2
+
+    w = min(width, cam.width)
+    h = max(1, int(round(cam.height * w / cam.width)))
+    pin = None if cam.is_undistorted else cam.undistorted()
+    for i, t in enumerate(keep):
+        img = frame(name, int(t))
+        if pin is not None:
+            img = cam.undistort_image(img, pin)
+        if w != cam.width:
+            img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
+        write_image(dest / "frames" / name / f"{i:06d}.jpg", img)
+    return (
+        f"input frames of camera {name} behind the player's mesh ({w}x{h} JPEG"
+        + (", undistorted" if pin is not None else "")
+        + ")"
+    )
+
+
+def _copy_scripts(bundle: Path, dest: Path, add) -> str:
+    """Copy three.js (with its licence) and the player's code into ``dest``; three.js's version."""
+    shutil.copyfile(bundle / "three.player.js", dest / "three.js")
+    shutil.copyfile(bundle / "LICENSE", dest / "three.LICENSE")
+    three = (bundle / "VERSION").read_text().strip()
+    add(dest / "three.js", f"three.js {three} with OrbitControls, one classic script (MIT, three.LICENSE)")
+    shutil.copyfile(ASSETS / "player.js", dest / "player.js")
+    add(dest / "player.js", "the player's code")
+    return three
+
+
+def write_player(
+    out: str | Path,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    cameras: dict[str, Camera],
+    frame,
+    fps: float,
+    columns: dict[str, np.ndarray],
+    up: np.ndarray,
+    params: dict,
+    gt_vertices: np.ndarray | None = None,
+    log=None,
+) -> dict:
+    """Write ``out``/player/ (module docstring) and return what the page needs to know.
+
+    vertices (F, V, 3) metres; faces (T, 3); frame(cam, t) -> (H, W, 3) uint8; columns:
+    the per-frame CSV's columns (``eov_pct``, ``error_mean_mm`` when there); up (3,):
+    world up for the orbit view; gt_vertices (F, V, 3) or None: colour by per-vertex
+    error; params: the report section (``player_frame_width``, ``player_max_mb``).
+    Returns {"available": bool, "reason", "files": [...], "step", "frames", "three"}.
+    """
+    out = Path(out)
+    bundle, reason = find_bundle()
+    if bundle is None:
+        if log:
+            log.warning("report: no 3D player: %s", reason)
+        return {"available": False, "reason": reason, "files": []}
+    vertices = np.asarray(vertices, dtype=np.float64)
+    F, V = vertices.shape[:2]
+    faces = np.asarray(faces)
+    _check_player_input(vertices, faces, gt_vertices)
+    has_gt = gt_vertices is not None
+    step, keep = _kept_frames(F, V, float(params.get("player_max_mb", 64)), has_gt)
+    dest = out / "player"
+    dest.mkdir(parents=True, exist_ok=True)
+    files = []
+
+    def add(path: Path, what: str):
+        files.append({"path": str(path.relative_to(out)), "what": what})
+
+    data, lo, hi = _mesh_data(vertices, faces, keep, step, fps, up, columns, gt_vertices)
     width = int(params.get("player_frame_width", 640))
-    for name, cam in cameras.items():
-        near, far = clip_range(cam, lo, hi)
-        c = {
-            "name": name,
-            "width": cam.width,
-            "height": cam.height,
-            "near": near,
-            "far": far,
-            # three.js Matrix4.fromArray reads column-major
-            "matrix_world": gl_camera_matrix(cam).T.ravel().tolist(),
-            "projection": gl_projection(cam, near, far).T.ravel().tolist(),
-            "frames": None,
-        }
+    for name, cam in cameras.items():  # cameras and the frames behind the mesh
+        c = _camera_data(name, cam, lo, hi)
         if width:
-            import cv2
-
-            w = min(width, cam.width)
-            h = max(1, int(round(cam.height * w / cam.width)))
-            pin = None if cam.is_undistorted else cam.undistorted()
-            for i, t in enumerate(keep):
-                img = frame(name, int(t))
-                if pin is not None:
-                    img = cam.undistort_image(img, pin)
-                if w != cam.width:
-                    img = cv2.resize(img, (w, h), interpolation=cv2.INTER_AREA)
-                write_image(dest / "frames" / name / f"{i:06d}.jpg", img)
+            what = _write_camera_frames(dest, name, cam, frame, keep, width)
             c["frames"] = f"player/frames/{name}/"
-            add(
-                dest / "frames" / name,
-                f"input frames of camera {name} behind the player's mesh ({w}x{h} JPEG"
-                + (", undistorted" if pin is not None else "")
-                + ")",
-            )
+            add(dest / "frames" / name, what)
         data["cameras"].append(c)
 
     with atomic_path(dest / "data.js") as tmp:
@@ -245,12 +288,7 @@ def write_player(
         + (f", every {step}th" if step > 1 else "")
         + ", 16-bit positions, base64 in a script)",
     )
-    shutil.copyfile(bundle / "three.player.js", dest / "three.js")
-    shutil.copyfile(bundle / "LICENSE", dest / "three.LICENSE")
-    three = (bundle / "VERSION").read_text().strip()
-    add(dest / "three.js", f"three.js {three} with OrbitControls, one classic script (MIT, three.LICENSE)")
-    shutil.copyfile(ASSETS / "player.js", dest / "player.js")
-    add(dest / "player.js", "the player's code")
+    three = _copy_scripts(bundle, dest, add)
     if log and step > 1:
         log.info("report: the player shows every %dth frame (%d of %d; report.player_max_mb)", step, len(keep), F)
     return {
