@@ -271,43 +271,54 @@ def segment(
     if ncomp == 1:
         labels, cand, g, sizes, imbalance, it = _lloyd(V, G, area, kappa, pen, L, np.random.default_rng(seed), **opts)
     else:
-        counts = patches_per_piece(comp, area, L)
-        labels = np.empty(nv, dtype=np.int64)
-        cand = np.empty(L, dtype=np.int64)
-        g = np.empty((L, 3))
-        sizes = np.empty(L, dtype=np.int64)
-        imbalance, it, base = 0.0, 0, 0
-        order = np.argsort(comp, kind="stable")
-        starts = np.r_[0, np.cumsum(np.bincount(comp, minlength=ncomp))]
-        for c in range(ncomp):  # once per piece (a handful)
-            idx = order[starts[c] : starts[c + 1]]
-            n_c = int(counts[c])
-            if n_c == 1:  # the whole piece is one patch
-                lab_c = np.zeros(len(idx), dtype=np.int64)
-                cand_c, g_c = _centroid_vertices(V[idx], area[idx], lab_c, 1)
-                sizes_c, imb_c, it_c = np.array([len(idx)]), 0.0, 0
-            else:
-                lab_c, cand_c, g_c, sizes_c, imb_c, it_c = _lloyd(
-                    V[idx],
-                    G[idx][:, idx],
-                    area[idx],
-                    kappa[idx],
-                    pen[idx],
-                    n_c,
-                    np.random.default_rng([int(seed), c]),
-                    **opts,
-                )
-            labels[idx] = lab_c + base
-            cand[base : base + n_c] = idx[cand_c]
-            g[base : base + n_c] = g_c
-            sizes[base : base + n_c] = sizes_c
-            imbalance, it = max(imbalance, imb_c), max(it, it_c)
-            base += n_c
+        labels, cand, g, sizes, imbalance, it = _segment_pieces(V, G, area, kappa, pen, ncomp, comp, L, seed, opts)
     if (labels < 0).any() or (cand < 0).any() or not np.array_equal(labels[cand], np.arange(L)):
         raise MeshtrackError("segmentation: internal error, a patch is empty or a vertex unassigned")
     return Segmentation(
         labels=labels, candidates=cand, centroids=g, sizes=sizes, imbalance=imbalance, iterations=it, kappa=kappa
     )
+
+
+def _segment_pieces(V, G, area, kappa, pen, ncomp, comp, L, seed, opts):
+    """:func:`segment` of a mesh of ``ncomp`` pieces (``comp`` (V,) their labels): patches split by
+    :func:`patches_per_piece`, Lloyd iterations per piece, labels numbered piece by piece.
+
+    Returns (labels, candidates, centroids, sizes, imbalance, iterations) as :func:`_lloyd`.
+    """
+    nv = len(V)
+    counts = patches_per_piece(comp, area, L)
+    labels = np.empty(nv, dtype=np.int64)
+    cand = np.empty(L, dtype=np.int64)
+    g = np.empty((L, 3))
+    sizes = np.empty(L, dtype=np.int64)
+    imbalance, it, base = 0.0, 0, 0
+    order = np.argsort(comp, kind="stable")
+    starts = np.r_[0, np.cumsum(np.bincount(comp, minlength=ncomp))]
+    for c in range(ncomp):  # once per piece (a handful)
+        idx = order[starts[c] : starts[c + 1]]
+        n_c = int(counts[c])
+        if n_c == 1:  # the whole piece is one patch
+            lab_c = np.zeros(len(idx), dtype=np.int64)
+            cand_c, g_c = _centroid_vertices(V[idx], area[idx], lab_c, 1)
+            sizes_c, imb_c, it_c = np.array([len(idx)]), 0.0, 0
+        else:
+            lab_c, cand_c, g_c, sizes_c, imb_c, it_c = _lloyd(
+                V[idx],
+                G[idx][:, idx],
+                area[idx],
+                kappa[idx],
+                pen[idx],
+                n_c,
+                np.random.default_rng([int(seed), c]),
+                **opts,
+            )
+        labels[idx] = lab_c + base
+        cand[base : base + n_c] = idx[cand_c]
+        g[base : base + n_c] = g_c
+        sizes[base : base + n_c] = sizes_c
+        imbalance, it = max(imbalance, imb_c), max(it, it_c)
+        base += n_c
+    return labels, cand, g, sizes, imbalance, it
 
 
 def patches_per_piece(components: np.ndarray, area: np.ndarray, n_patches: int) -> np.ndarray:
@@ -351,6 +362,84 @@ def patches_per_piece(components: np.ndarray, area: np.ndarray, n_patches: int) 
     return n
 
 
+def _measure(labels: np.ndarray, L: int):
+    """Region sizes (L,), the mean size over reached vertices and the imbalance max |size - mean| / mean."""
+    sizes = np.bincount(labels[labels >= 0], minlength=L)
+    n_mean = (labels >= 0).sum() / L
+    return sizes, n_mean, float(np.max(np.abs(sizes - n_mean)) / n_mean)
+
+
+class _Best:
+    """The state of lowest imbalance met so far: (imbalance, labels, candidates, centroids, sizes, iteration)."""
+
+    def __init__(self):
+        self.state = None
+
+    def beaten_by(self, imbalance: float) -> bool:
+        return self.state is None or imbalance < self.state[0] - 1e-12
+
+    def keep(self, imbalance, labels, cand, g, sizes, it) -> None:
+        self.state = (imbalance, labels.copy(), cand.copy(), g.copy(), sizes.copy(), it)
+
+
+def _balance(assign, seeds, offsets, labels, dist, sizes, n_mean, imbalance, *, V, area, L, eta, opts, best, it):
+    """Balancing with the seeds fixed: oversized regions get a larger additive offset.
+
+    Up to ``balance_steps`` steps while the imbalance is above ``balance_tol``; a step that
+    would leave a region empty (a seed captured by a neighbour) is halved up to 6 times, and
+    balancing stops when it still does. Each better state is offered to ``best``.
+    Returns (offsets, labels, dist, sizes, imbalance) after the last accepted step.
+    """
+    for _ in range(int(opts["balance_steps"])):
+        if imbalance < opts["balance_tol"]:
+            break
+        reached = labels >= 0
+        lab = labels[reached]
+        r = np.bincount(lab, weights=dist[reached] - offsets[lab], minlength=L)
+        r = np.where(sizes > 0, r / np.maximum(sizes, 1), np.mean(dist[reached] - offsets[lab]))
+        step = eta * r * (sizes / n_mean - 1.0)
+        for _halve in range(6):  # a seed captured by a neighbour: halve its step
+            trial = offsets + step
+            trial -= trial.min()
+            tl, td = assign(seeds, trial)
+            ts, _, ti = _measure(tl, L)
+            lost = ts == 0
+            if not lost.any():
+                break
+            step[lost] *= 0.5
+        if lost.any():
+            break
+        offsets, labels, dist, sizes, imbalance = trial, tl, td, ts, ti
+        if best.beaten_by(imbalance):
+            cand, g = _centroid_vertices(V, area, labels, L)
+            best.keep(imbalance, labels, cand, g, sizes, it)
+    return offsets, labels, dist, sizes, imbalance
+
+
+def _respawn(new_seeds, offsets, labels, dist, sizes, pen, stuck: bool) -> None:
+    """Give every region whose centroid vertex was lost (seed < 0) a new seed, in place.
+
+    ``stuck`` (no improvement for 3 iterations above the target, e.g. two seeds sharing a
+    face fenced by creases) also moves the smallest region's seed (never the only region
+    of the piece). Each respawned region starts in one of the largest regions, at its
+    farthest vertex (preferring flat ones), with that region's offset.
+    """
+    L = len(sizes)
+    respawn = list(np.flatnonzero(new_seeds < 0))
+    if not respawn and stuck:
+        movable = np.arange(L) if L > 1 else np.zeros(0, dtype=np.int64)
+        if len(movable):
+            respawn = [int(movable[np.argmin(sizes[movable])])]
+    room = sizes.astype(np.float64)
+    room[respawn] = -1
+    for k in respawn:  # respawn a region in the largest
+        big = int(np.argmax(room))  # region, at its farthest vertex
+        room[big] = -1  # (preferring flat ones)
+        members = np.flatnonzero(labels == big)
+        new_seeds[k] = members[np.argmax((dist[members] - offsets[big]) / pen[members])]
+        offsets[k] = offsets[big]
+
+
 def _lloyd(V, G, area, kappa, pen, L, rng, iterations, balance_tol, eta, balance_steps):
     """The Lloyd iterations of :func:`segment` on one connected piece.
 
@@ -365,70 +454,45 @@ def _lloyd(V, G, area, kappa, pen, L, rng, iterations, balance_tol, eta, balance
     seeds = farthest_point_seeds(G, L, first=int(flat[rng.integers(len(flat))]), penalty=pen)
     assign = _Assigner(G)
     offsets = np.zeros(L)
-    best = None
+    best = _Best()
     best_before, stall = np.inf, 0
     it = 0
-
-    def measure(labels):
-        sizes = np.bincount(labels[labels >= 0], minlength=L)
-        n_mean = (labels >= 0).sum() / L
-        return sizes, n_mean, float(np.max(np.abs(sizes - n_mean)) / n_mean)
-
+    opts = {"balance_steps": balance_steps, "balance_tol": balance_tol}
     for it in range(1, int(iterations) + 1):
         labels, dist = assign(seeds, offsets)
-        sizes, n_mean, imbalance = measure(labels)
-        # balancing with the seeds fixed: oversized regions get a larger additive offset
-        for _ in range(int(balance_steps)):
-            if imbalance < balance_tol:
-                break
-            reached = labels >= 0
-            lab = labels[reached]
-            r = np.bincount(lab, weights=dist[reached] - offsets[lab], minlength=L)
-            r = np.where(sizes > 0, r / np.maximum(sizes, 1), np.mean(dist[reached] - offsets[lab]))
-            step = eta * r * (sizes / n_mean - 1.0)
-            for _halve in range(6):  # a seed captured by a neighbour: halve its step
-                trial = offsets + step
-                trial -= trial.min()
-                tl, td = assign(seeds, trial)
-                ts, _, ti = measure(tl)
-                lost = ts == 0
-                if not lost.any():
-                    break
-                step[lost] *= 0.5
-            if lost.any():
-                break
-            offsets, labels, dist, sizes, imbalance = trial, tl, td, ts, ti
-            if best is None or imbalance < best[0] - 1e-12:
-                cand, g = _centroid_vertices(V, area, labels, L)
-                best = (imbalance, labels.copy(), cand.copy(), g.copy(), sizes.copy(), it)
+        sizes, n_mean, imbalance = _measure(labels, L)
+        offsets, labels, dist, sizes, imbalance = _balance(
+            assign,
+            seeds,
+            offsets,
+            labels,
+            dist,
+            sizes,
+            n_mean,
+            imbalance,
+            V=V,
+            area=area,
+            L=L,
+            eta=eta,
+            opts=opts,
+            best=best,
+            it=it,
+        )
         cand, g = _centroid_vertices(V, area, labels, L)
-        if sizes.min() > 0 and (best is None or imbalance < best[0] - 1e-12):
-            best = (imbalance, labels.copy(), cand.copy(), g.copy(), sizes.copy(), it)
+        if sizes.min() > 0 and best.beaten_by(imbalance):
+            best.keep(imbalance, labels, cand, g, sizes, it)
         new_seeds = cand.copy()
         stall = stall + 1 if imbalance >= best_before - 1e-12 else 0
         best_before = min(best_before, imbalance)
-        respawn = list(np.flatnonzero(new_seeds < 0))
-        if not respawn and stall >= 3 and imbalance >= balance_tol:
-            # stuck (e.g. two seeds sharing a face fenced by creases): move the smallest
-            # region's seed into the largest region
-            # (never the only region of the piece)
-            movable = np.arange(L) if L > 1 else np.zeros(0, dtype=np.int64)
-            if len(movable):
-                respawn = [int(movable[np.argmin(sizes[movable])])]
+        stuck = not (new_seeds < 0).any() and stall >= 3 and imbalance >= balance_tol
+        _respawn(new_seeds, offsets, labels, dist, sizes, pen, stuck)
+        if stuck:
             stall = 0
-        room = sizes.astype(np.float64)
-        room[respawn] = -1
-        for k in respawn:  # respawn a region in the largest
-            big = int(np.argmax(room))  # region, at its farthest vertex
-            room[big] = -1  # (preferring flat ones)
-            members = np.flatnonzero(labels == big)
-            new_seeds[k] = members[np.argmax((dist[members] - offsets[big]) / pen[members])]
-            offsets[k] = offsets[big]
         moved = not np.array_equal(new_seeds, seeds)
         seeds = new_seeds
         if imbalance < balance_tol and not moved:
             break
-    imbalance, labels, cand, g, sizes, _ = best
+    imbalance, labels, cand, g, sizes, _ = best.state
     return labels, cand, g, sizes, imbalance, it
 
 
