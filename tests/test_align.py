@@ -80,6 +80,7 @@ def aligned(request, tmp_path_factory):
     return ds, info, cams, masks, hull, a
 
 
+@pytest.mark.slow
 def test_alignment_recovers_the_subject(aligned):
     """200x200 images (1.3 cm per pixel at the subject): mean vertex error under 3 mm (measured:
     0.1-0.4 mm), largest under 1 cm."""
@@ -97,6 +98,7 @@ def test_alignment_recovers_the_subject(aligned):
     assert all(r["error_after"] <= r["error_before"] for r in a.stats["refinement"])
 
 
+@pytest.mark.slow
 def test_refinement_improves_on_icp_alone(aligned):
     ds, info, cams, masks, hull, a = aligned
     V, F = ds.scan
@@ -107,6 +109,7 @@ def test_refinement_improves_on_icp_alone(aligned):
     assert e_ref < 0.7 * e_icp, (e_icp, e_ref)
 
 
+@pytest.mark.slow
 def test_a_scan_in_millimetres_is_refused(aligned):
     ds, info, cams, masks, hull, a = aligned
     V, F = ds.scan

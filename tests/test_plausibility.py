@@ -21,6 +21,8 @@ from meshtrack.data.dataset import Dataset
 from meshtrack.data.dataset_check import summarize
 from meshtrack.errors import MeshtrackError
 
+pytestmark = pytest.mark.slow  # the alignment stage end to end on synthetic captures
+
 
 def digest(root: Path) -> dict:
     return {

@@ -129,6 +129,7 @@ def test_bad_settings_fail_clearly(tmp_path):
 
 
 # ------------------------------------------------------------------ the template
+@pytest.mark.slow
 def test_template_is_one_closed_manifold_person():
     tpl = build_template(faces=3000)
     V, F = tpl.vertices, tpl.faces
@@ -154,6 +155,7 @@ def test_template_is_one_closed_manifold_person():
     assert jump.max() < 0.7 and np.percentile(jump, 90) < 0.3
 
 
+@pytest.mark.slow
 def test_skirt_is_part_of_the_mesh_around_the_legs():
     tpl = template("skirt")
     topo = mesh_topology(tpl.faces, len(tpl.vertices))
@@ -367,6 +369,7 @@ def test_plates_are_textured_and_the_shadow_is_soft_and_not_in_the_silhouette(ti
     assert shadowed.sum() > 100 and ((occ > 0.05) & (occ < 0.95)).sum() > 0.3 * shadowed.sum()  # penumbra
 
 
+@pytest.mark.slow
 def test_same_seed_gives_identical_files(tiny, tmp_path):
     root, _ = tiny
     gen._template.cache_clear()  # rebuild the template too

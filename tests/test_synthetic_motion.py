@@ -148,6 +148,7 @@ def test_abrupt_datasets_pass_check_project_inside_the_silhouettes_and_the_flow_
     )
 
 
+@pytest.mark.slow
 def test_skirt_stays_bounded_when_the_motion_starts_abruptly():
     tpl = ts.template("skirt")
     for m in ("walk", "run", "jump"):

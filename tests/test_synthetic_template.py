@@ -56,6 +56,7 @@ def test_limbs_and_head_keep_the_height(limbs, head):
     assert abs(np.ptp(V[:, 2]) - 1.68) < 0.02 * 1.68
 
 
+@pytest.mark.slow
 def test_build_changes_volume_monotonically():
     vols = [signed_volume(t.vertices, t.faces) for t in (_tpl(build=0.8), _tpl(), _tpl(build=1.35))]
     assert vols[0] < vols[1] < vols[2]
@@ -64,6 +65,7 @@ def test_build_changes_volume_monotonically():
     assert np.allclose(_tpl(build=1.35).skeleton.rest, _tpl().skeleton.rest)
 
 
+@pytest.mark.slow
 def test_limbs_change_arm_span_and_head_its_size():
     def span(t):  # hand tip to hand tip
         return np.ptp(t.vertices[:, 0])
@@ -142,6 +144,7 @@ def test_bad_settings_are_refused():
         build_template(faces=FACES, pieces=["hat"])
 
 
+@pytest.mark.slow
 def test_heavy_quad_hair_dataset_passes_check(tmp_path):
     p = tiny_params(
         frames=4,
