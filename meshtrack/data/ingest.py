@@ -515,13 +515,11 @@ def _import(p: dict, sizer) -> tuple[Path, dict[str, Camera]]:
             raise first from None
 
 
-def plan(params: dict | None) -> Plan:
-    """Find, probe and check a capture (module docstring); raises MeshtrackError naming what is wrong."""
-    p = resolve(params)
-    kind = "videos" if p["videos"] is not None else "images"
-    Source = VideoSource if kind == "videos" else ImageSource
+def _frame_sizer(p: dict, kind: str, Source):
+    """sizer(name): a camera's frame size, before the calibration's names are checked
+    (MeshtrackError(name) when the capture has no source for that name)."""
 
-    def sizer(name):  # a camera's frame size, before the calibration's names are checked
+    def sizer(name):
         spec = p[kind]
         if isinstance(spec, dict):
             if name not in spec:
@@ -533,7 +531,11 @@ def plan(params: dict | None) -> Plan:
             raise MeshtrackError(name)
         return Source(name, hit[name]).size()
 
-    calib_path, calibrated = _import(p, sizer)
+    return sizer
+
+
+def _selected_cameras(p: dict, calib_path: Path, calibrated: dict) -> list[str]:
+    """capture.cameras (default: every calibrated camera), each calibrated and listed once."""
     names = list(calibrated)
     selected = list(p["cameras"]) or names
     unknown = [c for c in selected if c not in calibrated]
@@ -545,14 +547,14 @@ def plan(params: dict | None) -> Plan:
         )
     if len(set(selected)) != len(selected):
         raise MeshtrackError(f"capture.cameras lists a camera twice: {selected}")
-    sources = _sources(p, names, selected, calib_path)
-    probes = {c: sources[c].probe() for c in selected}
-    warnings: list[str] = []
-    cams = {c: calibrated[c] for c in selected}
+    return selected
 
-    # sizes: the frames against the calibration
-    for c in selected:
-        pr, cam, src = probes[c], cams[c], sources[c]
+
+def _check_probes(cams: dict, sources: dict, probes: dict, calib_path: Path, warnings: list[str]) -> None:
+    """The frames' size against the calibration (DatasetError); warnings for rotation metadata,
+    a variable frame rate and a header frame count that is not the decoded one."""
+    for c, cam in cams.items():
+        pr, src = probes[c], sources[c]
         if (pr.width, pr.height) != (cam.width, cam.height):
             dw, dh = cam.width - pr.width, cam.height - pr.height
             hint = ""
@@ -584,12 +586,10 @@ def plan(params: dict | None) -> Plan:
                 f"{pr.frames} decode (the decoded count is used)"
             )
 
-    # masks from another tool: one per source frame, each of the frames' size
-    masks = _sources(p, names, selected, calib_path, "masks") if p["masks"] is not None else {}
-    for c, m in masks.items():
-        m.check(probes[c], sources[c])
 
-    # frame rates
+def _frame_rate(p: dict, selected: list[str], sources: dict, probes: dict, warnings: list[str]) -> float:
+    """The sequence's fps: the cameras' common rate (DatasetError when they differ), capture.fps
+    when set, else 25 with a warning (image folders have none)."""
     rates = {c: probes[c].fps for c in selected if probes[c].fps}
     if rates:
         ref = selected[0] if selected[0] in rates else next(iter(rates))
@@ -613,13 +613,16 @@ def plan(params: dict | None) -> Plan:
         fps = float(p["fps"])
         if rates and abs(fps - rates[ref]) > FPS_TOL * rates[ref]:
             warnings.append(f"capture.fps {fps:g} replaces the videos' {rates[ref]:g} fps")
-    elif rates:
-        fps = float(rates[ref])
-    else:
-        fps = 25.0
-        warnings.append("the frame rate is unknown (image folders): 25 fps assumed; set capture.fps")
+        return fps
+    if rates:
+        return float(rates[ref])
+    warnings.append("the frame rate is unknown (image folders): 25 fps assumed; set capture.fps")
+    return 25.0
 
-    # frame ranges
+
+def _frame_indices(p: dict, selected: list[str], sources: dict, probes: dict) -> dict[str, list[int]]:
+    """camera -> its source frame of each sequence frame (capture.frames and capture.offsets), checked
+    against every camera's frame count."""
     offsets = dict(p["offsets"] or {})
     bad = [c for c in offsets if c not in selected]
     if bad:
@@ -661,23 +664,46 @@ def plan(params: dict | None) -> Plan:
     seq = list(range(start, stop, step))
     if not seq:
         raise MeshtrackError(f"capture.frames selects no frame (start {start}, stop {stop}, step {step})")
-    indices = {c: [t + int(offsets.get(c, 0)) for t in seq] for c in selected}
+    return {c: [t + int(offsets.get(c, 0)) for t in seq] for c in selected}
 
-    # resize
+
+def _resized_cameras(p: dict, cams: dict[str, Camera], calib_path: Path) -> dict[str, Camera]:
+    """The cameras for the frames as written (capture.resize)."""
     f = float(p["resize"])
     out = {}
-    for c in selected:
-        cam = cams[c]
+    for c, cam in cams.items():
         w, h = max(1, int(round(cam.width * f))), max(1, int(round(cam.height * f)))
         try:
             out[c] = cam if (w, h) == (cam.width, cam.height) else cam.resized(w, h)
         except ValueError as exc:
             raise DatasetError(calib_path, f"capture.resize {f:g}: {exc}") from None
+    return out
+
+
+def plan(params: dict | None) -> Plan:
+    """Find, probe and check a capture (module docstring); raises MeshtrackError naming what is wrong."""
+    p = resolve(params)
+    kind = "videos" if p["videos"] is not None else "images"
+    Source = VideoSource if kind == "videos" else ImageSource
+    calib_path, calibrated = _import(p, _frame_sizer(p, kind, Source))
+    names = list(calibrated)
+    selected = _selected_cameras(p, calib_path, calibrated)
+    sources = _sources(p, names, selected, calib_path)
+    probes = {c: sources[c].probe() for c in selected}
+    warnings: list[str] = []
+    cams = {c: calibrated[c] for c in selected}
+    _check_probes(cams, sources, probes, calib_path, warnings)
+    # masks from another tool: one per source frame, each of the frames' size
+    masks = _sources(p, names, selected, calib_path, "masks") if p["masks"] is not None else {}
+    for c, m in masks.items():
+        m.check(probes[c], sources[c])
+    fps = _frame_rate(p, selected, sources, probes, warnings)
+    indices = _frame_indices(p, selected, sources, probes)
     return Plan(
         params=p,
         calibration=calib_path,
         cameras=cams,
-        out_cameras=out,
+        out_cameras=_resized_cameras(p, cams, calib_path),
         sources=sources,
         probes=probes,
         indices=indices,
@@ -963,6 +989,122 @@ def _prepare_root(root: Path, p: dict) -> None:
     )
 
 
+def _write_frames(w, pl: Plan, c: str, size: tuple[int, int], plate_frames: set, frame0: list) -> tuple[dict, list]:
+    """Write camera ``c``'s sequence frames at ``size`` (frame 0 appended to ``frame0``).
+
+    Returns (source frame -> sequence frame, the frames sampled for its plate).
+    """
+    from meshtrack.workflow.runtime import Progress
+
+    F = pl.frames
+    k_of = {s: k for k, s in enumerate(pl.indices[c])}
+    samples = []
+    progress = Progress(log, F, f"frame of {c}")
+    for s, img in pl.sources[c].read(pl.indices[c]):
+        k = k_of[s]
+        img = _resize(img, size)
+        w.write_frame(c, k, img)
+        if k in plate_frames:
+            samples.append(img)
+        if k == 0:
+            frame0.append(img)
+        if k % 50 == 49 or k == F - 1:
+            progress.step(n=k + 1 - progress.done)
+    return k_of, samples
+
+
+def _write_masks(w, pl: Plan, c: str, size: tuple[int, int], k_of: dict, mask0: list) -> dict:
+    """Write camera ``c``'s masks from another tool as its silhouettes (frame 0's appended to ``mask0``);
+    the report's entry for them."""
+    p = pl.params
+    ms, area = pl.masks[c], []
+    for s, m in ms.read(pl.indices[c], pl.probes[c], size, float(p["mask_threshold"]), bool(p["mask_invert"])):
+        w.write_silhouette(c, k_of[s], m)
+        area.append(float(m.mean()))
+        if k_of[s] == 0:
+            mask0.append(m)
+    return {
+        "source": str(ms.path),
+        "files": len(ms.files),
+        "alpha": ms.alpha,
+        "full_scale": ms.scale,
+        "threshold": float(p["mask_threshold"]),
+        "inverted": bool(p["mask_invert"]),
+        "mean_area": float(np.mean(area)),
+        "empty": int(sum(a == 0 for a in area)),
+    }
+
+
+def _clean_plate(w, pl: Plan, c: str, size: tuple[int, int], samples: list) -> tuple[np.ndarray, dict]:
+    """Camera ``c``'s clean plate at ``size``: the given one (checked against the frames' size) or one
+    estimated from ``samples`` or the whole take (its confidence written); the report's entry for it."""
+    from meshtrack.data.atomic import write_image
+    from meshtrack.data.dataset import read_rgb
+    from meshtrack.imaging.silhouettes import sample_frames
+
+    p = pl.params
+    if p["plates"] is not None:
+        pf = _plate_file(Path(p["plates"]), c)
+        plate = read_rgb(pf)
+        if (plate.shape[1], plate.shape[0]) != (pl.cameras[c].width, pl.cameras[c].height):
+            raise DatasetError(
+                pf,
+                f"camera {c}: the clean plate is {plate.shape[1]}x{plate.shape[0]}, "
+                f"its frames {pl.cameras[c].width}x{pl.cameras[c].height}",
+            )
+        return _resize(plate, size), {"source": str(pf)}
+    est = p["plate_estimate"]
+    src_frames = pl.probes[c].frames
+    if est["frames"] == "all" and src_frames > pl.frames:  # the whole take, not only the frames used
+        idx = sample_frames(src_frames, int(est["samples"]))
+        pool = [_resize(img, size) for _, img in pl.sources[c].read(idx)]
+    else:
+        pool = samples
+    plate, conf = estimate_plate(np.stack(pool), float(est["tolerance"]), est["method"])
+    unreliable = conf < float(est["min_confidence"])
+    write_image(w.tmp / "ingest" / "plate_confidence" / f"{c}.png", np.round(conf * 255).astype(np.uint8))
+    log.info(
+        "camera %s: plate estimated from %d frames of the %s; %.1f%% of it unreliable (confidence < %g)",
+        c,
+        len(pool),
+        "whole take" if pool is not samples else "sequence",
+        100 * unreliable.mean(),
+        est["min_confidence"],
+    )
+    return plate, {
+        "estimated_from_frames": len(pool),
+        "from": "all" if pool is not samples else "sequence",
+        "unreliable_fraction": float(unreliable.mean()),
+        "mean_confidence": float(conf.mean()),
+    }
+
+
+def _template(pl: Plan, frame0, plates, thr_samples, mask0, silhouettes, hull):
+    """The template: the scan (capture.scan) or, without one, the visual hull of frame 0; (V, F, report entry)."""
+    p = pl.params
+    if p["scan"] is not None:
+        V, Fc, template = read_scan(p["scan"], p["scan_units"])
+        template["source"] = str(p["scan"])
+        return V, Fc, template
+    V, Fc, template = template_from_hull(
+        list(pl.out_cameras.values()),
+        frame0,
+        plates,
+        thr_samples,
+        int(p["template"]["faces"]),
+        silhouettes,
+        hull,
+        masks=mask0 if pl.masks else None,
+    )
+    template["source"] = "visual hull of frame 0"
+    log.info(
+        "template: the visual hull of frame 0, remeshed to %d vertices / %d faces (coarser than a scan)",
+        template["vertices"],
+        template["faces"],
+    )
+    return V, Fc, template
+
+
 def ingest(
     root: str | Path,
     params: dict | None,
@@ -971,10 +1113,9 @@ def ingest(
     plan_: Plan | None = None,
 ) -> dict:
     """Write the dataset of a capture to ``root`` atomically; returns the report (report.json)."""
-    from meshtrack.data.atomic import write_image, write_json
-    from meshtrack.data.dataset import DatasetWriter, read_rgb
+    from meshtrack.data.atomic import write_json
+    from meshtrack.data.dataset import DatasetWriter
     from meshtrack.imaging.silhouettes import sample_frames
-    from meshtrack.workflow.runtime import Progress
 
     root = Path(root)
     pl = plan_ or plan(params)
@@ -983,9 +1124,7 @@ def ingest(
         log.warning("%s", w)
     _prepare_root(root, p)
     F = pl.frames
-    est = p["plate_estimate"]
-    plate_frames = set(sample_frames(F, int(est["samples"])))
-    need_hull = p["scan"] is None
+    plate_frames = set(sample_frames(F, int(p["plate_estimate"]["samples"])))
     subject = p["subject"] or f"capture: {p['videos'] or p['images']}"
     rep_cams = {}
     frame0, plates, thr_samples, mask0 = [], [], [], []
@@ -993,28 +1132,7 @@ def ingest(
         for c in pl.names:
             src, out = pl.sources[c], pl.out_cameras[c]
             size = (out.width, out.height)
-            k_of = {s: k for k, s in enumerate(pl.indices[c])}
-            samples = []
-            progress = Progress(log, F, f"frame of {c}")
-            for s, img in src.read(pl.indices[c]):
-                k = k_of[s]
-                img = _resize(img, size)
-                w.write_frame(c, k, img)
-                if k in plate_frames:
-                    samples.append(img)
-                if k == 0:
-                    frame0.append(img)
-                if k % 50 == 49 or k == F - 1:
-                    progress.step(n=k + 1 - progress.done)
-            if c in pl.masks:
-                ms, area = pl.masks[c], []
-                for s, m in ms.read(
-                    pl.indices[c], pl.probes[c], size, float(p["mask_threshold"]), bool(p["mask_invert"])
-                ):
-                    w.write_silhouette(c, k_of[s], m)
-                    area.append(float(m.mean()))
-                    if k_of[s] == 0:
-                        mask0.append(m)
+            k_of, samples = _write_frames(w, pl, c, size, plate_frames, frame0)
             entry = {
                 "source": str(src.path),
                 "kind": src.kind,
@@ -1026,79 +1144,17 @@ def ingest(
                 "size": list(size),
             }
             if c in pl.masks:
-                entry["masks"] = {
-                    "source": str(ms.path),
-                    "files": len(ms.files),
-                    "alpha": ms.alpha,
-                    "full_scale": ms.scale,
-                    "threshold": float(p["mask_threshold"]),
-                    "inverted": bool(p["mask_invert"]),
-                    "mean_area": float(np.mean(area)),
-                    "empty": int(sum(a == 0 for a in area)),
-                }
+                entry["masks"] = _write_masks(w, pl, c, size, k_of, mask0)
             if p["plates"] is None and pl.masks:
                 entry["plate"] = {"none": "masks given"}  # DATASET.md: plates optional with silhouettes/
                 rep_cams[c] = entry
                 continue
-            if p["plates"] is not None:
-                pf = _plate_file(Path(p["plates"]), c)
-                plate = read_rgb(pf)
-                if (plate.shape[1], plate.shape[0]) != (pl.cameras[c].width, pl.cameras[c].height):
-                    raise DatasetError(
-                        pf,
-                        f"camera {c}: the clean plate is {plate.shape[1]}x{plate.shape[0]}, "
-                        f"its frames {pl.cameras[c].width}x{pl.cameras[c].height}",
-                    )
-                plate = _resize(plate, size)
-                entry["plate"] = {"source": str(pf)}
-            else:
-                src_frames = pl.probes[c].frames
-                if est["frames"] == "all" and src_frames > F:  # the whole take, not only the frames used
-                    idx = sample_frames(src_frames, int(est["samples"]))
-                    pool = [_resize(img, size) for _, img in src.read(idx)]
-                else:
-                    pool = samples
-                plate, conf = estimate_plate(np.stack(pool), float(est["tolerance"]), est["method"])
-                unreliable = conf < float(est["min_confidence"])
-                write_image(w.tmp / "ingest" / "plate_confidence" / f"{c}.png", np.round(conf * 255).astype(np.uint8))
-                entry["plate"] = {
-                    "estimated_from_frames": len(pool),
-                    "from": "all" if pool is not samples else "sequence",
-                    "unreliable_fraction": float(unreliable.mean()),
-                    "mean_confidence": float(conf.mean()),
-                }
-                log.info(
-                    "camera %s: plate estimated from %d frames of the %s; %.1f%% of it unreliable (confidence < %g)",
-                    c,
-                    len(pool),
-                    "whole take" if pool is not samples else "sequence",
-                    100 * unreliable.mean(),
-                    est["min_confidence"],
-                )
+            plate, entry["plate"] = _clean_plate(w, pl, c, size, samples)
             w.write_background(c, plate)
             plates.append(plate)
             thr_samples.append(samples[: max(1, int((silhouettes or {}).get("estimate_frames", 5)))])
             rep_cams[c] = entry
-        if need_hull:
-            V, Fc, template = template_from_hull(
-                list(pl.out_cameras.values()),
-                frame0,
-                plates,
-                thr_samples,
-                int(p["template"]["faces"]),
-                silhouettes,
-                hull,
-                masks=mask0 if pl.masks else None,
-            )
-            template["source"] = "visual hull of frame 0"
-            log.info(
-                "template: the visual hull of frame 0, remeshed to %d vertices / %d faces (coarser than a scan)",
-                template["vertices"],
-                template["faces"],
-            )
-        else:
-            V, Fc, template = read_scan(p["scan"], p["scan_units"])
-            template["source"] = str(p["scan"])
+        V, Fc, template = _template(pl, frame0, plates, thr_samples, mask0, silhouettes, hull)
         w.write_scan(V, Fc)
         report = {
             "signature": signature(p),
