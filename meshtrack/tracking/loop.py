@@ -508,24 +508,14 @@ class Tracker:
         self._tick("render", t0)
         return Y_new, renders_new, overlap_error([r.mask for r in renders_new], sil_n)
 
-    def track_pair(
-        self,
-        t: int,
-        X_t: np.ndarray,
-        deformation: Deformation,
-        renders_t: list[Render] | None = None,
-        X_prev: np.ndarray | None = None,
-    ) -> tuple[PairResult, list[Render]]:
-        """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
-        renders of the kept model (they are the renders at t+1 of the next pair).
+    def _pair_frames(self, t: int, t0: float):
+        """The inputs of pair t -> t+1: images of t, images (masked with background "mask") and
+        silhouettes of t+1, the plates, the flow stage's cached flows of t (None unless they apply)
+        and the signed distances of t+1's silhouettes (None when nothing uses them).
 
-        With ``params.predict`` > 0 and the model of t-1 ``X_prev``, the iterations
-        start from the constant-velocity prediction X_t + predict (X_t - X_prev)
-        when its silhouettes fit frame t+1 better than X_t's: the flow then only
-        has to measure the change of velocity, which matters for fast limbs."""
+        Returns (images_t, images_n, sil_n, plates, cached, sdf_n, t0) with t0 after the "io" tick.
+        """
         p = self.p
-        start = time.perf_counter()
-        t0 = start
         images_t = self.frames.images(t)
         images_n = self.frames.images(t + 1)
         sil_n = self.frames.silhouettes(t + 1)
@@ -538,21 +528,15 @@ class Tracker:
         t0 = self._tick("io", t0)
         need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
         sdf_n = [signed_distance(s) for s in sil_n] if need_sdf else None
-        if renders_t is None:
-            renders_t = self.render(X_t)
-            t0 = self._tick("render", t0)
-        tex = ProjectiveTexture(
-            X_t,
-            self.faces,
-            self.cameras,
-            images_t,
-            renders=renders_t,
-            alpha=p.texture_alpha,
-            band_px=p.texture_band_px,
-            nthreads=p.nthreads,
-        )
-        t0 = self._tick("texture", t0)
-        deformation.start(t, X_t)
+        return images_t, images_n, sil_n, plates, cached, sdf_n, t0
+
+    def _start_pose(self, X_t, X_prev, deformation: Deformation, renders_t, sil_n, sdf_n, cached):
+        """Where the iterations of a pair start: X_t, or the constant-velocity prediction or the
+        coarse search's pose when its silhouettes fit frame t+1 better.
+
+        Returns (Y, renders, e_start, cached): cached is None once the model has left its pose of t.
+        """
+        p = self.p
         Y, renders = X_t, renders_t
         e_start = overlap_error([r.mask for r in renders], sil_n)
         if p.predict > 0 and X_prev is not None and deformation.name in p.predict_variants:
@@ -569,6 +553,15 @@ class Tracker:
             if e_c < e_start:
                 Y, renders, e_start = Yc, renders_c, e_c
                 cached = None
+        return Y, renders, e_start, cached
+
+    def _iterate(self, t, tex, Y, renders, e_start, cached, deformation, images_n, sil_n, sdf_n, plates):
+        """The flow-and-deform iterations of pair t from Y until E_ov is below tr_ov or stops improving.
+
+        Returns (best, history, it): best = (E_ov, vertices, renders, iteration) of the kept state
+        (the last one unless keep_best), history the E_ov of the start and of every iteration.
+        """
+        p = self.p
         best = (e_start, Y, renders, 0)
         history = [e_start]
         e_prev = e_start
@@ -590,37 +583,82 @@ class Tracker:
             if e_prev - e < p.min_improvement * e_prev:
                 break
             e_prev = e
-        if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
-            # the reference pass (an addition to the paper): the flow from the model drawn with
-            # the texture of frame 0 to frame t+1 measures where each surface point is now,
-            # not only how it moved since t, so drift along the surface does not accumulate
-            e_b, Y_b, renders_b, _ = best
-            state = IterationState(t=t, iteration=it + 1, vertices=Y_b, renders=renders_b)
-            flows = self._flows(
-                self._tex_ref,
-                renders_b,
-                images_n,
-                sil_n,
-                plates,
+        return best, history, it
+
+    def _reference_pass(self, t, it, best, history, tex, deformation, images_n, sil_n, sdf_n, plates):
+        """The reference pass (an addition to the paper): the flow from the model drawn with the
+        texture of frame 0 to frame t+1 measures where each surface point is now, not only how it
+        moved since t, so drift along the surface does not accumulate. One step from ``best``, kept
+        unless E_ov rises more than reference_max_rise; its E_ov is appended to ``history``.
+
+        Returns the kept state (E_ov, vertices, renders, iteration).
+        """
+        p = self.p
+        e_b, Y_b, renders_b, _ = best
+        state = IterationState(t=t, iteration=it + 1, vertices=Y_b, renders=renders_b)
+        flows = self._flows(
+            self._tex_ref,
+            renders_b,
+            images_n,
+            sil_n,
+            plates,
+            t,
+            state,
+            textured_only=True,
+            shading=tex if p.reference_gain_sigma_px > 0 else None,
+        )
+        Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
+        history.append(e_r)
+        kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
+        if log.isEnabledFor(logging.DEBUG):
+            log.debug(
+                "pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s",
                 t,
-                state,
-                textured_only=True,
-                shading=tex if p.reference_gain_sigma_px > 0 else None,
+                e_b,
+                e_r,
+                1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(),
+                "kept" if kept else "dropped",
             )
-            Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
-            history.append(e_r)
-            kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
-            if log.isEnabledFor(logging.DEBUG):
-                log.debug(
-                    "pair %d: reference pass E_ov %.4f -> %.4f, mean step %.2f mm, %s",
-                    t,
-                    e_b,
-                    e_r,
-                    1000 * np.linalg.norm(Y_r - Y_b, axis=1).mean(),
-                    "kept" if kept else "dropped",
-                )
-            if kept:
-                best = (e_r, Y_r, renders_r, it + 1)
+        return (e_r, Y_r, renders_r, it + 1) if kept else best
+
+    def track_pair(
+        self,
+        t: int,
+        X_t: np.ndarray,
+        deformation: Deformation,
+        renders_t: list[Render] | None = None,
+        X_prev: np.ndarray | None = None,
+    ) -> tuple[PairResult, list[Render]]:
+        """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
+        renders of the kept model (they are the renders at t+1 of the next pair).
+
+        With ``params.predict`` > 0 and the model of t-1 ``X_prev``, the iterations
+        start from the constant-velocity prediction X_t + predict (X_t - X_prev)
+        when its silhouettes fit frame t+1 better than X_t's: the flow then only
+        has to measure the change of velocity, which matters for fast limbs."""
+        p = self.p
+        start = time.perf_counter()
+        images_t, images_n, sil_n, plates, cached, sdf_n, t0 = self._pair_frames(t, start)
+        if renders_t is None:
+            renders_t = self.render(X_t)
+            t0 = self._tick("render", t0)
+        tex = ProjectiveTexture(
+            X_t,
+            self.faces,
+            self.cameras,
+            images_t,
+            renders=renders_t,
+            alpha=p.texture_alpha,
+            band_px=p.texture_band_px,
+            nthreads=p.nthreads,
+        )
+        t0 = self._tick("texture", t0)
+        deformation.start(t, X_t)
+        Y, renders, e_start, cached = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
+        frames_n = (images_n, sil_n, sdf_n, plates)
+        best, history, it = self._iterate(t, tex, Y, renders, e_start, cached, deformation, *frames_n)
+        if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
+            best = self._reference_pass(t, it, best, history, tex, deformation, *frames_n)
         e_best, Y_best, renders_best, _ = best
         res = PairResult(
             vertices=Y_best,
