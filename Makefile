@@ -1,12 +1,13 @@
-# The two commands: `make run` (the embedded default, end to end) and `make test`.
-# Both set up what is missing first (envs/bootstrap.sh): system libraries when
+# The two commands: `make run` (the embedded default, end to end) and `make test`
+# (`make test-fast` and `make lint` while you work).
+# Each sets up what is missing first (envs/bootstrap.sh): system libraries when
 # run as root on Debian/Ubuntu, and a .venv with the pinned stack.
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 CORES  ?= 2
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: setup run test dry lock clean-results table1 suite
+.PHONY: setup run test test-fast lint dry lock clean-results table1 suite
 
 setup:
 	@./envs/bootstrap.sh
@@ -19,6 +20,21 @@ run: setup
 test: export MESHTRACK_EXTRA_PKGS ?= slurm-wlm munge chromium
 test: setup
 	$(BIN)/python -m pytest -q -rs tests
+
+# The unit tests only, while you work: every test that runs snakemake, a whole stage end to end,
+# a browser or SLURM is marked slow (pyproject.toml) and left to `make test`.
+test-fast: setup
+	$(BIN)/python -m pytest -q -rs -m "not slow" tests
+
+# Lint and format checks (config in pyproject.toml); every check runs, the target fails if any finds
+# something. ruff and snakefmt are pinned in envs/requirements.txt (lint only).
+lint: setup
+	@status=0; \
+	$(BIN)/ruff check . || status=1; \
+	$(BIN)/ruff format --check . || status=1; \
+	$(BIN)/snakefmt --check Snakefile rules || status=1; \
+	$(BIN)/snakemake --lint || status=1; \
+	exit $$status
 
 # The paper's Table 1 and Figs. 5 and 6 for every configured sequence (results/<seq>/table1.md):
 # tracks every flow method and variant the table needs.
