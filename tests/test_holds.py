@@ -70,6 +70,7 @@ def test_rigid_step_recovers_a_shifted_and_turned_model(ball):
     assert np.allclose(np.linalg.norm(X - X.mean(axis=0), axis=1), np.linalg.norm(gt[0] - c, axis=1), atol=1e-9)
 
 
+@pytest.mark.slow
 def test_a_model_started_40_px_off_is_pulled_back(ball):
     """The issue's test: the model starts 40 px off in every camera (0.77 m beside the
     ball, which is 60 px across; the two still overlap). Flow alone cannot recover it:
@@ -111,6 +112,7 @@ def ball21(tmp_path_factory):
     return ball_case(tmp_path_factory.mktemp("track") / "ball21", frames=21, step=(0.02, 0.01, 0.0))
 
 
+@pytest.mark.slow
 def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbours(ball21):
     """The issue's test: the ball's bottom cap is seen by no camera in any of 21 frames (the
     ring looks down on it); its vertices have no flow at all, so only the filter's fill, the

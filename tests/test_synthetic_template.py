@@ -78,12 +78,14 @@ def test_limbs_change_arm_span_and_head_its_size():
     assert head_size(_tpl(head=1.25)) > 1.15 * head_size(_tpl())
 
 
+@pytest.mark.slow
 def test_default_template_is_todays():
     a, b = _tpl(), build_template(faces=FACES, build=1.0, limbs=1.0, head=1.0, mesh="isotropic", pieces=())
     assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
     assert not a.piece.any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kind,irr,lo,hi",
     [
@@ -102,6 +104,7 @@ def test_mesh_kinds_are_closed_with_their_quality(kind, irr, lo, hi):
     assert lo < q < hi
 
 
+@pytest.mark.slow
 def test_irregularity_raises_the_quality_measure():
     q = [
         float(triangle_quality(t.vertices, t.faces).mean())
@@ -123,6 +126,7 @@ def test_quad_mesh_makes_hands_and_head_finer():
     assert np.median(L[fine]) < 0.8 * np.median(L[~fine])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["isotropic", "quad"])
 def test_hair_piece(kind):
     t = _tpl(mesh=kind, pieces=("hair",))
