@@ -56,6 +56,7 @@ def test_limbs_and_head_keep_the_height(limbs, head):
     assert abs(np.ptp(V[:, 2]) - 1.68) < 0.02 * 1.68
 
 
+@pytest.mark.slow
 def test_build_changes_volume_monotonically():
     vols = [signed_volume(t.vertices, t.faces) for t in (_tpl(build=0.8), _tpl(), _tpl(build=1.35))]
     assert vols[0] < vols[1] < vols[2]
@@ -64,6 +65,7 @@ def test_build_changes_volume_monotonically():
     assert np.allclose(_tpl(build=1.35).skeleton.rest, _tpl().skeleton.rest)
 
 
+@pytest.mark.slow
 def test_limbs_change_arm_span_and_head_its_size():
     def span(t):  # hand tip to hand tip
         return np.ptp(t.vertices[:, 0])
@@ -76,12 +78,14 @@ def test_limbs_change_arm_span_and_head_its_size():
     assert head_size(_tpl(head=1.25)) > 1.15 * head_size(_tpl())
 
 
+@pytest.mark.slow
 def test_default_template_is_todays():
     a, b = _tpl(), build_template(faces=FACES, build=1.0, limbs=1.0, head=1.0, mesh="isotropic", pieces=())
     assert np.array_equal(a.vertices, b.vertices) and np.array_equal(a.faces, b.faces)
     assert not a.piece.any()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "kind,irr,lo,hi",
     [
@@ -100,6 +104,7 @@ def test_mesh_kinds_are_closed_with_their_quality(kind, irr, lo, hi):
     assert lo < q < hi
 
 
+@pytest.mark.slow
 def test_irregularity_raises_the_quality_measure():
     q = [
         float(triangle_quality(t.vertices, t.faces).mean())
@@ -121,6 +126,7 @@ def test_quad_mesh_makes_hands_and_head_finer():
     assert np.median(L[fine]) < 0.8 * np.median(L[~fine])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["isotropic", "quad"])
 def test_hair_piece(kind):
     t = _tpl(mesh=kind, pieces=("hair",))
@@ -142,6 +148,7 @@ def test_bad_settings_are_refused():
         build_template(faces=FACES, pieces=["hat"])
 
 
+@pytest.mark.slow
 def test_heavy_quad_hair_dataset_passes_check(tmp_path):
     p = tiny_params(
         frames=4,
