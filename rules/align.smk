@@ -10,7 +10,7 @@ rule align:
         scan="results/{seq}/align/scan_aligned.ply",
         transform="results/{seq}/align/transform.json",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
+        dataset=lambda w, input: dataset_of(input.marker),
         cameras=lambda w: WF.cameras(w.seq),
         align=lambda w: stage_params(w.seq, "align"),
         hull=lambda w: stage_params(w.seq, "hull"),
@@ -36,7 +36,7 @@ rule align_overlay:
     output:
         "results/{seq}/align/overlay/{cam}.png",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
+        dataset=lambda w, input: dataset_of(input.marker),
         align=lambda w: stage_params(w.seq, "align"),
     log:
         "logs/{seq}/align_overlay/{cam}.log",

@@ -1,11 +1,11 @@
 rule check:
     """Summarise a dataset (cameras, frames, scan, calibration sanity) or fail clearly."""
     input:
-        lambda w: dataset_marker(w.seq),
+        marker=lambda w: dataset_marker(w.seq),
     output:
         "results/{seq}/check.json",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
+        dataset=lambda w, input: dataset_of(input.marker),
         check=lambda w: stage_params(w.seq, "check"),
     log:
         "logs/{seq}/check.log",

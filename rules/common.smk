@@ -1,17 +1,26 @@
-# Helpers shared by every rule file: sequences, their datasets, per-sequence
-# stage parameters, and resources. Keep the logic in meshtrack.workflow.config.
+# Shared by every file in rules/: the sequences, their datasets, per-sequence stage parameters,
+# the DAG's paths and resources. Each function here is a thin wrapper; the logic (tested)
+# is in meshtrack.workflow.config. The rule files define no functions of their own.
 import sys
 
 from meshtrack.errors import MeshtrackError
-from meshtrack.imaging.flow import METHODS as _FLOW_METHODS
-from meshtrack.workflow.config import WorkflowConfig
+from meshtrack.imaging.flow import METHODS as FLOW_METHODS
+from meshtrack.workflow.config import (
+    TRACK_VARIANTS,
+    WorkflowConfig,
+    dataset_of,
+    frames_folder,
+    rule_suffixes,
+)
 
 WF = WorkflowConfig(config, workflow.source_path("../config/schema.yaml"))
 # Before anything runs: per-sequence overrides, every sequence.yaml (through the dataset
-# reader) and every config value naming a method, camera, frame or reference; one line each.
+# reader), every config value naming a method, camera, frame or reference, and the names
+# of the per-sequence rules; one line each.
 try:
     WF.validate_overrides()
-    WF.check_names(_FLOW_METHODS)
+    WF.check_names(FLOW_METHODS)
+    SUFFIX = rule_suffixes(WF.sequences)  # per-sequence rules: flow_<suffix>, silhouettes_<suffix>
 except MeshtrackError as _exc:
     sys.exit(f"meshtrack: {_exc}")
 SEQS = WF.sequences
@@ -24,7 +33,7 @@ wildcard_constraints:
 
 
 def dataset_dir(seq):
-    """The dataset folder of a sequence (datasets/<seq> for synthetic ones)."""
+    """The dataset folder of a sequence (datasets/<seq> for synthetic ones and captures)."""
     return WF.dataset_dir(seq)
 
 
@@ -34,9 +43,8 @@ def dataset_marker(seq):
 
 
 def checked(seq):
-    """The check stage's summary (rules/check.smk): an input of every rule that reads the
-    dataset, so that nothing (flow, silhouettes, ...) starts before the dataset passed the door."""
-    return f"results/{seq}/check.json"
+    """The check stage's summary: an input of every rule that reads the dataset."""
+    return WF.checked(seq)
 
 
 def stage_params(seq, stage):
@@ -45,14 +53,35 @@ def stage_params(seq, stage):
 
 
 def res(rule_name, key, default):
-    """A rule's resource from config.resources.<rule>.<key>, else the measured default.
-
-    Every rule declares threads: res("<rule>", "threads", n) and resources
-    mem_mb=res("<rule>", "mem_mb", m), runtime=res("<rule>", "runtime", minutes),
-    the defaults sized at the paper's scale (bench/size_resources.py turns a
-    measured run's benchmarks into them). A default may be a function of the
-    wildcards (e.g. runtime growing with WF.num_frames(w.seq)). A rule with many
-    small jobs (per camera, per frame chunk) also declares group: "<rule>" so
-    that a cluster profile can bundle them (profiles/slurm: group-components).
-    """
+    """A rule's resource: config.resources.<rule>.<key>, else the measured default."""
     return WF.resource(rule_name, key, default)
+
+
+def is_produced(path):
+    """Whether some rule of the workflow makes ``path`` (call it after every rule file is included)."""
+    return any(r.is_producer(path) for r in workflow.rules)
+
+
+def motion_file(seq, method, variant):
+    """The motion.npz of (seq, method, variant): evaluate.motions, else the track stage's."""
+    return WF.motion_file(seq, method, variant)
+
+
+def silhouette_paths(seq, cams=None, frames=None):
+    """The silhouettes stage's PNGs of a sequence (all cameras and frames unless given)."""
+    return WF.silhouette_paths(seq, cams, frames)
+
+
+def flow_files(seq, method, cam=None):
+    """Every flow file of a method for a sequence (or one camera of it)."""
+    return WF.flow_files(seq, method, cam)
+
+
+def flow_targets():
+    """What the default target asks of the flow stage."""
+    return WF.flow_targets()
+
+
+def report_targets():
+    """What the default target asks of the evaluate and report stages."""
+    return WF.report_targets(is_produced)

@@ -8,7 +8,7 @@ rule hull:
         mesh="results/{seq}/hull/000000.ply",
         stats="results/{seq}/hull/000000.json",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
+        dataset=lambda w, input: dataset_of(input.marker),
         cameras=lambda w: WF.cameras(w.seq),
         hull=lambda w: stage_params(w.seq, "hull"),
     log:

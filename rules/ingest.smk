@@ -1,9 +1,6 @@
 # Captures: datasets/<seq>/ (a dataset folder, DATASET.md) made from the videos or image
 # folders and the calibration of every sequence with a capture entry (meshtrack.data.ingest).
 # Its sequence.yaml stands for the whole folder in the DAG; the folder is written atomically.
-import re
-
-_CAPT = [re.escape(s) for s in WF.capture_sequences()] or ["(?!)"]
 
 
 rule ingest:
@@ -13,9 +10,9 @@ rule ingest:
     output:
         "datasets/{seq}/sequence.yaml",
     wildcard_constraints:
-        seq="|".join(_CAPT),
+        seq=WF.sequence_pattern(WF.capture_sequences()),
     params:
-        root=lambda w: dataset_dir(w.seq),
+        root=lambda w, output: dataset_of(output[0]),
         capture=lambda w: stage_params(w.seq, "capture"),
         silhouettes=lambda w: stage_params(w.seq, "silhouettes"),
         hull=lambda w: stage_params(w.seq, "hull"),

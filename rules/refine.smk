@@ -3,16 +3,12 @@
 #
 #   results/<seq>/align/scan_refined.ply   the model of frame 0 every later stage starts from
 #   results/<seq>/align/refine.json        E_ov before/after (and frame-0 error with ground truth)
-
-
-def rest_mesh(seq):
-    """The model of frame 0 the tracking stages start from: refined, or the aligned scan."""
-    if stage_params(seq, "refine")["enabled"]:
-        return f"results/{seq}/align/scan_refined.ply"
-    return f"results/{seq}/align/scan_aligned.ply"
+#
+# Which model the later stages start from (refined or aligned): WF.rest_mesh.
 
 
 rule refine:
+    """Flow-driven Laplacian correction of the aligned scan at frame 0 (paper 3.1)."""
     input:
         dataset=lambda w: dataset_marker(w.seq),
         check=lambda w: checked(w.seq),
@@ -22,8 +18,8 @@ rule refine:
         mesh="results/{seq}/align/scan_refined.ply",
         report="results/{seq}/align/refine.json",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
-        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
+        dataset=lambda w, input: dataset_of(input.dataset),
+        silhouettes=lambda w, input: frames_folder(input.silhouettes),
         refine=lambda w: stage_params(w.seq, "refine"),
         flow=lambda w: stage_params(w.seq, "flow")[stage_params(w.seq, "refine")["method"]],
     log:

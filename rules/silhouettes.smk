@@ -1,14 +1,7 @@
 # silhouettes: one job per camera of a sequence, writing every frame's mask.
-# A rule per sequence, because the frames a job writes depend on the sequence
-# (its outputs are enumerated with WF.frames at DAG time).
-import re as _re_sil
-
-
-def silhouette_paths(seq, cams=None, frames=None):
-    """Silhouette PNGs of a sequence (all cameras and frames unless given)."""
-    cams = WF.cameras(seq) if cams is None else cams
-    frames = WF.frames(seq) if frames is None else frames
-    return [f"results/{seq}/silhouettes/{c}/{f}.png" for c in cams for f in frames]
+# A rule per sequence (named silhouettes_<suffix>, SUFFIX of rules/common.smk), because
+# the frames a job writes depend on the sequence (its outputs are enumerated with
+# WF.frames at DAG time). Their paths: silhouette_paths(seq[, cams, frames]).
 
 
 for _seq in SEQS:
@@ -16,21 +9,23 @@ for _seq in SEQS:
     rule:
         """Background subtraction against the clean plates (or the dataset's own masks)."""
         name:
-            "silhouettes_" + _re_sil.sub(r"[^A-Za-z0-9_]", "_", _seq)
+            f"silhouettes_{SUFFIX[_seq]}"
         input:
-            marker=dataset_marker(_seq),
+            marker=lambda w: dataset_marker(w.seq),
             # the check stage validates the dataset first: a broken one stops there, clearly
-            check=checked(_seq),
+            check=lambda w: checked(w.seq),
         output:
-            masks=expand("results/" + _seq + "/silhouettes/{{cam}}/{frame}.png", frame=WF.frames(_seq)),
-            stats="results/" + _seq + "/silhouettes/{cam}.json",
+            masks=expand("results/{{seq}}/silhouettes/{{cam}}/{frame}.png", frame=WF.frames(_seq)),
+            stats="results/{seq}/silhouettes/{cam}.json",
+        wildcard_constraints:
+            seq=WF.sequence_pattern([_seq]),
         params:
-            dataset=dataset_dir(_seq),
-            silhouettes=stage_params(_seq, "silhouettes"),
+            dataset=lambda w, input: dataset_of(input.marker),
+            silhouettes=lambda w: stage_params(w.seq, "silhouettes"),
         log:
-            "logs/" + _seq + "/silhouettes/{cam}.log",
+            "logs/{seq}/silhouettes/{cam}.log",
         benchmark:
-            "benchmarks/" + _seq + "/silhouettes/{cam}.tsv"
+            "benchmarks/{seq}/silhouettes/{cam}.tsv"
         group:
             "silhouettes"
         threads: res("silhouettes", "threads", 1)

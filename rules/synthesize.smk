@@ -1,9 +1,6 @@
 # Synthetic sequences: datasets/<seq>/ (a complete dataset, ground truth included)
 # for every sequence with a synthetic entry. Its sequence.yaml stands for the
 # whole folder in the DAG (dataset_marker); the folder is written atomically.
-import re
-
-_SYNTH = [re.escape(s) for s in WF.synthetic_sequences()] or ["(?!)"]
 
 
 rule synthesize:
@@ -11,9 +8,9 @@ rule synthesize:
     output:
         "datasets/{seq}/sequence.yaml",
     wildcard_constraints:
-        seq="|".join(_SYNTH),
+        seq=WF.sequence_pattern(WF.synthetic_sequences()),
     params:
-        root=lambda w: dataset_dir(w.seq),
+        root=lambda w, output: dataset_of(output[0]),
         synthetic=lambda w: stage_params(w.seq, "synthetic"),
     log:
         "logs/{seq}/synthesize.log",

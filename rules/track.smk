@@ -6,43 +6,23 @@
 #
 # <method> is a flow method of meshtrack.imaging.flow; the cached frame-to-frame flows of
 # the flow stage serve the first iteration of every frame pair.
-from meshtrack.imaging.flow import METHODS as _TRACK_FLOW_METHODS
-
-
-def track_flow_inputs(w):
-    """The cached flows of the method (first iteration), if the config uses them."""
-    if stage_params(w.seq, "track")["cached_flow_first_iteration"] and WF.num_frames(w.seq) > 1:
-        return flow_files(w.seq, w.method)
-    return []
-
-
-def track_inputs(w):
-    return {
-        "dataset": dataset_marker(w.seq),
-        "check": checked(w.seq),
-        "aligned": rest_mesh(w.seq),
-        "silhouettes": silhouette_paths(w.seq),
-        "flows": track_flow_inputs(w),
-    }
-
-
-def motion_path(seq, method, variant):
-    return f"results/{seq}/{method}/{variant}/motion.npz"
+# Their inputs: WF.track_inputs; the model of frame 0 they start from: WF.rest_mesh.
 
 
 rule track:
     """RAWFL or Step A over the whole sequence with one flow method."""
     input:
-        unpack(track_inputs),
+        unpack(lambda w: WF.track_inputs(w.seq, w.method)),
     output:
         "results/{seq}/{method}/{variant}/motion.npz",
     wildcard_constraints:
-        method="|".join(_TRACK_FLOW_METHODS),
+        method="|".join(FLOW_METHODS),
         variant="rawfl|step_a",
     params:
-        dataset=lambda w: dataset_dir(w.seq),
-        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
-        flows=lambda w: f"results/{w.seq}/flow/{w.method}" if track_flow_inputs(w) else None,
+        variant=lambda w: w.variant,
+        dataset=lambda w, input: dataset_of(input.dataset),
+        silhouettes=lambda w, input: frames_folder(input.silhouettes),
+        flows=lambda w, input: frames_folder(input.flows),
         flow=lambda w: stage_params(w.seq, "flow")[w.method],
         track=lambda w: stage_params(w.seq, "track"),
     log:
@@ -62,17 +42,17 @@ rule markers:
     input:
         dataset=lambda w: dataset_marker(w.seq),
         check=lambda w: checked(w.seq),
-        aligned=lambda w: rest_mesh(w.seq),
+        aligned=lambda w: WF.rest_mesh(w.seq),
         motion="results/{seq}/{method}/step_a/motion.npz",
         silhouettes=lambda w: silhouette_paths(w.seq),
     output:
         markers="results/{seq}/{method}/markers/markers.json",
         segmentation="results/{seq}/{method}/markers/segmentation.npz",
     wildcard_constraints:
-        method="|".join(_TRACK_FLOW_METHODS),
+        method="|".join(FLOW_METHODS),
     params:
-        dataset=lambda w: dataset_dir(w.seq),
-        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
+        dataset=lambda w, input: dataset_of(input.dataset),
+        silhouettes=lambda w, input: frames_folder(input.silhouettes),
         markers=lambda w: stage_params(w.seq, "markers"),
     log:
         "logs/{seq}/{method}/markers.log",
@@ -89,17 +69,18 @@ rule markers:
 rule track_step_b:
     """Step B: flow-driven Laplacian tracking from the selected markers."""
     input:
-        unpack(track_inputs),
+        unpack(lambda w: WF.track_inputs(w.seq, w.method)),
         markers="results/{seq}/{method}/markers/markers.json",
     output:
         motion="results/{seq}/{method}/step_b/motion.npz",
         meshes=directory("results/{seq}/{method}/step_b/meshes"),
     wildcard_constraints:
-        method="|".join(_TRACK_FLOW_METHODS),
+        method="|".join(FLOW_METHODS),
     params:
-        dataset=lambda w: dataset_dir(w.seq),
-        silhouettes=lambda w: f"results/{w.seq}/silhouettes",
-        flows=lambda w: f"results/{w.seq}/flow/{w.method}" if track_flow_inputs(w) else None,
+        variant="step_b",
+        dataset=lambda w, input: dataset_of(input.dataset),
+        silhouettes=lambda w, input: frames_folder(input.silhouettes),
+        flows=lambda w, input: frames_folder(input.flows),
         flow=lambda w: stage_params(w.seq, "flow")[w.method],
         track=lambda w: stage_params(w.seq, "track"),
         step_b=lambda w: stage_params(w.seq, "step_b"),

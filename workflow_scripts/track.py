@@ -5,7 +5,7 @@ from meshtrack.data.mesh import read_mesh, write_ply
 from meshtrack.workflow.runtime import stage
 from meshtrack.workflow.stages import run_track
 
-variant = snakemake.wildcards.get("variant", "step_b")
+variant = snakemake.params.variant  # rule track: rawfl or step_a (its wildcard); rule track_step_b: step_b
 with stage(snakemake.log[0], f"track {variant}") as log:
     p = snakemake.params
     result = run_track(

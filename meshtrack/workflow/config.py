@@ -3,19 +3,25 @@
 Free of Snakemake: it takes the validated config dict and the schema. It knows
 where each sequence's dataset lives, which cameras and frames it has (at DAG
 build time: from the synthetic settings, or from the dataset's sequence.yaml),
-and merges per-sequence stage overrides over the top-level sections.
+and merges per-sequence stage overrides over the top-level sections. It also
+names the files the rules read and write (the DAG's paths) and what the default
+target asks for, so that rules/*.smk hold rules only.
 """
 
 from __future__ import annotations
 
 import copy
 import difflib
+import os
 import re
 from pathlib import Path
 
 import yaml
 
 from meshtrack.errors import DatasetError, MeshtrackError
+
+# The variants of the track stage: rule track makes rawfl and step_a, rule track_step_b step_b.
+TRACK_VARIANTS = ("rawfl", "step_a", "step_b")
 
 
 def deep_merge(base: dict, over: dict) -> dict:
@@ -43,6 +49,39 @@ def _choices(names) -> str:
 def _short(value, limit: int = 80) -> str:
     r = repr(value)
     return r if len(r) <= limit else r[: limit - 3] + "..."
+
+
+def rule_suffixes(sequences) -> dict[str, str]:
+    """The rule-name suffix of every sequence (rules flow_<suffix>, silhouettes_<suffix>): the name
+    with each character other than a letter, digit or underscore turned into an underscore.
+
+    Two sequences that would share a suffix (``walk-1`` and ``walk_1``) would share their rules'
+    names; that is refused with a MeshtrackError naming both.
+    """
+    out: dict[str, str] = {}
+    owner: dict[str, str] = {}
+    for seq in sequences:
+        suffix = re.sub(r"[^A-Za-z0-9_]", "_", str(seq))
+        if suffix in owner:
+            raise MeshtrackError(
+                f"config: sequences {owner[suffix]!r} and {seq!r} both give the rule names *_{suffix} "
+                "(every character other than a letter, digit or underscore becomes an underscore): rename one"
+            )
+        owner[suffix] = seq
+        out[seq] = suffix
+    return out
+
+
+def dataset_of(marker: str | Path) -> str:
+    """The dataset folder whose sequence.yaml is ``marker`` (a rule's dataset param, from its input)."""
+    return str(Path(marker).parent)
+
+
+def frames_folder(files) -> str | None:
+    """The folder of ``<folder>/<camera>/<frame>.<ext>`` files (a rule's folder param, from its
+    inputs), or None when there are none."""
+    files = list(files)
+    return str(Path(files[0]).parent.parent) if files else None
 
 
 def schema_error_line(err, prefix: str = "") -> str:
@@ -129,7 +168,12 @@ class WorkflowConfig:
         return str(Path(self.datasets_dir) / seq) if ("synthetic" in e or "capture" in e) else str(e["path"])
 
     def dataset_marker(self, seq: str) -> str:
+        """The file that stands for a sequence's dataset in the DAG: its sequence.yaml."""
         return str(Path(self.dataset_dir(seq)) / "sequence.yaml")
+
+    def sequence_pattern(self, sequences) -> str:
+        """A wildcard constraint matching exactly ``sequences`` (nothing when there are none)."""
+        return "|".join(re.escape(s) for s in sequences) or "(?!)"
 
     # ------------------------------------------------------------ parameters
     def stage_params(self, seq: str, stage: str) -> dict:
@@ -210,7 +254,15 @@ class WorkflowConfig:
     # ------------------------------------------------------------ resources
     def resource(self, rule: str, key: str, default):
         """``resources.<rule>.<key>`` of the config, else ``default`` (a number, or a
-        function of the job's wildcards as Snakemake accepts for threads and resources)."""
+        function of the job's wildcards as Snakemake accepts for threads and resources).
+
+        Each rule asks for its threads, mem_mb and runtime through this (rules/common.smk: res),
+        the defaults sized at the paper's scale (bench/size_resources.py turns a measured run's
+        benchmarks into them). A default may be a function of the wildcards (e.g. runtime growing
+        with num_frames). A rule with many small jobs (per camera, per frame chunk) also declares
+        a group of its own name, so that a cluster profile can bundle them (profiles/slurm:
+        group-components).
+        """
         self._resource_names.add(rule)
         return self.config.get("resources", {}).get(rule, {}).get(key, default)
 
@@ -259,3 +311,159 @@ class WorkflowConfig:
 
     def frames(self, seq: str) -> list[str]:
         return [f"{t:06d}" for t in range(self.num_frames(seq))]
+
+    # ------------------------------------------------------------ paths of the DAG
+    def checked(self, seq: str) -> str:
+        """The check stage's summary: an input of every rule that reads the dataset, so that
+        nothing (flow, silhouettes, ...) starts before the dataset passed the door."""
+        return f"results/{seq}/check.json"
+
+    def silhouette_paths(self, seq: str, cams=None, frames=None) -> list[str]:
+        """The silhouettes stage's PNGs of a sequence (all cameras and frames unless given)."""
+        cams = self.cameras(seq) if cams is None else cams
+        frames = self.frames(seq) if frames is None else frames
+        return [f"results/{seq}/silhouettes/{c}/{f}.png" for c in cams for f in frames]
+
+    def rest_mesh(self, seq: str) -> str:
+        """The model of frame 0 the tracking stages start from: refined, or the aligned scan."""
+        if self.stage_params(seq, "refine")["enabled"]:
+            return f"results/{seq}/align/scan_refined.ply"
+        return f"results/{seq}/align/scan_aligned.ply"
+
+    # flow
+    def flow_frames(self, seq: str) -> list[str]:
+        """The frames (6-digit strings) a forward flow starts from: 0 .. F-2."""
+        return self.frames(seq)[:-1]
+
+    def flow_files(self, seq: str, method: str, cam: str | None = None) -> list[str]:
+        """Every flow file of a method for a sequence (or one camera of it)."""
+        cams = [cam] if cam is not None else self.cameras(seq)
+        return [f"results/{seq}/flow/{method}/{c}/{f}.exr" for c in cams for f in self.flow_frames(seq)]
+
+    def flow_methods(self, seq: str) -> list[str]:
+        """The methods the default target computes for a sequence (flow.methods)."""
+        return list(self.stage_params(seq, "flow")["methods"])
+
+    def has_gt_flow(self, seq: str) -> bool:
+        """Synthetic sequences ship ground-truth flow; a dataset on disk if it has ground_truth/flow/."""
+        return self.is_synthetic(seq) or (Path(self.dataset_dir(seq)) / "ground_truth" / "flow").is_dir()
+
+    def flow_targets(self) -> list[str]:
+        """What the default target asks of the flow stage: epe.json where ground truth exists, else the flows."""
+        out = []
+        for seq in self.sequences:
+            if len(self.flow_frames(seq)) == 0:
+                continue
+            for method in self.flow_methods(seq):
+                out += (
+                    [f"results/{seq}/flow/{method}/epe.json"] if self.has_gt_flow(seq) else self.flow_files(seq, method)
+                )
+        return out
+
+    def flow_benchmarks(self, seq: str, method: str) -> list[str]:
+        """The flow stage's benchmark TSVs of a method, one per camera."""
+        return [f"benchmarks/{seq}/flow/{method}/{cam}.tsv" for cam in self.cameras(seq)]
+
+    # track
+    def track_flow_inputs(self, seq: str, method: str) -> list[str]:
+        """The cached flows of the method (the first iteration's), if the config uses them."""
+        if self.stage_params(seq, "track")["cached_flow_first_iteration"] and self.num_frames(seq) > 1:
+            return self.flow_files(seq, method)
+        return []
+
+    def track_inputs(self, seq: str, method: str) -> dict:
+        """The inputs of the track rules: dataset, check, the model of frame 0, silhouettes, cached flows."""
+        return {
+            "dataset": self.dataset_marker(seq),
+            "check": self.checked(seq),
+            "aligned": self.rest_mesh(seq),
+            "silhouettes": self.silhouette_paths(seq),
+            "flows": self.track_flow_inputs(seq, method),
+        }
+
+    # evaluate
+    def evaluate_params(self, seq: str) -> dict:
+        """The evaluate section for a sequence, without the motions map (an input, not a parameter)."""
+        return {k: v for k, v in self.stage_params(seq, "evaluate").items() if k != "motions"}
+
+    def motion_override(self, seq: str, method: str, variant: str) -> str | None:
+        """The motion evaluate.motions names for (method, variant), or None."""
+        return self.stage_params(seq, "evaluate")["motions"].get(f"{method}/{variant}") or None
+
+    def motion_file(self, seq: str, method: str, variant: str) -> str:
+        """The motion.npz of (seq, method, variant): evaluate.motions if it names one, else the track stage's."""
+        return self.motion_override(seq, method, variant) or f"results/{seq}/{method}/{variant}/motion.npz"
+
+    def motion_available(self, seq: str, method: str, variant: str, is_produced) -> bool:
+        """Whether the workflow can provide that motion: configured in evaluate.motions, or
+        ``is_produced(path)`` (some rule, the track stage's, makes it)."""
+        if self.motion_override(seq, method, variant):
+            return True
+        return bool(is_produced(self.motion_file(seq, method, variant)))
+
+    def silhouette_dir(self, seq: str) -> str:
+        """The folder of <camera>/<frame>.png masks E_ov is measured against (evaluate.silhouettes)."""
+        if self.evaluate_params(seq)["silhouettes"] == "ground_truth":
+            return os.path.join(self.dataset_dir(seq), "ground_truth", "silhouettes")
+        return f"results/{seq}/silhouettes"
+
+    def silhouette_files(self, seq: str) -> list[str]:
+        """Every mask of silhouette_dir (each camera, each frame)."""
+        base = self.silhouette_dir(seq)
+        return [f"{base}/{cam}/{frame}.png" for cam in self.cameras(seq) for frame in self.frames(seq)]
+
+    # report
+    def report_params(self, seq: str) -> dict:
+        """The report section for a sequence, without methods (which reports exist, not how they look)."""
+        return {k: v for k, v in self.stage_params(seq, "report").items() if k != "methods"}
+
+    def report_variant(self, seq: str) -> str:
+        """The variant a sequence's report and export show (report.variant)."""
+        return self.stage_params(seq, "report")["variant"]
+
+    def report_inputs(self, seq: str, method: str) -> dict:
+        """The report rule's inputs: the motion, its evaluation, the dataset, and the masks if shown."""
+        v = self.report_variant(seq)
+        base = f"results/{seq}/{method}/{v}"
+        inputs = {
+            "motion": self.motion_file(seq, method, v),
+            "metrics": f"{base}/metrics.json",
+            "per_frame": f"{base}/per_frame.csv",
+            "dataset": self.dataset_marker(seq),
+            "check": self.checked(seq),
+        }
+        if self.report_params(seq)["silhouettes"]:
+            inputs["silhouettes"] = self.silhouette_files(seq)
+        return inputs
+
+    def report_targets(self, is_produced) -> list[str]:
+        """What the default target adds: each sequence's evaluation and report of report.variant for
+        every method in report.methods (only those whose motion the workflow can make: the track
+        rule, or evaluate.motions; ``is_produced`` as for motion_available)."""
+        out = []
+        for seq in self.sequences:
+            p = self.stage_params(seq, "report")
+            for m in p["methods"]:
+                if self.motion_available(seq, m, p["variant"], is_produced):
+                    out += [f"results/{seq}/{m}/{p['variant']}/metrics.json", f"results/{seq}/{m}/report"]
+        return out
+
+    # table 1
+    def table1_methods(self, seq: str) -> list[str]:
+        """table1.methods, or brox, ba, lk and the other methods the flow section lists."""
+        p = self.stage_params(seq, "table1")
+        if p["methods"]:
+            return list(p["methods"])
+        listed = self.stage_params(seq, "flow").get("methods") or []
+        listed = list(listed) if isinstance(listed, (list, tuple, dict)) else []
+        return list(dict.fromkeys(["brox", "ba", "lk", *listed]))
+
+    def table1_rows(self, seq: str) -> list[dict]:
+        """Table 1's rows with the paths of their evaluations (metrics.json, per_frame.csv)."""
+        from meshtrack.evaluation.paper_table import table_rows
+
+        rows = table_rows(self.stage_params(seq, "table1")["reference"], self.table1_methods(seq))
+        for r in rows:
+            base = f"results/{seq}/{r['method']}/{r['variant']}"
+            r["metrics"], r["per_frame"] = f"{base}/metrics.json", f"{base}/per_frame.csv"
+        return rows
