@@ -1,66 +1,21 @@
-from meshtrack.data.dataset import Dataset
-from meshtrack.errors import MeshtrackError
-from meshtrack.evaluation.evaluate import (
-    evaluate_motion,
-    load_motion,
-    silhouette_reader,
-    timing,
-    write_metrics_json,
-    write_per_frame_csv,
-)
-from meshtrack.workflow.runtime import Progress, stage
+"""evaluate: the metrics of one tracked motion (meshtrack.workflow.stages.run_evaluate)."""
+
+from meshtrack.evaluation.evaluate import write_metrics_json, write_per_frame_csv
+from meshtrack.workflow.runtime import stage
+from meshtrack.workflow.stages import run_evaluate
 
 w, p = snakemake.wildcards, snakemake.params
 with stage(snakemake.log[0], "evaluate") as log:
-    ds = Dataset(p.dataset, check_frames=False)
-    motion = load_motion(snakemake.input.motion, n_vertices=len(ds.scan[0]))
-    F = motion.num_frames
-    if F > ds.num_frames:
-        raise MeshtrackError(f"{snakemake.input.motion}: {F} frames but the dataset has {ds.num_frames}")
-    cams = [ds.cameras[c] for c in ds.camera_names]
-    gt = ds.gt_frames[:F] if ds.has_ground_truth else None  # read frame by frame
-    log.info(
-        "%s/%s/%s: %d frames, %d vertices, %d cameras, ground truth: %s, silhouettes: %s",
-        w.seq,
-        w.method,
-        w.variant,
-        F,
-        motion.vertices.shape[1],
-        len(cams),
-        "yes" if gt is not None else "no",
-        p.evaluate["silhouettes"],
+    summary, columns = run_evaluate(
+        p.dataset,
+        snakemake.input.motion,
+        p.silhouette_dir,
+        (w.seq, w.method, w.variant),
+        p.evaluate,
+        p.track_benchmark,
+        p.flow_benchmarks,
+        snakemake.threads,
+        log,
     )
-    summary, columns = evaluate_motion(
-        motion,
-        cams,
-        silhouette_reader(p.silhouette_dir, ds.cameras),
-        gt=gt,
-        nthreads=snakemake.threads,
-        progress=Progress(log, F, "frame"),
-    )
-    summary = {
-        "sequence": w.seq,
-        "method": w.method,
-        "variant": w.variant,
-        "motion": str(snakemake.input.motion),
-        "silhouettes": p.evaluate["silhouettes"],
-        **summary,
-        "time": timing(F, p.track_benchmark, list(p.flow_benchmarks), motion.seconds),
-    }
     write_per_frame_csv(snakemake.output.per_frame, columns)
     write_metrics_json(snakemake.output.metrics, summary)
-    e, t = summary["error"], summary["time"]
-    log.info(
-        "error %s mm (peak %s), VOLCHG %.2f %%, MQLT %.4f (frame 0: %.4f), E_ov %.2f %%, "
-        "%s s per frame pair (track %s + flow %s; %d flow benchmark files)",
-        "n/a" if e["mean_mm"] is None else f"{e['mean_mm']:.2f}",
-        "n/a" if e["peak_mean_mm"] is None else f"{e['peak_mean_mm']:.2f}",
-        summary["volume"]["volchg_pct"],
-        summary["mqlt"]["mean"],
-        summary["mqlt"]["frame0"],
-        summary["eov"]["mean_pct"],
-        t["seconds_per_frame_pair"],
-        t["track_seconds_per_frame_pair"],
-        t["flow_seconds_per_frame_pair"],
-        t["flow_benchmarks_found"],
-    )

@@ -287,6 +287,16 @@ def disagreeing_cameras(relative: dict[str, float], floor: float = 0.1, factor: 
     return sorted((c for c, e in relative.items() if e > max(floor, factor * med)), key=lambda c: -relative[c])
 
 
+def needs_consistency_check(errors: dict, names: list[str], params: dict | None = None) -> bool:
+    """Whether an alignment's overlap errors (:func:`overlap_errors`) call for the leave-one-out
+    hulls (meshtrack.alignment.hull.camera_outliers), which name a camera that drags the joint fit:
+    the error over all cameras above align.max_overlap_error, or some cameras disagreeing with the
+    rest (:func:`disagreeing_cameras`)."""
+    if errors["total"] > params_with_defaults(params)["max_overlap_error"]:
+        return True
+    return bool(disagreeing_cameras({n: errors[n]["relative"] for n in names}))
+
+
 def fit_verdict(
     errors: dict,
     names: list[str],

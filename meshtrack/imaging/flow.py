@@ -681,6 +681,23 @@ def summarize_errors(stats: list[dict]) -> dict:
     }
 
 
+def epe_report(scored) -> dict:
+    """The end-point error of many frame pairs: ``scored`` yields (camera, frame, stats) with the
+    flow_error_stats of each. Returns {"overall": summarize_errors of all, "per_camera": camera ->
+    summarize_errors of its frame pairs, "per_frame_epe": camera -> {"<frame, 6 digits>": epe}},
+    cameras in the order they first come."""
+    per_cam: dict[str, list[dict]] = {}
+    per_frame: dict[str, dict[str, float]] = {}
+    for cam, t, s in scored:
+        per_cam.setdefault(cam, []).append(s)
+        per_frame.setdefault(cam, {})[f"{int(t):06d}"] = summarize_errors([s])["epe"]
+    return {
+        "overall": summarize_errors([s for stats in per_cam.values() for s in stats]),
+        "per_camera": {cam: summarize_errors(stats) for cam, stats in per_cam.items()},
+        "per_frame_epe": per_frame,
+    }
+
+
 # ------------------------------------------------------------------ a synthetic test pair
 def smooth_flow_field(height: int, width: int, max_disp: float, seed: int = 0, components: int = 4):
     """A smooth non-rigid displacement field as a function of continuous pixel

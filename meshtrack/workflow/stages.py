@@ -394,3 +394,348 @@ def run_refine(dataset_dir, aligned_ply, silhouettes_dir, params: dict, flow_par
         ),
     )
     return {"vertices": res.vertices, "faces": F, "report": report}
+
+
+def run_check(dataset_dir, params: dict, log=log) -> dict:
+    """The check stage: a dataset's summary (cameras, frames, scan, calibration sanity), or a clear error."""
+    from meshtrack.data.dataset_check import summarize
+
+    ds = Dataset(dataset_dir)
+    summary = summarize(ds, decode_all=params["decode_all"], min_cameras=params["min_cameras"])
+    log.info(
+        "%d cameras (%s), %d frames, scan %d vertices / %d faces",
+        len(summary["cameras"]),
+        ", ".join(summary["image_sizes"]),
+        summary["frames"],
+        summary["scan"]["vertices"],
+        summary["scan"]["faces"],
+    )
+    return summary
+
+
+def run_hull(dataset_dir, camera_names, mask_paths, params: dict, log=log) -> dict:
+    """The hull stage: the visual hull of frame 0 and how well it covers each camera's silhouette.
+
+    Returns the hull's vertices and faces and its JSON-ready stats (with per_camera coverage).
+    """
+    from meshtrack.alignment.hull import silhouette_consistency, visual_hull
+
+    ds = Dataset(dataset_dir, check_frames=False)
+    names = list(camera_names)
+    cameras = [ds.cameras[n] for n in names]
+    masks = [read_mask(p) for p in mask_paths]
+    hull = visual_hull(cameras, masks, params, log)
+    consistency = silhouette_consistency(hull, cameras, masks)
+    for n in names:
+        c = consistency[n]
+        log.info("camera %s: the hull covers %.1f%% of its silhouette (IoU %.3f)", n, 100 * c["coverage"], c["iou"])
+        if c["coverage"] < 0.9:
+            log.warning(
+                "camera %s: the hull covers only %.0f%% of its silhouette: the other cameras carve "
+                "away what it sees, so its calibration or its mask is likely wrong (hull.tolerance "
+                "lets the hull ignore it; see align/overlay/%s.png)",
+                n,
+                100 * c["coverage"],
+                n,
+            )
+    stats = dict(hull.stats, cameras=names, per_camera=consistency)
+    log.info(
+        "hull: volume %.4f m^3, extent %s m, %d vertices, %d faces",
+        stats["volume_m3"],
+        [round(x, 3) for x in stats["extent_m"]],
+        stats["vertices"],
+        stats["faces"],
+    )
+    return {"vertices": hull.vertices, "faces": hull.faces, "stats": stats}
+
+
+def run_align(
+    dataset_dir, camera_names, mask_paths, hull_ply, hull_stats_json, params: dict, hull_params: dict, log=log
+) -> dict:
+    """The align stage: the similarity taking the scan onto the subject of frame 0, and its verdict.
+
+    A poor fit (align.max_overlap_error) or cameras that disagree run the leave-one-out hulls,
+    which name the camera that drags the fit. Returns the aligned vertices, the faces and the
+    JSON-ready transform.json.
+    """
+    from meshtrack.alignment.align import align_scan, fit_verdict, needs_consistency_check, overlap_errors
+    from meshtrack.alignment.hull import camera_outliers, mesh_volume
+
+    ds = Dataset(dataset_dir, check_frames=False)
+    names = list(camera_names)
+    cameras = [ds.cameras[n] for n in names]
+    masks = [read_mask(p) for p in mask_paths]
+    V, F = ds.scan
+    HV, HF = read_mesh(hull_ply)
+    hull_stats = json.loads(Path(hull_stats_json).read_text())
+    log.info(
+        "scan %d vertices, %d faces; hull %d faces, volume %.4f m^3", len(V), len(F), len(HF), hull_stats["volume_m3"]
+    )
+    a = align_scan(V, F, HV, HF, cameras, masks, params, log, scan_path=ds.root / "scan.ply")
+    errors, _ = overlap_errors(a.vertices, F, cameras, masks)
+    log.info("aligned: scale %.5f, overlap error (XOR / silhouette area, all cameras) %.4f", a.scale, errors["total"])
+    for n in names:
+        log.info("camera %s: overlap error %.4f, IoU %.4f", n, errors[n]["relative"], errors[n]["iou"])
+    # a poor fit stops before the overlays exist: point at the silhouette the stage read
+    see = str(Path(mask_paths[0]).parent.parent / "{camera}" / "000000.png")
+    outliers = None
+    if needs_consistency_check(errors, names, params):
+        # the joint fit is dragged by a bad camera: the leave-one-out hulls say which one it is
+        outliers = camera_outliers(cameras, masks, hull_params)
+        log.info("silhouette consistency: %s", outliers["line"])
+    verdict = fit_verdict(errors, names, params, see, log, outliers)
+    out = a.to_dict()
+    out.update(
+        {
+            "overlap_error": errors["total"],
+            "per_camera": {n: errors[n] for n in names},
+            "poor_fit": verdict["poor_fit"],
+            "disagreeing_cameras": verdict["disagreeing_cameras"],
+            "silhouette_consistency": outliers,
+            "hull": {k: hull_stats[k] for k in ("volume_m3", "extent_m", "resolution", "faces")},
+            # enclosed volume of the aligned scan (meaningful when the scan is closed)
+            "scan_volume_m3": abs(mesh_volume(a.vertices, F)),
+        }
+    )
+    return {"vertices": a.vertices, "faces": F, "json": out}
+
+
+def run_flow_epe(dataset_dir, flow_paths, method: str, log=log) -> dict:
+    """The flow_epe stage: end-point error of a method's flows (``<camera>/<frame>.exr``) against
+    the dataset's ground truth, inside the ground-truth silhouettes. Returns epe.json's dict."""
+    from meshtrack.imaging.flow import OUTLIER_PX, epe_report, flow_error_stats
+
+    ds = Dataset(dataset_dir)
+    if not (ds.root / "ground_truth" / "flow").is_dir():
+        raise DatasetError(
+            ds.root / "ground_truth" / "flow", "ground-truth flow is missing: the flow of this dataset cannot be scored"
+        )
+
+    def scored():
+        for path in map(Path, flow_paths):
+            cam, t = path.parent.name, int(path.stem)
+            est = read_flow(path)
+            gt = ds.gt_flow(cam, t)
+            if gt.shape != est.shape:
+                raise DatasetError(
+                    ds.root / "ground_truth" / "flow" / cam / f"{t:06d}.exr",
+                    f"ground-truth flow is {gt.shape[1]}x{gt.shape[0]}, the frames are {est.shape[1]}x{est.shape[0]}",
+                )
+            yield cam, t, flow_error_stats(est, gt, ds.gt_silhouette(cam, t))
+
+    report = epe_report(scored())
+    overall = report["overall"]
+    for cam, s in report["per_camera"].items():
+        log.info(
+            "%s: EPE %.3f px, %.2f%% > %g px over %d pixels",
+            cam,
+            s["epe"],
+            100 * s["outliers"],
+            OUTLIER_PX,
+            s["pixels"],
+        )
+    log.info("%s overall: EPE %.3f px, %.2f%% > %g px", method, overall["epe"], 100 * overall["outliers"], OUTLIER_PX)
+    return {
+        "method": method,
+        "dataset": str(ds.root),
+        "outlier_px": OUTLIER_PX,
+        "region": "ground-truth silhouette of the source frame, where the ground-truth flow is finite",
+        "overall": overall,
+        "per_camera": report["per_camera"],
+        "per_frame_epe": report["per_frame_epe"],
+    }
+
+
+def run_flow(dataset_dir, camera: str, method: str, params: dict, out_paths, threads: int = 1, log=log) -> None:
+    """The flow stage: forward flow t -> t+1 of one camera with one method, one ``<frame>.exr``
+    per path of ``out_paths`` (named by the frame t the flow starts from)."""
+    import cv2
+
+    from meshtrack.data.flow_exr import write_flow
+    from meshtrack.imaging.flow import METHODS, compute_flow
+
+    cv2.setNumThreads(int(threads))
+    out_paths = list(out_paths)
+    ds = Dataset(dataset_dir)
+    if camera not in ds.cameras:
+        raise MeshtrackError(f"{ds.root}: camera {camera!r} is not in the dataset (cameras: {ds.camera_names})")
+    log.info(
+        "%s, camera %s: %d frame pairs, method %s (%s input, %d OpenCV threads), params %s",
+        ds.root,
+        camera,
+        len(out_paths),
+        method,
+        "colour" if METHODS[method].colour else "grey",
+        cv2.getNumThreads(),
+        params,
+    )
+    progress = Progress(log, len(out_paths), "frame pair")
+    loaded = (None, None)  # (frame index, image): frame t+1 of one pair is frame t of the next
+    for out in out_paths:
+        t = int(Path(out).stem)
+        img0 = loaded[1] if loaded[0] == t else ds.frame(camera, t)
+        img1 = ds.frame(camera, t + 1)
+        loaded = (t + 1, img1)
+        flow = compute_flow(method, img0, img1, params)
+        write_flow(out, flow)
+        mag = np.linalg.norm(flow, axis=2)
+        ok = np.isfinite(mag)
+        progress.step(
+            f"{camera} {t:06d} -> {t + 1:06d}: median |flow| "
+            f"{np.median(mag[ok]) if ok.any() else float('nan'):.2f} px, max "
+            f"{mag[ok].max() if ok.any() else float('nan'):.1f} px, {1 - ok.mean():.1%} NaN"
+        )
+
+
+def run_silhouettes(dataset_dir, camera: str, params: dict, mask_paths, log=log) -> dict:
+    """The silhouettes stage: every frame's silhouette of one camera, written to ``mask_paths``
+    (``<frame>.png``, one per frame of the dataset). Returns the JSON-ready stats (source,
+    thresholds, the area the silhouette covers frame by frame)."""
+    from meshtrack.data.atomic import write_mask
+    from meshtrack.imaging.silhouettes import CameraSilhouettes
+
+    ds = Dataset(dataset_dir)
+    if camera not in ds.cameras:
+        raise MeshtrackError(f"camera {camera!r} is not in {ds.root / 'sequence.yaml'} (cameras: {ds.camera_names})")
+    outputs = {int(Path(p).stem): p for p in mask_paths}
+    if sorted(outputs) != list(range(ds.num_frames)):
+        raise MeshtrackError(
+            f"{ds.root / 'sequence.yaml'} says {ds.num_frames} frames but the workflow "
+            f"expected {len(outputs)}: the dataset changed since the run was planned; "
+            "run again"
+        )
+    sil = CameraSilhouettes(ds, camera, params)
+    if sil.from_dataset:
+        log.info("camera %s: using the dataset's own silhouettes", camera)
+    else:
+        t = sil.thresholds
+        log.info(
+            "camera %s: thresholds chroma %.2f, brightness %.2f (%s; noise: chroma mode %.2f, "
+            "spread %.2f; brightness spread %.2f)",
+            camera,
+            t.chroma,
+            t.brightness,
+            "estimated" if t.estimated else "from config",
+            t.chroma_mode,
+            t.chroma_spread,
+            t.brightness_spread,
+        )
+    progress = Progress(log, ds.num_frames)
+    areas = []
+    for frame in range(ds.num_frames):
+        mask = sil(frame)
+        write_mask(outputs[frame], mask)
+        areas.append(float(mask.mean()))
+        if frame % 25 == 24 or frame == ds.num_frames - 1:
+            progress.step(f"silhouette covers {areas[-1]:.1%}", n=frame + 1 - progress.done)
+    return {
+        "camera": camera,
+        "source": "dataset" if sil.from_dataset else "background subtraction",
+        "thresholds": None if sil.thresholds is None else sil.thresholds.to_dict(),
+        "area_fraction": {"min": min(areas), "mean": float(np.mean(areas)), "max": max(areas), "per_frame": areas},
+    }
+
+
+def run_evaluate(
+    dataset_dir,
+    motion_path,
+    silhouette_dir,
+    name: tuple[str, str, str],
+    params: dict,
+    track_benchmark=None,
+    flow_benchmarks=(),
+    threads: int = 1,
+    log=log,
+) -> tuple[dict, dict]:
+    """The evaluate stage: the metrics of one motion (``name``: sequence, method, variant) against
+    the silhouettes of ``silhouette_dir`` and, if the dataset has it, the ground truth.
+
+    Returns metrics.json's dict and per_frame.csv's columns.
+    """
+    from meshtrack.evaluation.evaluate import evaluate_motion, load_motion, timing
+    from meshtrack.evaluation.evaluate import silhouette_reader as evaluate_silhouettes
+
+    seq, method, variant = name
+    ds = Dataset(dataset_dir, check_frames=False)
+    motion = load_motion(motion_path, n_vertices=len(ds.scan[0]))
+    F = motion.num_frames
+    if F > ds.num_frames:
+        raise MeshtrackError(f"{motion_path}: {F} frames but the dataset has {ds.num_frames}")
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    gt = ds.gt_frames[:F] if ds.has_ground_truth else None  # read frame by frame
+    log.info(
+        "%s/%s/%s: %d frames, %d vertices, %d cameras, ground truth: %s, silhouettes: %s",
+        seq,
+        method,
+        variant,
+        F,
+        motion.vertices.shape[1],
+        len(cams),
+        "yes" if gt is not None else "no",
+        params["silhouettes"],
+    )
+    summary, columns = evaluate_motion(
+        motion,
+        cams,
+        evaluate_silhouettes(silhouette_dir, ds.cameras),
+        gt=gt,
+        nthreads=threads,
+        progress=Progress(log, F, "frame"),
+    )
+    summary = {
+        "sequence": seq,
+        "method": method,
+        "variant": variant,
+        "motion": str(motion_path),
+        "silhouettes": params["silhouettes"],
+        **summary,
+        "time": timing(F, track_benchmark, list(flow_benchmarks), motion.seconds),
+    }
+    e, t = summary["error"], summary["time"]
+    log.info(
+        "error %s mm (peak %s), VOLCHG %.2f %%, MQLT %.4f (frame 0: %.4f), E_ov %.2f %%, "
+        "%s s per frame pair (track %s + flow %s; %d flow benchmark files)",
+        "n/a" if e["mean_mm"] is None else f"{e['mean_mm']:.2f}",
+        "n/a" if e["peak_mean_mm"] is None else f"{e['peak_mean_mm']:.2f}",
+        summary["volume"]["volchg_pct"],
+        summary["mqlt"]["mean"],
+        summary["mqlt"]["frame0"],
+        summary["eov"]["mean_pct"],
+        t["seconds_per_frame_pair"],
+        t["track_seconds_per_frame_pair"],
+        t["flow_seconds_per_frame_pair"],
+        t["flow_benchmarks_found"],
+    )
+    return summary, columns
+
+
+def run_table1(seq: str, rows: list[dict], dataset_dir, reference: str, out: dict, log=log) -> None:
+    """The table1 stage: Table 1 (Markdown and CSV) and Figs. 5 and 6 of a sequence from the
+    evaluations the rows name (their metrics.json and per_frame.csv), written to the paths
+    ``out`` gives for table, csv, fig5 and fig6."""
+    from meshtrack.data.atomic import atomic_path
+    from meshtrack.evaluation.evaluate import read_per_frame_csv
+    from meshtrack.evaluation.paper_table import plot_fig5, plot_fig6, render_markdown, table_csv
+
+    metrics = {(r["method"], r["variant"]): json.loads(Path(r["metrics"]).read_text()) for r in rows}
+    ds = Dataset(dataset_dir, check_frames=False)
+    first = metrics[(rows[0]["method"], rows[0]["variant"])]
+    sizes = sorted({f"{c.width}x{c.height}" for c in ds.cameras.values()})
+    info = {
+        "frames": first["frames"],
+        "cameras": len(first["cameras"]),
+        "image_size": ", ".join(sizes),
+        "vertices": first["vertices"],
+        "faces": first["faces"],
+        "has_ground_truth": first["has_ground_truth"],
+    }
+    md = render_markdown(seq, rows, metrics, info)
+    with atomic_path(out["table"]) as tmp:
+        tmp.write_text(md)
+    with atomic_path(out["csv"]) as tmp:
+        tmp.write_text(table_csv(rows, metrics))
+    fig5 = {r["method"]: read_per_frame_csv(r["per_frame"]) for r in rows if r["variant"] == "step_b"}
+    fig6 = {r["variant"]: read_per_frame_csv(r["per_frame"]) for r in rows if r["method"] == reference}
+    plot_fig5(fig5, out["fig5"], seq, reference)
+    plot_fig6(fig6, out["fig6"], seq, reference)
+    log.info("Table 1 of %s (%d rows):\n%s", seq, len(rows), md)
