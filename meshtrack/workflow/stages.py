@@ -737,3 +737,117 @@ def run_table1(seq: str, rows: list[dict], dataset_dir, reference: str, out: dic
     plot_fig5(fig5, out["fig5"], seq, reference)
     plot_fig6(fig6, out["fig6"], seq, reference)
     log.info("Table 1 of %s (%d rows):\n%s", seq, len(rows), md)
+
+
+def write_track(result: TrackResult, aligned_ply, motion_path, meshes_dir=None) -> None:
+    """The track stage's outputs: motion.npz (meshtrack.data.motion) and, for Step B, one PLY per
+    frame in ``meshes_dir`` (written as a whole: a killed job leaves no folder that looks complete)."""
+    from meshtrack.data.atomic import atomic_dir
+    from meshtrack.data.mesh import write_ply
+    from meshtrack.data.motion import write_motion
+
+    faces = read_mesh(aligned_ply)[1]
+    if meshes_dir is not None:
+        with atomic_dir(meshes_dir) as tmp:
+            for t, X in enumerate(result.vertices):
+                write_ply(Path(tmp) / f"{t:06d}.ply", X, faces)
+    write_motion(motion_path, result.motion(faces))
+
+
+def run_align_overlay(dataset_dir, camera: str, scan_ply, mask_path, log=log) -> np.ndarray:
+    """The align_overlay stage: frame 0 of ``camera`` with the aligned scan's contour (green) and
+    the video silhouette's (magenta), labelled with the camera's overlap error."""
+    from meshtrack.evaluation.metrics import overlap_by_camera
+    from meshtrack.imaging.overlay import contour_overlay
+    from meshtrack.imaging.render import MeshScene
+
+    ds = Dataset(dataset_dir, check_frames=False)
+    cam = ds.cameras[camera]
+    V, F = read_mesh(scan_ply)
+    video = read_mask(mask_path)
+    model = MeshScene(V, F).render(cam).mask
+    row = overlap_by_camera([model], [video], [camera])[camera]
+    x, rel = row["xor_pixels"], row["relative"]
+    log.info("camera %s: overlap error %.4f (%d pixels disagree)", camera, rel, x)
+    label = f"{camera}  overlap error {rel:.3f}  (green: aligned scan, magenta: silhouette)"
+    return contour_overlay(ds.frame(camera, 0), model, video, label)
+
+
+def run_export(
+    dataset_dir, motion_path, out_dir, name: tuple[str, str, str], params: dict, glb_normals, log=log
+) -> dict:
+    """The export stage: the motion ``name`` (sequence, method, variant) as glTF, PLYs, NPZ, USD and
+    point caches in ``out_dir`` (meshtrack.export.formats), with a manifest.json; the folder
+    appears only when complete. Returns the exports' summary."""
+    from meshtrack.data.atomic import atomic_dir, write_json
+    from meshtrack.export.formats import write_exports
+
+    seq, method, variant = name
+    ds = Dataset(dataset_dir, check_frames=False)
+    motion = read_motion(motion_path, n_vertices=len(ds.scan[0]))
+    with atomic_dir(out_dir) as tmp:
+        summary = write_exports(
+            tmp,
+            motion.vertices,
+            motion.faces,
+            ds.info.fps,
+            cameras=ds.cameras,
+            params=params,
+            glb_normals=glb_normals,
+            name=f"{seq}_{method}_{variant}",
+            log=log,
+        )
+        write_json(
+            tmp / "manifest.json",
+            {"sequence": seq, "method": method, "variant": variant, "fps": ds.info.fps, **summary},
+        )
+    log.info("export: %d files in %s (%s)", len(summary["files"]), out_dir, ", ".join(summary["formats"]))
+    return summary
+
+
+def run_report(
+    dataset_dir,
+    motion_path,
+    metrics_json,
+    per_frame_csv,
+    silhouette_dir,
+    out_dir,
+    name: tuple[str, str, str],
+    params: dict,
+    export_params: dict,
+    threads: int = 1,
+    log=log,
+) -> dict:
+    """The report stage: the report of the motion ``name`` (sequence, method, variant) in
+    ``out_dir`` (meshtrack.report.page), the ground truth beside it where the dataset has one for
+    every frame; the folder appears only when complete. Returns the report's manifest."""
+    from meshtrack.data.atomic import atomic_dir
+    from meshtrack.report.page import build_report
+
+    seq, method, variant = name
+    ds = Dataset(dataset_dir, check_frames=False)
+    motion = read_motion(motion_path, n_vertices=len(ds.scan[0]))
+    metrics = json.loads(Path(metrics_json).read_text())
+    sil = silhouette_reader(silhouette_dir, ds.cameras) if params["silhouettes"] else None
+    gt = ds.gt_vertices if ds.has_ground_truth and len(ds.gt_vertices) == len(motion.vertices) else None
+    with atomic_dir(out_dir) as tmp:
+        manifest = build_report(
+            tmp,
+            title=f"{seq}: {method} / {variant}",
+            vertices=motion.vertices,
+            faces=motion.faces,
+            cameras=ds.cameras,
+            frame=ds.frame,
+            fps=ds.info.fps,
+            metrics=metrics,
+            per_frame_csv=per_frame_csv,
+            params=params,
+            silhouette=sil,
+            log=log,
+            progress_cls=lambda total, what: Progress(log, total, what),
+            nthreads=threads,
+            export_params=export_params,
+            gt_vertices=gt,
+        )
+    log.info("report: %d files in %s; open %s/index.html", len(manifest["files"]), out_dir, out_dir)
+    return manifest
