@@ -516,7 +516,7 @@ properties:
       coarse:
         description: >
           The coarse step before a pair's flow iterations (an addition to the paper;
-          docs/METHODS.md 2): while E_ov is above tr_ov, up to `iterations` rigid
+          docs/METHOD.md 2): while E_ov is above tr_ov, up to `iterations` rigid
           motions of the whole model, each the least-squares fit of its silhouette
           rows in every camera (rim rows reaching max_px, pull rows), kept while E_ov
           falls. A take-off, a landing or a model started off the subject moves by
@@ -552,7 +552,7 @@ properties:
             default: [step_b]
       reference:
         description: >
-          The reference pass (an addition to the paper; docs/METHODS.md 2): after a
+          The reference pass (an addition to the paper; docs/METHOD.md 2): after a
           pair's flow iterations, one more iteration whose flow is taken from the
           model drawn with the texture of frame 0 (not of frame t) to the frame t+1.
           Frame-to-frame flow only says how the surface moved since t, so an error
@@ -585,7 +585,7 @@ properties:
               of their Gaussian blurs of this sigma (pixels; 3 leaves 0.17 px of the 0.55 px
               bias on the suite's walk). 0 = no correction, the default: on low-contrast
               cloth the blur also carries part of the misplacement the pass is there to
-              see (docs/METHODS.md 2).
+              see (docs/METHOD.md 2).
             type: number
             minimum: 0
             default: 0.0
@@ -599,11 +599,11 @@ properties:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering
           T_k is composited over the camera's clean plate, so its background
-          matches frame t+1 (docs/METHODS.md 1a). mask: both images show a uniform grey
+          matches frame t+1 (docs/METHOD.md 1a). mask: both images show a uniform grey
           outside their silhouettes (grown by background_margin_px), so the flow's
           regulariser cannot drag the subject's motion towards the static
           background (thin limbs at low resolution). The default since the suite
-          showed it (docs/METHODS.md 1a): on 10 suite sequences of 30 frames the ST-AB
+          showed it (docs/METHOD.md 1a): on 10 suite sequences of 30 frames the ST-AB
           error fell on 9 (run 89 -> 33 mm, skirt 76 -> 38, wave 45 -> 24 mm); it
           needs silhouettes that hold (turn_light, whose light drifts, got worse).
         enum: [plate, mask]
@@ -621,7 +621,7 @@ properties:
         minimum: 0
         default: 24
       texture:
-        description: Projective texturing (Carranza et al.; docs/METHODS.md 1a).
+        description: Projective texturing (Carranza et al.; docs/METHOD.md 1a).
         type: object
         default: {}
         additionalProperties: false
@@ -637,7 +637,7 @@ properties:
             minimum: 0
             default: 2.0
       sceneflow:
-        description: Scene flow from the 2D flows (Vedula et al.; docs/METHODS.md 2).
+        description: Scene flow from the 2D flows (Vedula et al.; docs/METHOD.md 2).
         type: object
         default: {}
         additionalProperties: false

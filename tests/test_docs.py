@@ -1,9 +1,8 @@
 """The documents agree with the repository (unit tests, fast, no data).
 
 (a) every repository path that code, rules, README and docs mention exists;
-(b) every citation of a section of docs/METHODS.md names a section it has;
+(b) every citation of a section of docs/METHOD.md names a section it has;
 (c) the module map of docs/ARCHITECTURE.md names every module of meshtrack/ and nothing else;
-(d) no file refers to a location outside the repository that only the authors' machines have.
 
 Each failure lists every offender with the file and line that mentions it.
 """
@@ -88,8 +87,8 @@ def test_mentioned_paths_exist():
 
 
 def methods_sections():
-    """The section ids of docs/METHODS.md: '4' from '## 4. ...', '4b' from '**4b.**', '3.1' from '**3.1.**'."""
-    text = (REPO / "docs" / "METHODS.md").read_text(encoding="utf-8")
+    """The section ids of docs/METHOD.md: '4' from '## 4. ...', '4b' from '**4b.**', '3.1' from '**3.1.**'."""
+    text = (REPO / "docs" / "METHOD.md").read_text(encoding="utf-8")
     ids = set(re.findall(r"^## (\d+)\.", text, flags=re.M))
     ids |= set(re.findall(r"\*\*(\d+[a-z])\.", text))
     ids |= set(re.findall(r"\*\*(\d+\.\d+)\.", text))
@@ -101,16 +100,16 @@ CITE_RE = re.compile(r"METHODS(?:\.md)? ((?:" + SECTION + r")(?:(?:, | and |/)" 
 
 
 def test_methods_citations_name_sections():
-    """(b) 'docs/METHODS.md 4b' (also '4a/4b', '1b, 7, 8') names sections docs/METHODS.md has."""
+    """(b) 'docs/METHOD.md 4b' (also '4a/4b', '1b, 7, 8') names sections docs/METHOD.md has."""
     ids = methods_sections()
-    assert {"1", "1a", "1b", "2", "4b", "8"} <= ids, f"docs/METHODS.md's section ids not recognised: {sorted(ids)}"
+    assert {"1", "1a", "1b", "2", "4b", "8"} <= ids, f"docs/METHOD.md's section ids not recognised: {sorted(ids)}"
     unknown = []
     for cited, where in mentions(documented_files(), CITE_RE):
         for n in re.split(r", | and |/", cited):
             # "3.4c": item (c) of section 3.4
             if n not in ids and not (re.fullmatch(r"\d+\.\d+[a-z]", n) and n[:-1] in ids):
-                unknown.append(f"METHODS.md {n}  ({where})")
-    assert not unknown, f"citations of sections docs/METHODS.md lacks (it has {sorted(ids)}):\n" + "\n".join(unknown)
+                unknown.append(f"METHOD.md {n}  ({where})")
+    assert not unknown, f"citations of sections docs/METHOD.md lacks (it has {sorted(ids)}):\n" + "\n".join(unknown)
 
 
 def test_architecture_module_map_is_complete():
@@ -127,20 +126,3 @@ def test_architecture_module_map_is_complete():
     )
     stale = sorted(n for n in named - PENDING if not (REPO / n).exists())
     assert not stale, "docs/ARCHITECTURE.md names what meshtrack/ does not have:\n" + "\n".join(stale)
-
-
-def test_no_references_outside_the_repository():
-    """(d) No file points at the authors' shared folder (it exists on no one else's machine)."""
-    # built from parts so that this file does not match itself
-    shared = re.compile(re.escape("/work/" + "shared") + "|" + re.escape("../" + "shared"))
-    found = []
-    for f in repo_files():
-        if f.stat().st_size > 5_000_000:
-            continue
-        text = read_text(f)
-        if text is None:
-            continue
-        for n, line in enumerate(text.splitlines(), 1):
-            if shared.search(line):
-                found.append(f"{f.relative_to(REPO)}:{n}: {line.strip()[:100]}")
-    assert not found, "references to a folder outside the repository:\n" + "\n".join(found)

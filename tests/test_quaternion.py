@@ -25,7 +25,7 @@ def test_rotating_differential_coordinates_by_q_equals_its_matrix():
 
 
 def test_unnormalised_sandwich_scales_by_norm_squared():
-    # the pitfall of docs/METHODS.md 4c: why the field is renormalised before rotating
+    # the pitfall of docs/METHOD.md 4c: why the field is renormalised before rotating
     q = 0.7 * random_q(1)
     d = np.array([[1.0, 2.0, 3.0]])
     s = Q.multiply(Q.multiply(q, np.c_[np.zeros(1), d]), Q.conjugate(q))[:, 1:]

@@ -33,7 +33,7 @@ the subject's). We find the similarity ``world = s R scan + t`` in three steps:
    objective is a soft XOR: per low-resolution cell, ``|model - coverage|``,
    where coverage is the fraction of the cell's full-resolution pixels inside
    the video silhouette, summed over cameras and divided by the silhouettes'
-   area (the relative E_ov of docs/METHODS.md 1b).
+   area (the relative E_ov of docs/METHOD.md 1b).
 
 The paper then corrects subtle pose differences with its flow-driven Laplacian
 scheme; that refinement lives with step B, not here.

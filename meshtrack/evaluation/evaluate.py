@@ -6,7 +6,7 @@ For a motion (``vertices (n_frames, V, 3)`` world positions in metres, fixed
 - vertex position error against ground truth (when the dataset has it): mean
   and max over vertices of |x_i(t) - x_i^GT(t)|, in millimetres;
 - volume (litres, boundary loops capped) and its change against frame 0 (%);
-- MQLT: mean over triangles of the Frobenius aspect ratio minus 1 (docs/METHODS.md 7);
+- MQLT: mean over triangles of the Frobenius aspect ratio minus 1 (docs/METHOD.md 7);
 - the silhouette overlap error E_ov: the mesh rendered into every camera
   (meshtrack.imaging.render.MeshScene) against that camera's silhouette of frame t,
   sum_k |S_mesh xor S_video| / sum_k |S_video|, in %, overall and per camera.

@@ -1,4 +1,4 @@
-"""The paper's evaluation measures (Table 1; docs/METHODS.md 1b, 7, 8).
+"""The paper's evaluation measures (Table 1; docs/METHOD.md 1b, 7, 8).
 
 * vertex position error against ground truth: per frame mean and max of |x_t - x*_t|;
 * volume by the divergence theorem, ``V = 1/6 sum_f x_a . (x_b x x_c)``, with every hole
@@ -143,7 +143,7 @@ class CappedVolume:
 
 
 def volume_change(motion: np.ndarray, faces: np.ndarray) -> dict:
-    """Volume per frame and its change against frame 0 (docs/METHODS.md 8).
+    """Volume per frame and its change against frame 0 (docs/METHOD.md 8).
 
     motion (n_frames, V, 3). Returns ``volume`` (n_frames,) (capped, made positive: if V(0) < 0 the
     faces are inward-oriented and every volume's sign is flipped, ``flipped`` says so),
@@ -192,7 +192,7 @@ def triangle_quality(vertices: np.ndarray, faces: np.ndarray, q_max: float = Q_M
 
 
 def mesh_quality(motion: np.ndarray, faces: np.ndarray, q_max: float = Q_MAX) -> dict:
-    """MQLT per frame (docs/METHODS.md 7): ``mqlt`` (n_frames,) mean q_T, ``median`` (n_frames,) median q_T,
+    """MQLT per frame (docs/METHOD.md 7): ``mqlt`` (n_frames,) mean q_T, ``median`` (n_frames,) median q_T,
     ``mean`` (the paper's MQLT: mean over frames), ``baseline`` = MQLT of frame 0 and
     ``delta`` = mean - baseline."""
     M = np.asarray(motion)  # triangle_quality converts each frame to float64

@@ -1,9 +1,9 @@
 """Geodesic distances on a mesh, the marker graph (minimum spanning tree) and the marker
-neighbourhoods that give each marker its local frame (paper step VI; docs/METHODS.md 6).
+neighbourhoods that give each marker its local frame (paper step VI; docs/METHOD.md 6).
 
 Geodesics are shortest paths along mesh edges (Dijkstra, scipy.sparse.csgraph). Edge paths
 overestimate true surface geodesics by a few percent (zig-zag along the triangulation);
-docs/METHODS.md 6 accepts that for the MST, whose structure depends only on the order of
+docs/METHOD.md 6 accepts that for the MST, whose structure depends only on the order of
 distances between well-separated markers.
 """
 

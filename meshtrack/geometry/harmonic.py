@@ -1,4 +1,4 @@
-"""Harmonic interpolation of per-marker values over a mesh (docs/METHODS.md 5; paper step VII).
+"""Harmonic interpolation of per-marker values over a mesh (docs/METHOD.md 5; paper step VII).
 
 A harmonic field f solves the Laplace equation ``C f = 0`` at every free vertex with the
 marker values as Dirichlet constraints. Splitting the vertices into free (f) and marker

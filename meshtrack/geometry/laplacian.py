@@ -1,4 +1,4 @@
-"""Cotangent Laplacians of a triangle mesh (Meyer et al. 2003; docs/METHODS.md 4a/4b).
+"""Cotangent Laplacians of a triangle mesh (Meyer et al. 2003; docs/METHOD.md 4a/4b).
 
 Conventions (libigl's):
 
@@ -10,7 +10,7 @@ Conventions (libigl's):
   operator (``M^-1 C x = -2 H n``).
 * ``L = I - D^-1 W`` with ``D = diag(W 1)``: the row-normalised cotangent Laplacian used for
   Laplacian editing; ``(L x)_i = x_i - (weighted mean of its neighbours)`` is in length units,
-  so marker weights are dimensionless (docs/METHODS.md 4b).
+  so marker weights are dimensionless (docs/METHOD.md 4b).
 
 Laser scans hold slivers whose cotangents blow up or turn negative: ``clamp=(lo, hi)``
 clips every summed edge weight into [lo, hi] (positive weights give the discrete maximum
@@ -24,7 +24,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components as _cc
 
-#: Default clip range of the cotangent edge weights (dimensionless), docs/METHODS.md 4b.
+#: Default clip range of the cotangent edge weights (dimensionless), docs/METHOD.md 4b.
 DEFAULT_CLAMP = (1e-3, 1e3)
 
 

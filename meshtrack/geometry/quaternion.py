@@ -1,4 +1,4 @@
-"""Unit quaternions, vectorised over leading axes (docs/METHODS.md 4c, 5, 6).
+"""Unit quaternions, vectorised over leading axes (docs/METHOD.md 4c, 5, 6).
 
 Convention: ``q = (w, x, y, z)`` with scalar part first, Hamilton product, active
 rotations: ``rotate(q, v) = q (0, v) q*`` equals ``to_matrix(q) @ v``, and
@@ -77,7 +77,7 @@ def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
 
     Equals ``q (0, v) q*``; computed as ``v + 2 w (u x v) + 2 u x (u x v)`` (u = vector
     part). q must be normalised: an unnormalised q would scale v by |q|^2 in the
-    sandwich product (docs/METHODS.md 4c pitfall).
+    sandwich product (docs/METHOD.md 4c pitfall).
     """
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)
@@ -150,7 +150,7 @@ def angle(q: np.ndarray) -> np.ndarray:
 def align_to(q: np.ndarray, reference: np.ndarray) -> np.ndarray:
     """Flip the sign of each q (..., 4) whose dot product with ``reference`` is negative.
 
-    Temporal continuity (docs/METHODS.md 5 (1)): ``align_to(q_t, q_prev)``.
+    Temporal continuity (docs/METHOD.md 5 (1)): ``align_to(q_t, q_prev)``.
     """
     q = np.asarray(q, dtype=np.float64)
     d = np.sum(q * reference, axis=-1, keepdims=True)

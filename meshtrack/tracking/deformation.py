@@ -1,11 +1,11 @@
-"""Step B's deformation machinery (paper Section 3.4, steps VI-VIII; docs/METHODS.md 4b, 5, 6).
+"""Step B's deformation machinery (paper Section 3.4, steps VI-VIII; docs/METHOD.md 4b, 5, 6).
 
 Built once per sequence from the rest mesh (the aligned scan) and the markers:
 
 * ``L``: row-normalised cotangent Laplacian of the rest mesh (never rebuilt),
   ``delta = L p_rest`` the differential coordinates;
 * the sparse LU of ``L^T L + A^T A`` with ``A^T A = diag(w^2)`` at the markers, factorised
-  once; with ``A^T b = diag(w^2) c`` (docs/METHODS.md 4b pitfall: b_i = w_i c_i, not c_i);
+  once; with ``A^T b = diag(w^2) c`` (docs/METHOD.md 4b pitfall: b_i = w_i c_i, not c_i);
 * the harmonic basis ``Phi (NV, N)`` of the clamped cotangent stiffness;
 * the marker graph: minimum spanning tree over (edge-Dijkstra) geodesic distances between
   the markers, each marker's neighbourhood augmented to >= 3 non-collinear offsets.
@@ -15,7 +15,7 @@ Per call, for marker targets c (N, 3) (``c_i = p_i + d(t-1, m_i) + d_ACCUM(m_i)`
 VI.  each marker's rotation since frame 0 by Kabsch on its neighbour offsets
      ``e_j^0 = p_j - p_i`` -> ``e_j^t = c_j - c_i`` (weights 1/|e_j^0|); optionally a global
      rotation (Kabsch over all markers) is factored out first and only the residual local
-     rotations are interpolated (docs/METHODS.md 5, robustness for large global turns); the
+     rotations are interpolated (docs/METHOD.md 5, robustness for large global turns); the
      quaternions are kept sign-continuous over time (state between calls) and across MST
      neighbours;
 VII. the harmonic quaternion field ``normalize(Phi @ q)``, nearest-marker fallback where

@@ -1,4 +1,4 @@
-"""Projective multi-view texturing of the model (Carranza et al. 2003; docs/METHODS.md 1a).
+"""Projective multi-view texturing of the model (Carranza et al. 2003; docs/METHOD.md 1a).
 
 At the start of every frame pair t -> t+1 the model at t is textured from the
 images I_t^k of all K cameras. Texture coordinates (each vertex's projection
@@ -43,7 +43,7 @@ Pixel convention (DATASET.md): the centre of pixel (row j, column i) is at
 (i + 0.5, j + 0.5); the images are sampled with meshtrack.imaging.sampling.sample_image.
 
 Background: T_k has to show the same background as I_{t+1}^k, or the flow
-latches onto the silhouette edge (docs/METHODS.md 1a). Pass the camera's clean plate
+latches onto the silhouette edge (docs/METHOD.md 1a). Pass the camera's clean plate
 (``background=plate``), or a fixed colour (``background=(r, g, b)``) and apply
 :func:`mask_image` with the same colour to I_{t+1}^k (outside its silhouette).
 """
@@ -81,7 +81,7 @@ def mask_image(image: np.ndarray, silhouette: np.ndarray, color=(0, 0, 0)) -> np
 def blending_weights(
     vertices: np.ndarray, normals: np.ndarray, cameras: Sequence[Camera], visible: np.ndarray, alpha: float = 4.0
 ) -> np.ndarray:
-    """View-independent Carranza blending weights (K, V) float32 (docs/METHODS.md 1a).
+    """View-independent Carranza blending weights (K, V) float32 (docs/METHOD.md 1a).
 
     theta_k = angle between the normal n_i and the direction from x_i to camera
     k's centre (clamped to >= 1e-3 rad);
@@ -262,7 +262,7 @@ class ProjectiveTexture:
         depth is affine in the point) and the cosine of its viewing angle. It is
         visible in camera j when it faces j and z_j matches the depth map of
         the rendering at t (see the module docstring for the band and grazing
-        fallbacks); the Carranza weights (docs/METHODS.md 1a) are then evaluated over
+        fallbacks); the Carranza weights (docs/METHOD.md 1a) are then evaluated over
         the cameras that see it.
 
         Returns pixel indices (N,) into the flattened image, the fragments'

@@ -1,4 +1,4 @@
-"""3D scene flow of the mesh vertices from K 2D optical flows (Vedula et al.; docs/METHODS.md 2).
+"""3D scene flow of the mesh vertices from K 2D optical flows (Vedula et al.; docs/METHOD.md 2).
 
 Step A 4 of the paper: for every vertex visible in at least two cameras, the
 displacement f that best explains the 2D flows o_k sampled at its projections

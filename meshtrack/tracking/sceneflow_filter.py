@@ -1,4 +1,4 @@
-"""Filtering of the scene flow (the paper's Step A 5; docs/METHODS.md end of section 2).
+"""Filtering of the scene flow (the paper's Step A 5; docs/METHOD.md end of section 2).
 
 1. Silhouette consistency: a displacement f(v) is valid iff the displaced vertex
    x + f projects inside the silhouette at t+1 in *every* camera. A projection

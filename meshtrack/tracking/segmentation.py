@@ -1,5 +1,5 @@
 """Curvature-driven segmentation of the scan into L patches and the marker candidates
-(paper Section 3.3; docs/METHODS.md 3: curvature-weighted geodesic Lloyd with size balancing).
+(paper Section 3.3; docs/METHOD.md 3: curvature-weighted geodesic Lloyd with size balancing).
 
 1. Per-vertex curvature (Meyer et al.): Gaussian curvature from the angle deficit
    ``K_i = (2 pi - sum theta) / A_i``, mean curvature from the Laplace-Beltrami of the
@@ -13,7 +13,7 @@
    Dijkstra, re-centring on the region vertex nearest the region's area-weighted centroid,
    and size balancing.
 
-Balancing (deviation from docs/METHODS.md 3.4c, same intent): instead of multiplicative speeds
+Balancing (deviation from docs/METHOD.md 3.4c, same intent): instead of multiplicative speeds
 ``s_k`` each region has an additive offset ``b_k`` (a power-diagram-like weight): a vertex
 goes to the seed minimising ``b_k + d_c(seed_k, v)``. Additive offsets are exact with a
 single scipy Dijkstra from a virtual super-source joined to every seed by an edge of
@@ -81,7 +81,7 @@ def mean_curvature(vertices: np.ndarray, faces: np.ndarray, area: np.ndarray | N
 
 
 def feature_strength(vertices: np.ndarray, faces: np.ndarray, smooth: int = 2, clip: float = 10.0) -> np.ndarray:
-    """Normalised feature strength kappa^ (V,) float64 in [0, clip] (docs/METHODS.md 3.1).
+    """Normalised feature strength kappa^ (V,) float64 in [0, clip] (docs/METHOD.md 3.1).
 
     ``kappa = |H| + sqrt(max(H^2 - K, 0))``, averaged ``smooth`` times over the closed
     1-ring, divided by its median (by its mean when the median is 0, as on a box whose
