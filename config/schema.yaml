@@ -544,6 +544,26 @@ properties:
             type: number
             minimum: 0
             default: 2.0
+          parts:
+            description: >
+              The per-part coarse step after the rigid one (docs/METHOD.md 2): the rest
+              mesh cut into this many connected patches (tracking.segmentation.segment),
+              each fitted rigidly to its own silhouette rows, the field blended by the
+              filter's geodesic Gaussian and applied through the variant's deformation,
+              kept while E_ov falls; tried from the rigid step's pose and from the start
+              pose, the better kept. 0 or 1 = none (the rigid step only). Off: on the
+              suite's jump 12 patches lower E_ov but worsen the error (121.5 against
+              98.3 mm): the silhouettes do not tell where an arm in front of the body is.
+            type: integer
+            minimum: 0
+            default: 0
+          part_min_rows:
+            description: >
+              A part with fewer silhouette rows than this (over its vertices and all
+              cameras, rows asking for more than min_px) keeps still in the per-part step.
+            type: integer
+            minimum: 6
+            default: 30
           variants:
             description: The variants that take the coarse step (RAWFL and Step A stay the paper's baselines).
             type: array

@@ -180,3 +180,60 @@ def test_the_reference_pass_sees_a_turn_the_silhouettes_cannot(ball):
     assert out[1, 0.0] < 0.25 * e_before, out  # measured: 4.7 mm with the reference pass
     # the shading gain (off by default) takes part of this smooth texture's misplacement too
     assert out[1, 3.0] < 0.5 * e_before, out  # measured: 12.1 mm
+
+
+def _two_part_case(swing_deg: float):
+    """A body (a 0.3 m ball) and an "arm" (a 0.6 m capsule beside it, a separate piece) seen by 4
+    cameras; at t+1 the arm has swung by ``swing_deg`` about its shoulder and the whole moved by
+    6 cm. Returns (cameras, V, F, V1, is_arm, silhouettes of t+1, their signed distances)."""
+    import trimesh
+    from helpers import ball, ring_cameras
+
+    from meshtrack.alignment.align import rotation_from_vector
+
+    cams = list(ring_cameras(4, 200, 160).values())
+    Vb, Fb = ball(0.3, 3)
+    arm = trimesh.creation.capsule(0.6, 0.07, count=(12, 12))
+    arm.apply_transform(trimesh.geometry.align_vectors([0, 0, 1], [1, 0, 0]))
+    arm.apply_translation([0.69, 0.0, 0.0])
+    V = np.vstack([Vb, np.asarray(arm.vertices)])
+    F = np.vstack([Fb, np.asarray(arm.faces) + len(Vb)]).astype(np.int32)
+    is_arm = np.arange(len(V)) >= len(Vb)
+    R = rotation_from_vector(np.radians(swing_deg) * np.array([0.0, -1.0, 0.0]))
+    shoulder = np.array([0.33, 0.0, 0.0])
+    V1 = V.copy()
+    V1[is_arm] = (V[is_arm] - shoulder) @ R.T + shoulder
+    V1 += np.array([0.05, 0.0, 0.03])
+    sil = [MeshScene(V1, F).render(c).mask for c in cams]
+    return cams, V, F, V1, is_arm, sil, [signed_distance(s, precise=False) for s in sil]
+
+
+def test_the_per_part_coarse_step_follows_a_limb_the_rigid_step_cannot():
+    """track.coarse.parts: the arm swings 50 degrees between the frames (its tip by 27-53 px in
+    the cameras), which the flow cannot bridge. The rigid step of the whole model cannot fit a
+    body and an arm that moved apart: it brings E_ov only from 0.46 to 0.35 and drags the body
+    along with the arm. With the parts (2 asked: the segmentation gives each piece its own),
+    each fitted to its own silhouette rows, the start pose of the flow iterations is close to
+    frame t+1. (On the suite's jump the step does not help, docs/METHOD.md 2: it is off.)"""
+    from meshtrack.evaluation.metrics import overlap_error
+
+    cams, V, F, V1, is_arm, sil, sdf = _two_part_case(50.0)
+    markers = np.unique(np.linspace(0, len(V) - 1, 40).astype(int))
+    out = {}
+    for parts in (0, 2):
+        tracker = Tracker(cams, F, None, None, TrackParams(predict=0.0, coarse_parts=parts), rest_vertices=V)
+        deform = StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1))
+        renders = tracker.render(V)
+        e0 = overlap_error([r.mask for r in renders], sil)
+        Y, _, e, _ = tracker._start_pose(V, None, deform, renders, sil, sdf, None)
+        arm_mm = 1000 * np.linalg.norm(Y - V1, axis=1)[is_arm].mean()
+        body_mm = 1000 * np.linalg.norm(Y[~is_arm].mean(axis=0) - V1[~is_arm].mean(axis=0))
+        out[parts] = (e0, e, arm_mm, body_mm)
+    print(out)
+    (e0, e_rigid, arm_rigid, body_rigid), (_, e_parts, arm_parts, body_parts) = out[0], out[2]
+    assert e0 > 0.4  # measured: 0.463
+    assert e_rigid > 0.3, e_rigid  # measured: 0.350, the rigid step alone
+    assert e_parts < 0.1, e_parts  # measured: 0.075
+    assert arm_parts < 0.4 * arm_rigid, (arm_parts, arm_rigid)  # measured: 46.7 against 180.9 mm
+    assert body_rigid > 20.0, body_rigid  # measured: 26.1 mm, the body's centre (58 mm off at t)
+    assert body_parts < 15.0, body_parts  # measured: 7.2 mm

@@ -50,6 +50,7 @@ from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
     merge_constraints,
     outside_constraints,
+    part_rigid_displacements,
     rigid_step,
     rim_constraints,
 )
@@ -101,6 +102,8 @@ class TrackParams:
     coarse_max_px: float = 24.0
     coarse_min_px: float = 2.0
     coarse_variants: tuple = ("step_b",)
+    coarse_parts: int = 0
+    coarse_part_min_rows: int = 30
     reference_every: int = 1
     reference_variants: tuple = ("step_b",)
     reference_max_rise: float = 0.1
@@ -341,6 +344,17 @@ class Tracker:
         self._gauss = None
         self._rest = np.asarray(rest_vertices, dtype=np.float64)
         self._tex_ref = None
+        self._parts = None
+
+    @property
+    def parts(self) -> np.ndarray:
+        """(V,) the part of every vertex for the per-part coarse step: the rest mesh cut into
+        ``coarse_parts`` connected patches (meshtrack.tracking.segmentation.segment), once."""
+        if self._parts is None:
+            from meshtrack.tracking.segmentation import segment
+
+            self._parts = segment(self._rest, self.faces, int(self.p.coarse_parts)).labels
+        return self._parts
 
     @property
     def gauss(self) -> MeshGaussian:
@@ -422,6 +436,35 @@ class Tracker:
             t0 = time.perf_counter()
             rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
             Y_new = rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
+            t0 = self._tick("deform", t0)
+            renders_new = self.render(Y_new)
+            self._tick("render", t0)
+            e_new = overlap_error([r.mask for r in renders_new], sil_n)
+            if not e_new < e:
+                break
+            Y, renders, e = Y_new, renders_new, e_new
+        return Y, renders, e
+
+    def _coarse_parts(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n, deformation: Deformation):
+        """The per-part coarse step after the rigid one (an addition to the paper): up to
+        ``coarse_iterations`` steps in which every part of :attr:`parts` with at least
+        ``coarse_part_min_rows`` silhouette rows (those of _coarse) takes its own rigid fit of its
+        own rows (rim_constraints.part_rigid_displacements; the others keep still); the
+        piecewise-rigid field, blended across the part boundaries by the filter's geodesic
+        Gaussian, moves the model through ``deformation`` (Step B: the Laplacian keeps its
+        shape); kept while E_ov falls. A limb that swings by more than the flow can bridge moves
+        apart from the body, which the rigid step cannot follow."""
+        p = self.p
+        for _ in range(int(p.coarse_iterations)):
+            t0 = time.perf_counter()
+            rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
+            d = part_rigid_displacements(
+                Y, self.cameras, rows, self.parts, min_rows=p.coarse_part_min_rows, min_px=p.coarse_min_px
+            )
+            if not np.any(d):
+                break
+            d = self.gauss.smooth(d)
+            Y_new = deformation.apply(Y, d, np.ones(len(Y), dtype=bool))
             t0 = self._tick("deform", t0)
             renders_new = self.render(Y_new)
             self._tick("render", t0)
@@ -553,6 +596,14 @@ class Tracker:
                 cached = None  # the model has left its pose of t
         if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
             Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
+            if p.coarse_parts > 1 and e_c > p.tr_ov:
+                # the parts from the rigid step's pose and from the start: a limb far off drags
+                # the rigid fit of the whole model away from where the rest of it is
+                Yc, renders_c, e_c = min(
+                    self._coarse_parts(Yc, renders_c, e_c, sil_n, sdf_n, deformation),
+                    self._coarse_parts(Y, renders, e_start, sil_n, sdf_n, deformation),
+                    key=lambda c: c[2],
+                )
             if e_c < e_start:
                 Y, renders, e_start = Yc, renders_c, e_c
                 cached = None

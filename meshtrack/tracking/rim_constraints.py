@@ -220,3 +220,36 @@ def rigid_step(
     x = np.linalg.solve(A + damping * scale * np.eye(6), b)
     R = rotation_from_vector(x[:3])
     return (X - c) @ R.T + c + x[3:]
+
+
+def part_rigid_displacements(
+    vertices: np.ndarray,
+    cameras: Sequence[Camera],
+    rows: LineConstraints,
+    labels: np.ndarray,
+    min_rows: int = 30,
+    damping: float = 1e-6,
+    min_px: float = 0.0,
+) -> np.ndarray:
+    """(V, 3) displacements of the mesh state ``vertices`` (V, 3) that move every part of
+    ``labels`` (V,) int (0..L-1) by its own :func:`rigid_step` on the rows ``rows`` of its
+    vertices only. A part with fewer than ``min_rows`` rows asking for more than ``min_px``
+    (over all its vertices and cameras) keeps still (0): a few rows do not determine 6
+    degrees of freedom, and a part that fits has none."""
+    X = np.asarray(vertices, dtype=np.float64)
+    lab = np.asarray(labels)
+    out = np.zeros_like(X)
+    # rows asking for more than min_px, per vertex (over cameras)
+    ask = np.zeros(rows.weight.shape, dtype=bool)
+    for k, cam in enumerate(cameras):
+        idx = np.flatnonzero(rows.weight[k] > 0)
+        if len(idx):
+            uv, _ = cam.project(X[idx])
+            r = np.einsum("ni,ni->n", rows.normal[k, idx], rows.target[k, idx] - uv)
+            ask[k, idx] = np.abs(r) > min_px
+    per_part = np.bincount(lab, weights=ask.sum(axis=0), minlength=int(lab.max()) + 1)
+    for part in np.flatnonzero(per_part >= min_rows):
+        idx = np.flatnonzero(lab == part)
+        sub = LineConstraints(weight=rows.weight[:, idx], normal=rows.normal[:, idx], target=rows.target[:, idx])
+        out[idx] = rigid_step(X[idx], cameras, sub, damping=damping, min_px=min_px) - X[idx]
+    return out
