@@ -551,9 +551,10 @@ properties:
               each fitted rigidly to its own silhouette rows, the field blended by the
               filter's geodesic Gaussian and applied through the variant's deformation,
               kept while E_ov falls; tried from the rigid step's pose and from the start
-              pose, the better kept. 0 or 1 = none (the rigid step only). Off: on the
-              suite's jump 12 patches lower E_ov but worsen the error (121.5 against
-              98.3 mm): the silhouettes do not tell where an arm in front of the body is.
+              pose, the better kept. 0 or 1 = none (the rigid step only). Off: with 12
+              patches Step B's mean error on the suite's jump is 121.5 mm against 98.3
+              (run 22.3 against 20.3, kick_4cams 23.2 against 25.1, walk_circle 10.6
+              against 10.8): the silhouettes do not tell where an arm in front of the body is.
             type: integer
             minimum: 0
             default: 0
