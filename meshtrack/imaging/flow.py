@@ -62,6 +62,7 @@ import cv2
 import numpy as np
 
 from meshtrack.errors import MeshtrackError
+from meshtrack.imaging.sampling import crop_box
 
 MASK_MARGIN = 40
 """Pixels of context around a mask's bounding box (see module docstring)."""
@@ -616,26 +617,27 @@ def compute_flow(
     """
     m = _method(method)
     p = method_params(method, params)
-    a0, a1 = _as_image(img0, "img0"), _as_image(img1, "img1")
+    a0, a1 = np.asarray(img0), np.asarray(img1)
     if a0.shape != a1.shape:
         raise MeshtrackError(f"optical flow: images differ in shape, {a0.shape} vs {a1.shape}")
     H, W = a0.shape[:2]
     prep = _rgb if m.colour else _grey
     if mask is None:
+        a0, a1 = _as_image(a0, "img0"), _as_image(a1, "img1")
         return np.ascontiguousarray(m.func(prep(a0), prep(a1), p, None), dtype=np.float32)
     mask = np.asarray(mask, dtype=bool)
     if mask.shape != (H, W):
         raise MeshtrackError(f"optical flow: mask is {mask.shape}, images are {(H, W)}")
     out = np.full((H, W, 2), np.nan, np.float32)
-    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
-    if len(rows) == 0:
+    box = crop_box(mask, margin)
+    if box is None:
         return out
-    y0, y1 = max(rows[0] - margin, 0), min(rows[-1] + 1 + margin, H)
-    x0, x1 = max(cols[0] - margin, 0), min(cols[-1] + 1 + margin, W)
+    y0, y1, x0, x1 = box
+    # only the window is converted and checked: the method sees nothing else
+    c0, c1 = _as_image(a0[y0:y1, x0:x1], "img0"), _as_image(a1[y0:y1, x0:x1], "img1")
     sub_mask = mask[y0:y1, x0:x1]
-    sub = m.func(prep(a0[y0:y1, x0:x1]), prep(a1[y0:y1, x0:x1]), p, sub_mask if m.uses_mask else None)
-    view = out[y0:y1, x0:x1]
-    view[sub_mask] = sub[sub_mask]
+    sub = m.func(prep(c0), prep(c1), p, sub_mask if m.uses_mask else None)
+    np.copyto(out[y0:y1, x0:x1], sub, where=sub_mask[..., None])
     return out
 
 

@@ -1,4 +1,5 @@
-"""Reading images at points: bilinear samples, and a mask's signed distance to its contour.
+"""Reading images at points: bilinear samples, a mask's signed distance to its contour, and
+the region of interest of a mask (:func:`crop_box`).
 
 Pixel convention (docs/DATASET.md): the centre of pixel (row j, column i) is at
 (i + 0.5, j + 0.5); OpenCV's remap puts it at (i, j), so 0.5 is subtracted when
@@ -18,6 +19,25 @@ import numpy as np
 # in rows of this width, and remapped this many rows at a time.
 _REMAP_ROW = 4096
 _REMAP_ROWS = 30000
+
+
+def crop_box(mask: np.ndarray, margin: int) -> tuple[int, int, int, int] | None:
+    """The region of interest of ``mask`` (H, W) bool: the bounding box of its True pixels
+    grown by ``margin`` >= 0 pixels on every side and clipped to the image, as (y0, y1, x0, x1)
+    (``mask[y0:y1, x0:x1]`` holds every True pixel, and every pixel within ``margin`` of one
+    that lies in the image); None for an empty mask."""
+    m = np.asarray(mask, dtype=bool)
+    rows, cols = np.flatnonzero(m.any(axis=1)), np.flatnonzero(m.any(axis=0))
+    if len(rows) == 0:
+        return None
+    H, W = m.shape
+    d = max(int(margin), 0)
+    return (
+        int(max(rows[0] - d, 0)),
+        int(min(rows[-1] + 1 + d, H)),
+        int(max(cols[0] - d, 0)),
+        int(min(cols[-1] + 1 + d, W)),
+    )
 
 
 def signed_distance(mask: np.ndarray, precise: bool = True) -> np.ndarray:
