@@ -311,6 +311,17 @@ properties:
         items: {enum: [brox, deepflow, ba, lk, dis, farneback, tvl1, rlof]}
         uniqueItems: true
         default: [dis]
+      roi_dilation_px:
+        description: >
+          Where the subject is (a meshtrack addition, docs/METHOD.md): each frame
+          pair's flow is computed inside the union of the silhouettes stage's masks
+          of t and t+1 grown by this many pixels, on its bounding box plus the
+          flow's 40 px context margin, and is NaN outside that grown union (the
+          EXR stays full size). The flow jobs then wait for the silhouettes.
+          0: the whole images, no silhouettes needed.
+        type: integer
+        minimum: 0
+        default: 24
       brox:
         description: >
           Brox et al. 2004 (the paper's BR): coarse-to-fine warping pyramid
@@ -620,6 +631,16 @@ properties:
         type: integer
         minimum: 0
         default: 24
+      roi:
+        description: >
+          Region of interest (a meshtrack addition, docs/METHOD.md): per camera and
+          iteration, texture, mask and flow only inside the bounding box of the union
+          of the rendered and the video silhouette of t+1, grown by
+          flow_mask_dilation_px plus the flow's 40 px context margin; the flows are
+          those of the whole image (bit-identical), the time spent on pixels the flow
+          never sees is saved. false: every array at full image size.
+        type: boolean
+        default: true
       texture:
         description: Projective texturing (Carranza et al.; docs/METHOD.md 1a).
         type: object

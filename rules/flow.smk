@@ -19,6 +19,9 @@ for _seq in SEQS:
         input:
             marker=lambda w: dataset_marker(w.seq),
             check=lambda w: checked(w.seq),
+            silhouettes=lambda w: (
+                silhouette_paths(w.seq, [w.cam]) if stage_params(w.seq, "flow")["roi_dilation_px"] > 0 else []
+            ),
         output:
             expand("results/{{seq}}/flow/{{method}}/{{cam}}/{frame}.exr", frame=WF.flow_frames(_seq)),
         wildcard_constraints:
@@ -28,6 +31,8 @@ for _seq in SEQS:
             dataset=lambda w, input: dataset_of(input.marker),
             method=lambda w: w.method,
             flow=lambda w: stage_params(w.seq, "flow")[w.method],
+            silhouettes=lambda w, input: frames_folder(input.silhouettes),
+            roi_dilation_px=lambda w: stage_params(w.seq, "flow")["roi_dilation_px"],
         log:
             "logs/{seq}/flow/{method}/{cam}.log",
         benchmark:

@@ -5,4 +5,14 @@ from meshtrack.workflow.stages import run_flow
 
 with stage(snakemake.log[0], "flow") as log:
     p = snakemake.params
-    run_flow(p.dataset, snakemake.wildcards.cam, p.method, p.flow, snakemake.output, snakemake.threads, log)
+    run_flow(
+        p.dataset,
+        snakemake.wildcards.cam,
+        p.method,
+        p.flow,
+        snakemake.output,
+        snakemake.threads,
+        log,
+        silhouettes_dir=p.silhouettes,
+        roi_dilation_px=p.roi_dilation_px,
+    )

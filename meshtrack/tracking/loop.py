@@ -43,9 +43,9 @@ from meshtrack.data.mesh import vertex_normals
 from meshtrack.data.motion import Motion
 from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.metrics import overlap_error
-from meshtrack.imaging.flow import compute_flow
+from meshtrack.imaging.flow import MASK_MARGIN, compute_flow
 from meshtrack.imaging.render import MeshScene, Render
-from meshtrack.imaging.sampling import signed_distance
+from meshtrack.imaging.sampling import crop_box, signed_distance
 from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
     merge_constraints,
@@ -80,6 +80,7 @@ class TrackParams:
     texture_alpha: float = 4.0
     texture_band_px: float = 2.0
     flow_mask_dilation_px: int = 24
+    roi: bool = True
     sceneflow_weights: str = "cosine"
     gauss_newton: int = 2
     min_condition: float = 0.01
@@ -155,7 +156,11 @@ class FrameSource(Protocol):
     def cached_flows(self, t: int) -> list[np.ndarray] | None: ...  # K (H, W, 2): I_t -> I_{t+1}
 
 
-FlowFn = Callable[[int, int, np.ndarray, np.ndarray, np.ndarray, "IterationState"], np.ndarray]
+FlowFn = Callable[..., np.ndarray]
+"""flow(k, t, rendered, next_image, mask, state, box=None) -> (h, w, 2) float32: the flow of
+camera k from T_k to I_{t+1}^k over the images given, (h, w, 3) each, with the (h, w) bool mask
+of the pixels that need it; box (y0, y1, x0, x1): the window of the camera's image they are
+(the tracker's region of interest), None for the whole image."""
 
 
 @dataclass
@@ -165,7 +170,7 @@ class FlowProvider:
     method: str
     params: dict | None = None
 
-    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+    def __call__(self, k, t, rendered, next_image, mask, state, box=None) -> np.ndarray:
         return compute_flow(self.method, rendered, next_image, self.params, mask=mask)
 
 
@@ -180,15 +185,17 @@ class OracleFlow:
     faces: np.ndarray
     cameras: Sequence[Camera]
 
-    def __call__(self, k, t, rendered, next_image, mask, state) -> np.ndarray:
+    def __call__(self, k, t, rendered, next_image, mask, state, box=None) -> np.ndarray:
         r = state.renders[k]
         cam = self.cameras[k]
-        flow = np.full(r.tri.shape + (2,), np.nan, dtype=np.float32)
-        m = r.mask
-        pts = np.einsum("nk,nkd->nd", r.bary[m], np.asarray(self.truth[t + 1], dtype=np.float64)[self.faces[r.tri[m]]])
+        y0, y1, x0, x1 = (0, cam.height, 0, cam.width) if box is None else box
+        tri, bary = r.tri[y0:y1, x0:x1], r.bary[y0:y1, x0:x1]
+        flow = np.full(tri.shape + (2,), np.nan, dtype=np.float32)
+        m = tri >= 0
+        pts = np.einsum("nk,nkd->nd", bary[m], np.asarray(self.truth[t + 1], dtype=np.float64)[self.faces[tri[m]]])
         uv, _ = cam.project(pts)
         jj, ii = np.nonzero(m)
-        flow[m] = (uv - np.stack([ii + 0.5, jj + 0.5], axis=1)).astype(np.float32)
+        flow[m] = (uv - np.stack([ii + x0 + 0.5, jj + y0 + 0.5], axis=1)).astype(np.float32)
         return flow
 
 
@@ -365,9 +372,7 @@ class Tracker:
         m = mask.astype(np.uint8)
         if d > 0:
             m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
-        out = np.asarray(image, dtype=np.float32).copy()
-        out[m == 0] = MASK_GREY
-        return out
+        return np.where(m[..., None] > 0, image, np.float32(MASK_GREY)).astype(np.float32, copy=False)
 
     def _flow_mask(self, rendered_mask: np.ndarray, sil_next: np.ndarray) -> np.ndarray:
         import cv2
@@ -450,22 +455,42 @@ class Tracker:
         that texture's first (reference_gain)."""
         masked = self.p.background == "mask"
         flows = []
-        for k in range(len(self.cameras)):
+        for k, cam in enumerate(self.cameras):
             t0 = time.perf_counter()
-            T = tex.render(k, renders[k], background=plates[k])
+            box = self._roi(renders[k], sil_n[k])
+            flow = np.full((cam.height, cam.width, 2), np.nan, dtype=np.float32)
+            if box is None:  # neither the model nor the silhouette in this camera: no flow
+                flows.append(flow)
+                self._tick("texture", t0)
+                continue
+            y0, y1, x0, x1 = box
+            T = tex.render(k, renders[k], background=plates[k], box=box)
             image = T.image
             if shading is not None:
-                S = shading.render(k, renders[k], background=plates[k])
+                S = shading.render(k, renders[k], background=plates[k], box=box)
                 gain = reference_gain(S.image, T.image, T.textured & S.textured, self.p.reference_gain_sigma_px)
                 image = np.where(T.mask[..., None], T.image * gain, T.image).astype(np.float32)
             image = self._masked(image, T.mask) if masked else image
             t0 = self._tick("texture", t0)
-            fl = self.flow(k, t, image, images_n[k], self._flow_mask(T.mask, sil_n[k]), state)
+            fmask = self._flow_mask(T.mask, sil_n[k][y0:y1, x0:x1])
+            fl = self.flow(k, t, image, images_n[k][y0:y1, x0:x1], fmask, state, box=box)
             if textured_only:
                 fl = np.where((T.mask & ~T.textured)[..., None], np.float32(np.nan), fl)
-            flows.append(fl)
+            flow[y0:y1, x0:x1] = fl
+            flows.append(flow)
             self._tick("flow", t0)
         return flows
+
+    def _roi(self, rendered: Render, sil_next: np.ndarray) -> tuple[int, int, int, int] | None:
+        """The region of interest of a camera's flow (``track.roi``, a meshtrack addition): the
+        bounding box of the union of the rendered and the video silhouette of t+1, grown by the
+        flow mask's dilation and by the flow's context margin (meshtrack.imaging.flow.MASK_MARGIN),
+        so that everything the flow sees, and the flow mask, lie inside it (the flows are those of
+        the whole image); None when the union is empty. The whole image without ``track.roi``."""
+        if not self.p.roi:
+            H, W = rendered.tri.shape
+            return 0, H, 0, W
+        return crop_box((rendered.tri >= 0) | sil_next, int(self.p.flow_mask_dilation_px) + MASK_MARGIN)
 
     def _step(self, Y, renders, flows, deformation, sil_n, sdf_n, weights):
         """One deformation iteration from the flows of the state Y: scene flow (with the

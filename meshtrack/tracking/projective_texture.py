@@ -125,6 +125,8 @@ class TexturedRender:
     weight   (H, W, K) float32 or None: the normalised per-fragment blending
              weights (only with ``return_weights=True``); they sum to 1 on ``textured``
     render   the Render it was drawn from
+
+    Drawn with a ``box`` (ProjectiveTexture.render), every (H, W) array is that window's.
     """
 
     image: np.ndarray
@@ -343,6 +345,7 @@ class ProjectiveTexture:
         fill=(128.0, 128.0, 128.0),
         return_weights: bool = False,
         leave_out: bool = False,
+        box: tuple[int, int, int, int] | None = None,
     ) -> TexturedRender:
         """T_k: the deformed mesh of ``render`` (its rendering into camera ``k``), textured.
 
@@ -352,24 +355,30 @@ class ProjectiveTexture:
         leave_out: texture from the other cameras only (camera k's own image
         excluded): what the others predict camera k sees through the model, so
         that the flow to I^k measures where the model's geometry is off.
+        box: (y0, y1, x0, x1) (meshtrack.imaging.sampling.crop_box): draw only that window;
+        every array returned is then the window's (identical to the same window of the
+        full-size result), and fragments outside it are not drawn.
         """
         cam = self.cameras[k]
         H, W = cam.height, cam.width
         if render.tri.shape != (H, W):
             raise ValueError(f"camera {cam.name}: rendering of shape {render.tri.shape}, expected ({H}, {W})")
+        y0, y1, x0, x1 = (0, H, 0, W) if box is None else box
+        h, w = y1 - y0, x1 - x0
         if background is None:
             background = (0.0, 0.0, 0.0)
         bg = np.asarray(background, dtype=np.float32)
         if bg.ndim == 3:
             if bg.shape != (H, W, 3):
                 raise ValueError(f"camera {cam.name}: background of shape {bg.shape}, expected ({H}, {W}, 3)")
-            image = bg.copy()
+            image = bg[y0:y1, x0:x1].copy()
         else:
-            image = np.empty((H, W, 3), dtype=np.float32)
+            image = np.empty((h, w, 3), dtype=np.float32)
             image[:] = bg.reshape(3)
-        pix = np.flatnonzero(render.mask.ravel())
-        tri = render.tri.ravel()[pix]
-        bary = render.bary.reshape(-1, 3)[pix]
+        mask = render.tri[y0:y1, x0:x1] >= 0
+        pix = np.flatnonzero(mask.ravel())  # into the window
+        tri = render.tri[y0:y1, x0:x1][mask]
+        bary = render.bary[y0:y1, x0:x1][mask]
         N, K = len(pix), len(self.cameras)
         # Weights and texture coordinates per block of fragments (cache-sized temporaries),
         # then one bilinear lookup per camera over every fragment it textures.
@@ -388,16 +397,14 @@ class ProjectiveTexture:
         color[~textured] = np.asarray(fill, dtype=np.float32)
         flat = image.reshape(-1, 3)
         flat[pix] = color
-        tex_mask = np.zeros(H * W, dtype=bool)
+        tex_mask = np.zeros(h * w, dtype=bool)
         tex_mask[pix[textured]] = True
         weight = None
         if return_weights:
-            weight = np.zeros((H * W, len(self.cameras)), dtype=np.float32)
+            weight = np.zeros((h * w, len(self.cameras)), dtype=np.float32)
             weight[pix] = w_all
-            weight = weight.reshape(H, W, -1)
-        return TexturedRender(
-            image=image, mask=render.mask.copy(), textured=tex_mask.reshape(H, W), weight=weight, render=render
-        )
+            weight = weight.reshape(h, w, -1)
+        return TexturedRender(image=image, mask=mask, textured=tex_mask.reshape(h, w), weight=weight, render=render)
 
     def render_all(
         self, vertices: np.ndarray, backgrounds=None, fill=(128.0, 128.0, 128.0), nthreads: int = 0

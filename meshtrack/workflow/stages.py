@@ -544,9 +544,25 @@ def run_flow_epe(dataset_dir, flow_paths, method: str, log=log) -> dict:
     }
 
 
-def run_flow(dataset_dir, camera: str, method: str, params: dict, out_paths, threads: int = 1, log=log) -> None:
+def run_flow(
+    dataset_dir,
+    camera: str,
+    method: str,
+    params: dict,
+    out_paths,
+    threads: int = 1,
+    log=log,
+    silhouettes_dir=None,
+    roi_dilation_px: int = 0,
+) -> None:
     """The flow stage: forward flow t -> t+1 of one camera with one method, one ``<frame>.exr``
-    per path of ``out_paths`` (named by the frame t the flow starts from)."""
+    per path of ``out_paths`` (named by the frame t the flow starts from).
+
+    With ``silhouettes_dir`` and ``roi_dilation_px`` > 0 (config flow.roi_dilation_px), each
+    pair's flow is computed where the subject is (a meshtrack addition): inside the union of the
+    silhouettes of t and t+1 grown by ``roi_dilation_px``, on its bounding box plus the flow's
+    context margin (meshtrack.imaging.flow.compute_flow with that mask); the EXR is full size,
+    NaN outside the grown union."""
     import cv2
 
     from meshtrack.data.flow_exr import write_flow
@@ -557,8 +573,11 @@ def run_flow(dataset_dir, camera: str, method: str, params: dict, out_paths, thr
     ds = Dataset(dataset_dir)
     if camera not in ds.cameras:
         raise MeshtrackError(f"{ds.root}: camera {camera!r} is not in the dataset (cameras: {ds.camera_names})")
+    d = int(roi_dilation_px) if silhouettes_dir is not None else 0
+    silhouette = silhouette_reader(silhouettes_dir, ds.cameras) if d > 0 else None
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)) if d > 0 else None
     log.info(
-        "%s, camera %s: %d frame pairs, method %s (%s input, %d OpenCV threads), params %s",
+        "%s, camera %s: %d frame pairs, method %s (%s input, %d OpenCV threads), params %s, %s",
         ds.root,
         camera,
         len(out_paths),
@@ -566,15 +585,23 @@ def run_flow(dataset_dir, camera: str, method: str, params: dict, out_paths, thr
         "colour" if METHODS[method].colour else "grey",
         cv2.getNumThreads(),
         params,
+        f"inside the silhouettes of t and t+1 grown by {d} px" if d > 0 else "whole images",
     )
     progress = Progress(log, len(out_paths), "frame pair")
-    loaded = (None, None)  # (frame index, image): frame t+1 of one pair is frame t of the next
+    loaded = (None, None, None)  # (frame index, image, silhouette): frame t+1 of one pair is frame t of the next
     for out in out_paths:
         t = int(Path(out).stem)
         img0 = loaded[1] if loaded[0] == t else ds.frame(camera, t)
         img1 = ds.frame(camera, t + 1)
-        loaded = (t + 1, img1)
-        flow = compute_flow(method, img0, img1, params)
+        mask = None
+        if silhouette is not None:
+            s0 = loaded[2] if loaded[0] == t else silhouette(camera, t)
+            s1 = silhouette(camera, t + 1)
+            loaded = (t + 1, img1, s1)
+            mask = cv2.dilate((s0 | s1).astype(np.uint8), kernel) > 0
+        else:
+            loaded = (t + 1, img1, None)
+        flow = compute_flow(method, img0, img1, params, mask=mask)
         write_flow(out, flow)
         mag = np.linalg.norm(flow, axis=2)
         ok = np.isfinite(mag)
