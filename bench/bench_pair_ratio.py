@@ -9,7 +9,9 @@ a synthetic walk; its seconds per pair are those of the ``--pairs`` pairs after 
 Both are measured in this one process, so a busy machine moves them together and the
 ratio holds. With ``--roi both`` (the default) ST-AB runs with track.roi off, then on, and
 the floor is timed before and after; the per-part clocks (Step A + Step B, per pair,
-every pair) are printed for each.
+every pair) are printed for each. Last, one flow pass of the tracker (every camera's textured
+rendering, masks and flow) is timed with track.roi off and on alternately, which isolates
+the ROI's saving from the load of the machine.
 
     nice .venv/bin/python bench/bench_pair_ratio.py --workdir /tmp/paper_pair
     nice .venv/bin/python bench/bench_pair_ratio.py --size 480 --cameras 4 --faces 8000
@@ -50,6 +52,45 @@ def flow_floor(ds, params: dict, repeat: int) -> tuple[float, float]:
             d.calc(a, b, None)
         raw.append(time.perf_counter() - t0)
     return min(full), min(raw)
+
+
+def flows_pass(root: Path, cfg: dict, repeat: int) -> dict:
+    """Seconds of one flow pass of the tracker (Tracker._flows: texture, masks and DIS of every
+    camera, the model at its true pose of frame 0 against frame 1), track.roi off and on
+    alternately, best of ``repeat`` each (texture and flow clocks of that best); and the ROI's
+    share of each camera's image."""
+    import numpy as np
+
+    from meshtrack.data.dataset import Dataset
+    from meshtrack.tracking.loop import DatasetFrames, FlowProvider, IterationState, Tracker, TrackParams
+    from meshtrack.tracking.projective_texture import ProjectiveTexture
+
+    ds = Dataset(root, check_frames=False)
+    cams = [ds.cameras[c] for c in ds.camera_names]
+    X = np.asarray(ds.gt_vertices[0], dtype=np.float64)
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    flow = FlowProvider("dis", cfg["flow"]["dis"])
+    trackers = {
+        roi: Tracker(cams, ds.scan[1], frames, flow, TrackParams.from_config({**cfg["track"], "roi": roi}), X)
+        for roi in (False, True)
+    }
+    tr = trackers[True]
+    images_t, images_n, sil_n, plates, _, _, _ = tr._pair_frames(0, time.perf_counter())
+    renders = tr.render(X)
+    tex = ProjectiveTexture(X, tr.faces, cams, images_t, renders=renders)
+    state = IterationState(t=0, iteration=1, vertices=X, renders=renders)
+    best: dict = {False: [], True: []}
+    for _ in range(repeat):
+        for roi, T in trackers.items():
+            T.timing = dict.fromkeys(T.timing, 0.0)
+            t0 = time.perf_counter()
+            T._flows(tex, renders, images_n, sil_n, plates, 0, state)
+            best[roi].append((time.perf_counter() - t0, T.timing["texture"], T.timing["flow"]))
+    share = []
+    for r, s, c in zip(renders, sil_n, cams):
+        y0, y1, x0, x1 = tr._roi(r, s)
+        share.append((y1 - y0) * (x1 - x0) / (c.width * c.height))
+    return {"off": min(best[False]), "on": min(best[True]), "roi_share": share}
 
 
 def st_ab(root: Path, work: Path, cfg: dict, roi: bool) -> dict:
@@ -157,6 +198,14 @@ def main() -> None:
         d = np.linalg.norm(runs[0]["step_b_vertices"] - runs[1]["step_b_vertices"], axis=2) * 1000
         print(f"Step B vertices, roi on vs off: mean {d.mean():.4f} mm, max {d.max():.4f} mm")
         out["roi_vs_full_mm"] = {"mean": float(d.mean()), "max": float(d.max())}
+    fp = flows_pass(root, cfg, args.repeat)
+    for key in ("off", "on"):
+        s, tx, fl = fp[key]
+        print(
+            f"one flow pass of the tracker, roi {key:3s}: {s:.3f} s (texture {tx:.3f}, flow {fl:.3f}; best of {args.repeat})"
+        )
+    print("ROI share of each camera's image: " + " ".join(f"{a:.2f}" for a in fp["roi_share"]))
+    out["flow_pass_s"] = {"off": fp["off"][0], "on": fp["on"][0]}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     if tmp is not None:
