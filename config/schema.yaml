@@ -894,6 +894,17 @@ properties:
         type: number
         minimum: 0
         default: 0.1
+      own_unmeasured:
+        description: >
+          With dense_weight > 0, the soft constraints sit only at the vertices whose own
+          scene flow passed the filter; a vertex no camera measures (or whose flow the
+          filter rejected) has no target and follows the Laplacian with its rotated
+          differential coordinates, instead of being held at its position moved by the
+          filter's fill. The system then changes with the measured set and is
+          refactorised per iteration (about 0.06 s at 8K triangles, 0.4 s at 27K).
+          Off: every vertex has a soft row (one factorisation per sequence).
+        type: boolean
+        default: false
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background

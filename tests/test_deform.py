@@ -171,3 +171,56 @@ def test_dense_weight_keeps_rigid_motion_and_follows_dense_targets(mesh):
     assert 0.002 < (free[tip, 0] - V[tip, 0]).mean() < 0.05
     with pytest.raises(MeshtrackError, match="dense_targets"):
         d.deform(V[m])
+
+
+def _dense_reference(d, c, field, y, mask):
+    """Dense normal equations of the soft rows at ``mask``: np.linalg.solve."""
+    L = d.L.toarray()
+    S = L.T @ L
+    S[d.markers, d.markers] += d._w2
+    S[np.flatnonzero(mask), np.flatnonzero(mask)] += d.dense_weight**2
+    rhs = L.T @ Q.rotate(field, d.delta)
+    rhs[d.markers] += d._w2[:, None] * c
+    rhs += d.dense_weight**2 * np.where(mask[:, None], y, 0.0)
+    return np.linalg.solve(S, rhs)
+
+
+def test_own_unmeasured_solves_the_system_without_their_rows(mesh):
+    V, F, m = mesh
+    rng = np.random.default_rng(3)
+    d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True)
+    c = V[m] + 0.02 * rng.standard_normal((len(m), 3))
+    y = V + 0.02 * rng.standard_normal(V.shape)
+    q, qg = d.marker_rotations(c)
+    field, _ = d.rotation_field(q, qg)
+    mask = rng.random(len(V)) > 0.3
+    p = d.reconstruct(c, field, y, measured=mask)
+    # the sparse refactorisation against the dense solve: measured 1.0e-14 of a 1.6-long mesh
+    assert np.abs(p - _dense_reference(d, c, field, y, mask)).max() < 1e-10
+    assert np.abs(d.reconstruct(c, field, y, measured=mask) - p).max() == 0  # cached factorisation
+    # every vertex measured: today's constant factorisation, bit for bit
+    off = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1)
+    every = np.ones(len(V), dtype=bool)
+    assert np.array_equal(d.reconstruct(c, field, y, measured=every), off.reconstruct(c, field, y))
+    assert np.array_equal(off.reconstruct(c, field, y, measured=mask), off.reconstruct(c, field, y))  # off: ignored
+    with pytest.raises(MeshtrackError, match="measured"):
+        d.reconstruct(c, field, y, measured=mask[:-1])
+
+
+def test_unmeasured_patch_follows_the_laplacian(mesh):
+    """A rigidly moved tube whose top quarter no camera measures: its targets stay where
+    it was (the filter's fill of 0). Owned by the Laplacian, the patch moves rigidly with
+    the rest; with a soft row at every vertex it lags behind."""
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    patch[m] = False  # the markers keep their (measured) targets
+    y = np.where(patch[:, None], V, moved)
+    err = {}
+    for own in (False, True):
+        d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=own)
+        p = d.deform(moved[m], dense_targets=y, measured=~patch).vertices
+        err[own] = np.linalg.norm(p - moved, axis=1)[patch].max()
+    assert err[True] < 1e-9  # measured 1.6e-14: the rigid pose zeroes every term left
+    assert err[False] > 0.05  # measured 0.140 (59 of 578 vertices): the soft rows hold the patch back

@@ -20,7 +20,8 @@ VI.  each marker's rotation since frame 0 by Kabsch on its neighbour offsets
      neighbours;
 VII. the harmonic quaternion field ``normalize(Phi @ q)``, nearest-marker fallback where
      |q| < min_norm;
-VIII. ``(L^T L + A^T A) p = L^T (q delta q*) + A^T b``: three back-substitutions.
+VIII. ``(L^T L + A^T A) p = L^T (q delta q*) + A^T b``: three back-substitutions (with
+     ``own_unmeasured``, the system without the soft rows of the unmeasured vertices).
 
 With markers at their rest positions the result is the rest mesh; with rigidly moved
 targets it is the rigidly moved mesh, because L annihilates translations and commutes with
@@ -78,6 +79,13 @@ class LaplacianDeformer:
     markers only). With it, :meth:`reconstruct` takes per-vertex targets too, so the
     scene flow of vertices that are not markers also drives the mesh, weakly, while the
     Laplacian keeps its shape; the system stays constant, factorised once.
+    own_unmeasured: with dense_weight > 0, :meth:`reconstruct` given a ``measured`` mask
+    puts the soft rows only at the measured vertices and solves that system exactly
+    (``L^T L + A^T A + dense_weight^2 diag(measured)``, refactorised when the mask differs
+    from the previous call's; the constant factorisation when every vertex is measured):
+    a vertex no camera measures has no target of its own and follows the Laplacian with
+    its rotated differential coordinates (docs/METHOD.md 4b). The marker rows stay, so
+    the system is positive definite on every component (each holds a marker).
     """
 
     def __init__(
@@ -95,6 +103,7 @@ class LaplacianDeformer:
         min_norm: float = 0.3,
         harmonic_drop_tol: float = 1e-4,
         dense_weight: float = 0.0,
+        own_unmeasured: bool = False,
     ):
         P = np.asarray(rest_vertices, dtype=np.float64)
         F = np.asarray(faces, dtype=np.int64)
@@ -123,6 +132,9 @@ class LaplacianDeformer:
         S = (self._LT @ self.L).tocsr()
         S = S + sp.csr_matrix((self._w2, (m, m)), shape=(nv, nv))
         self.dense_weight = float(dense_weight)
+        self.own_unmeasured = bool(own_unmeasured)
+        self._S_markers = S  # L^T L + A^T A, for the systems of own_unmeasured
+        self._own_key, self._own_lu = None, None
         if self.dense_weight > 0:
             S = S + sp.identity(nv, format="csr") * self.dense_weight**2
         self._lu = spd_lu(S)
@@ -199,14 +211,39 @@ class LaplacianDeformer:
         return field, fb
 
     # ------------------------------------------------------------------ step VIII
+    def _dense_mask(self, measured: np.ndarray | None) -> np.ndarray | None:
+        """The vertices that keep their soft row: None (all of them) unless own_unmeasured
+        is on and ``measured`` (NV,) bool leaves some out."""
+        if not self.own_unmeasured or self.dense_weight <= 0 or measured is None:
+            return None
+        mask = np.asarray(measured, dtype=bool)
+        if mask.shape != (len(self.rest),):
+            raise MeshtrackError(f"measured must be ({len(self.rest)},) bool, got shape {mask.shape}")
+        return None if mask.all() else mask
+
+    def _solver(self, mask: np.ndarray | None):
+        """The factorisation of the system whose soft rows are at ``mask`` (None: all)."""
+        if mask is None:
+            return self._lu
+        key = np.packbits(mask).tobytes()
+        if key != self._own_key:
+            dense = sp.diags(np.where(mask, self.dense_weight**2, 0.0), format="csr")
+            self._own_key, self._own_lu = key, spd_lu(self._S_markers + dense)
+        return self._own_lu
+
     def reconstruct(
-        self, targets: np.ndarray, field: np.ndarray | None = None, dense_targets: np.ndarray | None = None
+        self,
+        targets: np.ndarray,
+        field: np.ndarray | None = None,
+        dense_targets: np.ndarray | None = None,
+        measured: np.ndarray | None = None,
     ) -> np.ndarray:
         """Solve eq. 4 for the marker targets c (N, 3): vertices (NV, 3).
 
         field (NV, 4) unit quaternions rotating the rest differential coordinates (None:
         unrotated). ``(L^T L + A^T A) p = L^T (R(q) delta) + A^T b`` with A^T b = w^2 c.
         dense_targets (NV, 3): every vertex's target, needed when dense_weight > 0.
+        measured (NV,) bool: with own_unmeasured, only these vertices keep their soft row.
         """
         c = np.asarray(targets, dtype=np.float64)
         n = len(self.markers)
@@ -218,7 +255,10 @@ class LaplacianDeformer:
         if self.dense_weight > 0:
             if dense_targets is None or np.shape(dense_targets) != self.rest.shape:
                 raise MeshtrackError(f"dense_weight > 0: reconstruct needs dense_targets of shape {self.rest.shape}")
-            rhs += self.dense_weight**2 * np.asarray(dense_targets, dtype=np.float64)
+            mask = self._dense_mask(measured)
+            y = np.asarray(dense_targets, dtype=np.float64)
+            rhs += self.dense_weight**2 * (y if mask is None else np.where(mask[:, None], y, 0.0))
+            return self._solver(mask).solve(rhs)
         return self._lu.solve(rhs)
 
     def deform(
@@ -227,9 +267,10 @@ class LaplacianDeformer:
         normals: np.ndarray | None = None,
         update_state: bool = True,
         dense_targets: np.ndarray | None = None,
+        measured: np.ndarray | None = None,
     ) -> DeformResult:
         """Steps VI-VIII for marker targets (N, 3): the reconstructed mesh and rotations."""
         q, qg = self.marker_rotations(targets, normals, update_state)
         field, fb = self.rotation_field(q, qg)
-        p = self.reconstruct(targets, field, dense_targets)
+        p = self.reconstruct(targets, field, dense_targets, measured)
         return DeformResult(vertices=p, q_markers=quat.multiply(q, qg), field=field, fallback=fb)

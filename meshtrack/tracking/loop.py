@@ -200,7 +200,11 @@ class Deformation(Protocol):
     name: str  # the variant: rawfl, step_a, step_b
 
     def start(self, t: int, vertices: np.ndarray) -> None: ...
-    def apply(self, vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray) -> np.ndarray: ...
+    def apply(
+        self, vertices: np.ndarray, displacement: np.ndarray, valid: np.ndarray, measured: np.ndarray | None = None
+    ) -> np.ndarray:
+        """valid (V,) bool: the vertices the displacement moves (filtered: measured or
+        filled); measured (V,) bool: the ones whose own scene flow passed the filter."""
 
 
 class RawFlow:
@@ -212,7 +216,7 @@ class RawFlow:
     def start(self, t, vertices):
         pass
 
-    def apply(self, vertices, displacement, valid):
+    def apply(self, vertices, displacement, valid, measured=None):
         return vertices + np.where(valid[:, None], displacement, 0.0)
 
 
@@ -241,12 +245,14 @@ class StepB:
     def start(self, t, vertices):
         pass
 
-    def apply(self, vertices, displacement, valid):
+    def apply(self, vertices, displacement, valid, measured=None):
         # b_i = p_i + d(t, m_i) + d_ACCUM(m_i): the markers' current positions plus
         # this iteration's filtered displacement (IX resets d_ACCUM to p_REC - p - d(t)).
+        # The soft rows: every vertex (its filled displacement where unmeasured), or with
+        # the deformer's own_unmeasured only the measured ones (the Laplacian owns the rest).
         targets = vertices[self.markers] + displacement[self.markers]
         dense = vertices + displacement if self.deformer.dense_weight > 0 else None
-        return self.deformer.deform(targets, dense_targets=dense).vertices
+        return self.deformer.deform(targets, dense_targets=dense, measured=measured).vertices
 
 
 # ------------------------------------------------------------------ the loop
@@ -501,11 +507,12 @@ class Tracker:
                 fill_invalid=p.filter_fill_invalid,
                 closer_sdf=sdf_n if p.filter_accept_closer else None,
             )
-            disp, valid = fr.displacement, fr.moved
+            disp, valid, measured = fr.displacement, fr.moved, fr.valid
         else:
             disp, valid = sf.displacement, sf.valid
+            measured = valid
         t0 = self._tick("filter", t0)
-        Y_new = deformation.apply(Y, disp, valid)
+        Y_new = deformation.apply(Y, disp, valid, measured)
         t0 = self._tick("deform", t0)
         renders_new = self.render(Y_new)
         self._tick("render", t0)

@@ -272,6 +272,7 @@ def build_deformer(V, F, markers, params: dict):
         remove_global_rotation=bool(params["remove_global_rotation"]),
         harmonic_drop_tol=float(params["harmonic_drop_tol"]),
         dense_weight=float(params["dense_weight"]),
+        own_unmeasured=bool(params["own_unmeasured"]),
     )
 
 
@@ -316,7 +317,7 @@ def run_track(
             raise MeshtrackError("step_b needs the markers and the step_b parameters")
         markers = read_markers(markers_json)
         deformation = StepB(build_deformer(V, F, markers, step_b))
-        log.info("step_b: %d markers, Laplacian system factorised once", len(markers))
+        log.info("step_b: %d markers, own_unmeasured %s", len(markers), bool(step_b["own_unmeasured"]))
     else:
         raise MeshtrackError(f"unknown tracking variant {variant!r}")
     n = ds.num_frames if frames is None else min(int(frames), ds.num_frames)
