@@ -905,6 +905,13 @@ properties:
           Off: every vertex has a soft row (one factorisation per sequence).
         type: boolean
         default: false
+      own_unmeasured_markers:
+        description: >
+          With own_unmeasured, a marker whose scene flow is unmeasured loses its positional
+          row too (its target is its filled displacement); a connected component left with
+          no row at all keeps its markers'. Its target still enters the marker rotations.
+        type: boolean
+        default: false
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background

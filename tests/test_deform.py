@@ -173,14 +173,16 @@ def test_dense_weight_keeps_rigid_motion_and_follows_dense_targets(mesh):
         d.deform(V[m])
 
 
-def _dense_reference(d, c, field, y, mask):
-    """Dense normal equations of the soft rows at ``mask``: np.linalg.solve."""
+def _dense_reference(d, c, field, y, mask, keep=None):
+    """Dense normal equations of the soft rows at ``mask`` and the marker rows at ``keep``
+    (None: all): np.linalg.solve."""
     L = d.L.toarray()
     S = L.T @ L
-    S[d.markers, d.markers] += d._w2
+    w2 = d._w2 if keep is None else np.where(keep, d._w2, 0.0)
+    S[d.markers, d.markers] += w2
     S[np.flatnonzero(mask), np.flatnonzero(mask)] += d.dense_weight**2
     rhs = L.T @ Q.rotate(field, d.delta)
-    rhs[d.markers] += d._w2[:, None] * c
+    rhs[d.markers] += w2[:, None] * c
     rhs += d.dense_weight**2 * np.where(mask[:, None], y, 0.0)
     return np.linalg.solve(S, rhs)
 
@@ -205,6 +207,30 @@ def test_own_unmeasured_solves_the_system_without_their_rows(mesh):
     assert np.array_equal(off.reconstruct(c, field, y, measured=mask), off.reconstruct(c, field, y))  # off: ignored
     with pytest.raises(MeshtrackError, match="measured"):
         d.reconstruct(c, field, y, measured=mask[:-1])
+    # own_markers: the rows of the 10 unmeasured markers of 30 go too (6.6e-15 against the dense solve)
+    dm = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=True)
+    keep = mask[m]
+    assert 0 < keep.sum() < len(m)
+    pm = dm.reconstruct(c, field, y, measured=mask)
+    assert np.abs(pm - _dense_reference(dm, c, field, y, mask, keep)).max() < 1e-10
+    assert np.abs(pm - p).max() > 0.01  # another solution: measured 0.036 from the one with their rows
+
+
+def test_own_markers_keeps_a_row_on_every_component(mesh):
+    """Two tubes, the second unmeasured everywhere: its markers keep their rows (without
+    them its system would be singular), the first tube's unmeasured markers lose theirs."""
+    V, F, m = mesh
+    V2, F2 = np.vstack([V, V + [2.0, 0, 0]]), np.vstack([F, F + len(V)])
+    m2 = np.concatenate([m, m + len(V)])
+    d = LaplacianDeformer(V2, F2, m2, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=True)
+    measured = np.zeros(len(V2), dtype=bool)
+    measured[: len(V)] = np.random.default_rng(5).random(len(V)) > 0.3
+    mask, keep = d._rows(measured)
+    assert np.array_equal(keep, np.concatenate([measured[m], np.ones(len(m), dtype=bool)]))
+    R = Q.to_matrix(Q.from_axis_angle([0.0, 0.0, 1.0], np.radians(10)))
+    moved = V2 @ R.T + [0.1, 0.0, 0.0]
+    p = d.deform(moved[m2], dense_targets=moved, measured=measured).vertices
+    assert np.abs(p - moved).max() < 1e-9  # rigid motion is still reproduced exactly
 
 
 def test_unmeasured_patch_follows_the_laplacian(mesh):

@@ -86,6 +86,8 @@ class LaplacianDeformer:
     a vertex no camera measures has no target of its own and follows the Laplacian with
     its rotated differential coordinates (docs/METHOD.md 4b). The marker rows stay, so
     the system is positive definite on every component (each holds a marker).
+    own_markers: with own_unmeasured, the rows of the markers that are not ``measured``
+    go too, except on a connected component that would keep no row at all.
     """
 
     def __init__(
@@ -104,6 +106,7 @@ class LaplacianDeformer:
         harmonic_drop_tol: float = 1e-4,
         dense_weight: float = 0.0,
         own_unmeasured: bool = False,
+        own_markers: bool = False,
     ):
         P = np.asarray(rest_vertices, dtype=np.float64)
         F = np.asarray(faces, dtype=np.int64)
@@ -130,14 +133,18 @@ class LaplacianDeformer:
         self.delta = self.L @ P  # (NV, 3)
         self._w2 = w * w
         S = (self._LT @ self.L).tocsr()
+        self._LTL = S  # L^T L, for the systems of own_unmeasured
         S = S + sp.csr_matrix((self._w2, (m, m)), shape=(nv, nv))
         self.dense_weight = float(dense_weight)
         self.own_unmeasured = bool(own_unmeasured)
-        self._S_markers = S  # L^T L + A^T A, for the systems of own_unmeasured
+        self.own_markers = bool(own_markers)
         self._own_key, self._own_lu = None, None
         if self.dense_weight > 0:
             S = S + sp.identity(nv, format="csr") * self.dense_weight**2
         self._lu = spd_lu(S)
+        from scipy.sparse.csgraph import connected_components
+
+        self._n_components, self._component = connected_components(self.L, directed=False)
 
         D = geo.marker_distances(P, F, m) if geodesics is None else np.asarray(geodesics, float)
         if D.shape != (n, n):
@@ -211,24 +218,38 @@ class LaplacianDeformer:
         return field, fb
 
     # ------------------------------------------------------------------ step VIII
-    def _dense_mask(self, measured: np.ndarray | None) -> np.ndarray | None:
-        """The vertices that keep their soft row: None (all of them) unless own_unmeasured
-        is on and ``measured`` (NV,) bool leaves some out."""
+    def _rows(self, measured: np.ndarray | None) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """Which rows the system keeps: (soft rows (NV,) bool or None for all of them, marker
+        rows (N,) bool or None for all). Only own_unmeasured with a ``measured`` (NV,) bool
+        that leaves vertices out drops rows; with own_markers the rows of the unmeasured
+        markers go too, except on a connected component that would keep no row at all."""
         if not self.own_unmeasured or self.dense_weight <= 0 or measured is None:
-            return None
+            return None, None
         mask = np.asarray(measured, dtype=bool)
         if mask.shape != (len(self.rest),):
             raise MeshtrackError(f"measured must be ({len(self.rest)},) bool, got shape {mask.shape}")
-        return None if mask.all() else mask
+        if mask.all():
+            return None, None
+        if not self.own_markers:
+            return mask, None
+        keep = mask[self.markers]
+        held = np.bincount(self._component[mask], minlength=self._n_components) > 0
+        held |= np.bincount(self._component[self.markers[keep]], minlength=self._n_components) > 0
+        keep |= ~held[self._component[self.markers]]  # a component with no row keeps its markers
+        return mask, (None if keep.all() else keep)
 
-    def _solver(self, mask: np.ndarray | None):
-        """The factorisation of the system whose soft rows are at ``mask`` (None: all)."""
-        if mask is None:
+    def _solver(self, mask: np.ndarray | None, keep: np.ndarray | None):
+        """The factorisation of the system with soft rows at ``mask`` and marker rows at
+        ``keep`` (None: all)."""
+        if mask is None and keep is None:
             return self._lu
-        key = np.packbits(mask).tobytes()
+        key = np.packbits(mask).tobytes() + (b"" if keep is None else np.packbits(keep).tobytes())
         if key != self._own_key:
-            dense = sp.diags(np.where(mask, self.dense_weight**2, 0.0), format="csr")
-            self._own_key, self._own_lu = key, spd_lu(self._S_markers + dense)
+            diag = np.where(mask, self.dense_weight**2, 0.0)
+            w2 = self._w2 if keep is None else np.where(keep, self._w2, 0.0)
+            np.add.at(diag, self.markers, w2)
+            S = self._LTL + sp.diags(diag, format="csr")
+            self._own_key, self._own_lu = key, spd_lu(S)
         return self._own_lu
 
     def reconstruct(
@@ -251,15 +272,17 @@ class LaplacianDeformer:
             raise MeshtrackError(f"marker targets must be ({n}, 3), got {c.shape}")
         d = self.delta if field is None else quat.rotate(field, self.delta)
         rhs = self._LT @ d
-        rhs[self.markers] += self._w2[:, None] * c
-        if self.dense_weight > 0:
-            if dense_targets is None or np.shape(dense_targets) != self.rest.shape:
-                raise MeshtrackError(f"dense_weight > 0: reconstruct needs dense_targets of shape {self.rest.shape}")
-            mask = self._dense_mask(measured)
-            y = np.asarray(dense_targets, dtype=np.float64)
-            rhs += self.dense_weight**2 * (y if mask is None else np.where(mask[:, None], y, 0.0))
-            return self._solver(mask).solve(rhs)
-        return self._lu.solve(rhs)
+        if self.dense_weight <= 0:
+            rhs[self.markers] += self._w2[:, None] * c
+            return self._lu.solve(rhs)
+        if dense_targets is None or np.shape(dense_targets) != self.rest.shape:
+            raise MeshtrackError(f"dense_weight > 0: reconstruct needs dense_targets of shape {self.rest.shape}")
+        mask, keep = self._rows(measured)
+        w2 = self._w2 if keep is None else np.where(keep, self._w2, 0.0)
+        rhs[self.markers] += w2[:, None] * c
+        y = np.asarray(dense_targets, dtype=np.float64)
+        rhs += self.dense_weight**2 * (y if mask is None else np.where(mask[:, None], y, 0.0))
+        return self._solver(mask, keep).solve(rhs)
 
     def deform(
         self,

@@ -273,6 +273,7 @@ def build_deformer(V, F, markers, params: dict):
         harmonic_drop_tol=float(params["harmonic_drop_tol"]),
         dense_weight=float(params["dense_weight"]),
         own_unmeasured=bool(params["own_unmeasured"]),
+        own_markers=bool(params["own_unmeasured_markers"]),
     )
 
 
