@@ -250,3 +250,21 @@ def test_unmeasured_patch_follows_the_laplacian(mesh):
         err[own] = np.linalg.norm(p - moved, axis=1)[patch].max()
     assert err[True] < 1e-9  # measured 1.6e-14: the rigid pose zeroes every term left
     assert err[False] > 0.05  # measured 0.140 (59 of 578 vertices): the soft rows hold the patch back
+
+
+def test_step_b_hands_the_measured_mask_to_the_deformer(mesh):
+    """StepB.apply passes the filter's measured mask (not the moved one, which the filter's
+    fill makes every vertex) to the deformer: the unmeasured patch moves rigidly."""
+    from meshtrack.tracking.loop import StepB
+
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    patch[m] = False
+    disp = np.where(patch[:, None], 0.0, moved - V)  # the patch's fill: 0
+    every = np.ones(len(V), dtype=bool)
+    step = StepB(LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True))
+    assert np.abs(step.apply(V, disp, every, ~patch) - moved).max() < 1e-9  # measured 1.6e-14
+    step.deformer.reset()
+    assert np.abs(step.apply(V, disp, every) - moved)[patch].max() > 0.05  # no mask: every row, 0.14 behind
