@@ -268,3 +268,23 @@ def test_step_b_hands_the_measured_mask_to_the_deformer(mesh):
     assert np.abs(step.apply(V, disp, every, ~patch) - moved).max() < 1e-9  # measured 1.6e-14
     step.deformer.reset()
     assert np.abs(step.apply(V, disp, every) - moved)[patch].max() > 0.05  # no mask: every row, 0.14 behind
+
+
+def test_unmeasured_markers_own_rows_would_hold_the_patch_back(mesh):
+    """The same rigid motion with the markers inside the unmeasured patch held at their fill
+    (0): their rows keep the patch behind even when the soft rows are gone; owned too
+    (own_markers), the patch moves rigidly with the rest."""
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    assert 0 < patch[m].sum() < len(m)
+    y = np.where(patch[:, None], V, moved)  # targets: the fill (0) in the patch
+    err = {}
+    for own_markers in (False, True):
+        d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=own_markers)
+        p = d.deform(y[m], dense_targets=y, measured=~patch).vertices
+        err[own_markers] = np.linalg.norm(p - moved, axis=1)[patch].max()
+    # 2 of the 30 markers in the 61-vertex patch; the displacement there is about 0.14
+    assert err[False] > 0.15  # measured 0.214: the two marker rows drag the patch back
+    assert err[True] < 0.05  # measured 0.036: what is left comes from their targets' share in the rotations
