@@ -902,16 +902,21 @@ properties:
           differential coordinates, instead of being held at its position moved by the
           filter's fill. The system then changes with the measured set and is
           refactorised per iteration (about 0.06 s at 8K triangles, 0.4 s at 27K).
-          Off: every vertex has a soft row (one factorisation per sequence).
+          Off: every vertex has a soft row (one factorisation per sequence). On the
+          suite (with own_unmeasured_markers) ST-AB mean error skirt_walk 44.6 -> 12.8 mm,
+          kick_4cams 25.1 -> 22.3, run 20.3 -> 19.8, jump 98.3 -> 99.7.
         type: boolean
-        default: false
+        default: true
       own_unmeasured_markers:
         description: >
           With own_unmeasured, a marker whose scene flow is unmeasured loses its positional
           row too (its target is its filled displacement); a connected component left with
           no row at all keeps its markers'. Its target still enters the marker rotations.
+          Without it (own_unmeasured alone) an unmeasured marker's row, a hundred times the
+          weight of a soft row, drags the region the Laplacian now owns along the fill:
+          skirt_walk 66.9 mm instead of 12.8.
         type: boolean
-        default: false
+        default: true
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background
