@@ -904,7 +904,7 @@ properties:
           refactorised per iteration (about 0.06 s at 8K triangles, 0.4 s at 27K).
           Off: every vertex has a soft row (one factorisation per sequence). On the
           suite (with own_unmeasured_markers) ST-AB mean error skirt_walk 44.6 -> 12.8 mm,
-          kick_4cams 25.1 -> 22.3, run 20.3 -> 19.8, jump 98.3 -> 99.7.
+          kick_4cams 25.1 -> 22.3, run 20.3 -> 19.8, jump 98.3 -> 99.7, walk_circle 10.8 -> 10.9.
         type: boolean
         default: true
       own_unmeasured_markers:
