@@ -171,3 +171,120 @@ def test_dense_weight_keeps_rigid_motion_and_follows_dense_targets(mesh):
     assert 0.002 < (free[tip, 0] - V[tip, 0]).mean() < 0.05
     with pytest.raises(MeshtrackError, match="dense_targets"):
         d.deform(V[m])
+
+
+def _dense_reference(d, c, field, y, mask, keep=None):
+    """Dense normal equations of the soft rows at ``mask`` and the marker rows at ``keep``
+    (None: all): np.linalg.solve."""
+    L = d.L.toarray()
+    S = L.T @ L
+    w2 = d._w2 if keep is None else np.where(keep, d._w2, 0.0)
+    S[d.markers, d.markers] += w2
+    S[np.flatnonzero(mask), np.flatnonzero(mask)] += d.dense_weight**2
+    rhs = L.T @ Q.rotate(field, d.delta)
+    rhs[d.markers] += w2[:, None] * c
+    rhs += d.dense_weight**2 * np.where(mask[:, None], y, 0.0)
+    return np.linalg.solve(S, rhs)
+
+
+def test_own_unmeasured_solves_the_system_without_their_rows(mesh):
+    V, F, m = mesh
+    rng = np.random.default_rng(3)
+    d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True)
+    c = V[m] + 0.02 * rng.standard_normal((len(m), 3))
+    y = V + 0.02 * rng.standard_normal(V.shape)
+    q, qg = d.marker_rotations(c)
+    field, _ = d.rotation_field(q, qg)
+    mask = rng.random(len(V)) > 0.3
+    p = d.reconstruct(c, field, y, measured=mask)
+    # the sparse refactorisation against the dense solve: measured 1.0e-14 of a 1.6-long mesh
+    assert np.abs(p - _dense_reference(d, c, field, y, mask)).max() < 1e-10
+    assert np.abs(d.reconstruct(c, field, y, measured=mask) - p).max() == 0  # cached factorisation
+    # every vertex measured: today's constant factorisation, bit for bit
+    off = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1)
+    every = np.ones(len(V), dtype=bool)
+    assert np.array_equal(d.reconstruct(c, field, y, measured=every), off.reconstruct(c, field, y))
+    assert np.array_equal(off.reconstruct(c, field, y, measured=mask), off.reconstruct(c, field, y))  # off: ignored
+    with pytest.raises(MeshtrackError, match="measured"):
+        d.reconstruct(c, field, y, measured=mask[:-1])
+    # own_markers: the rows of the 10 unmeasured markers of 30 go too (6.6e-15 against the dense solve)
+    dm = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=True)
+    keep = mask[m]
+    assert 0 < keep.sum() < len(m)
+    pm = dm.reconstruct(c, field, y, measured=mask)
+    assert np.abs(pm - _dense_reference(dm, c, field, y, mask, keep)).max() < 1e-10
+    assert np.abs(pm - p).max() > 0.01  # another solution: measured 0.036 from the one with their rows
+
+
+def test_own_markers_keeps_a_row_on_every_component(mesh):
+    """Two tubes, the second unmeasured everywhere: its markers keep their rows (without
+    them its system would be singular), the first tube's unmeasured markers lose theirs."""
+    V, F, m = mesh
+    V2, F2 = np.vstack([V, V + [2.0, 0, 0]]), np.vstack([F, F + len(V)])
+    m2 = np.concatenate([m, m + len(V)])
+    d = LaplacianDeformer(V2, F2, m2, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=True)
+    measured = np.zeros(len(V2), dtype=bool)
+    measured[: len(V)] = np.random.default_rng(5).random(len(V)) > 0.3
+    mask, keep = d._rows(measured)
+    assert np.array_equal(keep, np.concatenate([measured[m], np.ones(len(m), dtype=bool)]))
+    R = Q.to_matrix(Q.from_axis_angle([0.0, 0.0, 1.0], np.radians(10)))
+    moved = V2 @ R.T + [0.1, 0.0, 0.0]
+    p = d.deform(moved[m2], dense_targets=moved, measured=measured).vertices
+    assert np.abs(p - moved).max() < 1e-9  # rigid motion is still reproduced exactly
+
+
+def test_unmeasured_patch_follows_the_laplacian(mesh):
+    """A rigidly moved tube whose top quarter no camera measures: its targets stay where
+    it was (the filter's fill of 0). Owned by the Laplacian, the patch moves rigidly with
+    the rest; with a soft row at every vertex it lags behind."""
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    patch[m] = False  # the markers keep their (measured) targets
+    y = np.where(patch[:, None], V, moved)
+    err = {}
+    for own in (False, True):
+        d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=own)
+        p = d.deform(moved[m], dense_targets=y, measured=~patch).vertices
+        err[own] = np.linalg.norm(p - moved, axis=1)[patch].max()
+    assert err[True] < 1e-9  # measured 1.6e-14: the rigid pose zeroes every term left
+    assert err[False] > 0.05  # measured 0.140 (59 of 578 vertices): the soft rows hold the patch back
+
+
+def test_step_b_hands_the_measured_mask_to_the_deformer(mesh):
+    """StepB.apply passes the filter's measured mask (not the moved one, which the filter's
+    fill makes every vertex) to the deformer: the unmeasured patch moves rigidly."""
+    from meshtrack.tracking.loop import StepB
+
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    patch[m] = False
+    disp = np.where(patch[:, None], 0.0, moved - V)  # the patch's fill: 0
+    every = np.ones(len(V), dtype=bool)
+    step = StepB(LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True))
+    assert np.abs(step.apply(V, disp, every, ~patch) - moved).max() < 1e-9  # measured 1.6e-14
+    step.deformer.reset()
+    assert np.abs(step.apply(V, disp, every) - moved)[patch].max() > 0.05  # no mask: every row, 0.14 behind
+
+
+def test_unmeasured_markers_own_rows_would_hold_the_patch_back(mesh):
+    """The same rigid motion with the markers inside the unmeasured patch held at their fill
+    (0): their rows keep the patch behind even when the soft rows are gone; owned too
+    (own_markers), the patch moves rigidly with the rest."""
+    V, F, m = mesh
+    R = Q.to_matrix(Q.from_axis_angle([0.2, 0.3, 0.9], np.radians(20)))
+    moved = V @ R.T + [0.05, -0.03, 0.02]
+    patch = V[:, 2] > 0.7
+    assert 0 < patch[m].sum() < len(m)
+    y = np.where(patch[:, None], V, moved)  # targets: the fill (0) in the patch
+    err = {}
+    for own_markers in (False, True):
+        d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, own_unmeasured=True, own_markers=own_markers)
+        p = d.deform(y[m], dense_targets=y, measured=~patch).vertices
+        err[own_markers] = np.linalg.norm(p - moved, axis=1)[patch].max()
+    # 2 of the 30 markers in the 61-vertex patch; the displacement there is about 0.14
+    assert err[False] > 0.15  # measured 0.214: the two marker rows drag the patch back
+    assert err[True] < 0.05  # measured 0.036: what is left comes from their targets' share in the rotations
