@@ -25,7 +25,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
+from common import REPO, merged_config, synthetic_inputs, synthetic_walk  # bench/: the script's folder
 
 
 def flow_floor(ds, params: dict, repeat: int) -> tuple[float, float]:
@@ -152,18 +152,13 @@ def main() -> None:
     import numpy as np
 
     from meshtrack.data.dataset import Dataset
-    from meshtrack.synthetic import synthesize
 
     tmp = None
     if args.workdir is None:
         tmp = tempfile.TemporaryDirectory(prefix="pair_ratio_")
         args.workdir = Path(tmp.name)
     frames = args.pairs + 2
-    root = args.workdir / f"walk_c{args.cameras}_s{args.size}_t{args.faces}_f{frames}"
-    if not (root / "sequence.yaml").is_file():
-        t0 = time.perf_counter()
-        synthesize(root, synth_params(frames, args.size, args.cameras, args.faces), threads=2, report=False)
-        print(f"generated in {time.perf_counter() - t0:.0f} s")
+    root = synthetic_walk(args.workdir, frames, args.size, args.cameras, args.faces)
     cfg = merged_config([str(REPO / "config/config.yaml")])
     ds = Dataset(root, check_frames=False)
     settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.roi]

@@ -38,6 +38,21 @@ def synth_params(frames: int, size: int, cameras: int, faces: int, seed: int = 1
     }
 
 
+def synthetic_walk(workdir: Path, frames: int, size: int, cameras: int, faces: int) -> Path:
+    """The dataset of :func:`synth_params`'s walk in ``workdir`` (named by its size), generated
+    only when it is not there yet."""
+    import time
+
+    from meshtrack.synthetic import synthesize
+
+    root = Path(workdir) / f"walk_c{cameras}_s{size}_t{faces}_f{frames}"
+    if not (root / "sequence.yaml").is_file():
+        t0 = time.perf_counter()
+        synthesize(root, synth_params(frames, size, cameras, faces), threads=2, report=False)
+        print(f"generated in {time.perf_counter() - t0:.0f} s")
+    return root
+
+
 def synthetic_inputs(data: Path, work: Path) -> tuple[Path, Path]:
     """What the tracking stages need of a synthetic dataset ``data``, without running the
     stages before them: the scan aligned perfectly (ground-truth frame 0, written to

@@ -23,7 +23,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from common import REPO, merged_config, synth_params, synthetic_inputs  # bench/: the script's folder
+from common import REPO, merged_config, synthetic_inputs, synthetic_walk  # bench/: the script's folder
 
 
 def main() -> None:
@@ -37,18 +37,13 @@ def main() -> None:
     ap.add_argument("--top", type=int, default=25, help="how many functions to list")
     ap.add_argument("--save", type=Path, help="also write the pstats file here")
     args = ap.parse_args()
-    from meshtrack.synthetic import synthesize
     from meshtrack.workflow.stages import run_track
 
     tmp = None
     if args.workdir is None:
         tmp = tempfile.TemporaryDirectory(prefix="profile_pair_")
         args.workdir = Path(tmp.name)
-    root = args.workdir / f"walk_c{args.cameras}_s{args.size}_t{args.faces}_f{args.pairs + 1}"
-    if not (root / "sequence.yaml").is_file():
-        t0 = time.perf_counter()
-        synthesize(root, synth_params(args.pairs + 1, args.size, args.cameras, args.faces), threads=2, report=False)
-        print(f"generated in {time.perf_counter() - t0:.0f} s")
+    root = synthetic_walk(args.workdir, args.pairs + 1, args.size, args.cameras, args.faces)
     cfg = merged_config([str(REPO / "config/config.yaml")])
     aligned, sil = synthetic_inputs(root, args.workdir)
     kw = {}

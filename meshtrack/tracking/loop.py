@@ -443,10 +443,21 @@ class Tracker:
         (silhouette_fit.rigid_step), kept while E_ov falls. A take-off or a landing moves
         the body by more than the flow can bridge; the silhouettes see it at once."""
         p = self.p
+        return self._descend(
+            Y, renders, e, sil_n, sdf_n, lambda Y, rows: rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
+        )
+
+    def _descend(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n, move):
+        """Up to ``coarse_iterations`` moves of the model by ``move(Y, rows)`` (the new vertices
+        from the coarse step's silhouette rows of Y, or None: nothing to move), each kept only
+        while E_ov falls: the acceptance shared by the rigid and the per-part coarse steps."""
+        p = self.p
         for _ in range(int(p.coarse_iterations)):
             t0 = time.perf_counter()
             rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
-            Y_new = rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
+            Y_new = move(Y, rows)
+            if Y_new is None:
+                break
             t0 = self._tick("deform", t0)
             renders_new = self.render(Y_new)
             self._tick("render", t0)
@@ -466,24 +477,16 @@ class Tracker:
         shape); kept while E_ov falls. A limb that swings by more than the flow can bridge moves
         apart from the body, which the rigid step cannot follow."""
         p = self.p
-        for _ in range(int(p.coarse_iterations)):
-            t0 = time.perf_counter()
-            rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
+
+        def move(Y, rows):
             d = part_rigid_displacements(
                 Y, self.cameras, rows, self.parts, min_rows=p.coarse_part_min_rows, min_px=p.coarse_min_px
             )
             if not np.any(d):
-                break
-            d = self.gauss.smooth(d)
-            Y_new = deformation.apply(Y, d, np.ones(len(Y), dtype=bool))
-            t0 = self._tick("deform", t0)
-            renders_new = self.render(Y_new)
-            self._tick("render", t0)
-            e_new = overlap_error([r.mask for r in renders_new], sil_n)
-            if not e_new < e:
-                break
-            Y, renders, e = Y_new, renders_new, e_new
-        return Y, renders, e
+                return None
+            return deformation.apply(Y, self.gauss.smooth(d), np.ones(len(Y), dtype=bool))
+
+        return self._descend(Y, renders, e, sil_n, sdf_n, move)
 
     def _flows(
         self,
