@@ -311,6 +311,29 @@ properties:
         items: {enum: [brox, deepflow, ba, lk, dis, farneback, tvl1, rlof]}
         uniqueItems: true
         default: [dis]
+      max_frames:
+        description: >
+          Frames per flow method (a meshtrack addition, docs/METHOD.md "Frame limits"): a method
+          named here is used on the first N frames of the sequence only, so that an
+          expensive one (brox at 1004x1004 costs minutes per camera and frame pair) can be
+          compared on a few frames while the others track the whole sequence, e.g.
+          {brox: 5}. Its flow jobs compute frame pairs 0..N-2 only; its RAWFL, Step A,
+          markers and Step B track N frames; its evaluations, Table 1 rows (the frames
+          column) and Fig. 5/6 curves cover those N frames. A limit beyond the sequence is
+          the whole sequence; a method not named here uses every frame. Changing a limit
+          re-runs that method's tracking and what follows it, nothing else.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          brox: {description: Frames brox is used on., type: integer, minimum: 2}
+          deepflow: {description: Frames deepflow is used on., type: integer, minimum: 2}
+          ba: {description: Frames ba is used on., type: integer, minimum: 2}
+          lk: {description: Frames lk is used on., type: integer, minimum: 2}
+          dis: {description: Frames dis is used on., type: integer, minimum: 2}
+          farneback: {description: Frames farneback is used on., type: integer, minimum: 2}
+          tvl1: {description: Frames tvl1 is used on., type: integer, minimum: 2}
+          rlof: {description: Frames rlof is used on., type: integer, minimum: 2}
       roi_dilation_px:
         description: >
           Where the subject is (a meshtrack addition, docs/METHOD.md): each frame

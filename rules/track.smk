@@ -6,11 +6,12 @@
 #
 # <method> is a flow method of meshtrack.imaging.flow; the cached frame-to-frame flows of
 # the flow stage serve the first iteration of every frame pair.
-# Their inputs: WF.track_inputs; the model of frame 0 they start from: WF.rest_mesh.
+# Their inputs: WF.track_inputs; the model of frame 0 they start from: WF.rest_mesh. A method
+# that flow.max_frames limits tracks its first N frames only (params.frames: WF.method_frames).
 
 
 rule track:
-    """RAWFL or Step A over the whole sequence with one flow method."""
+    """RAWFL or Step A over the sequence (the frames the method is used on) with one flow method."""
     input:
         unpack(lambda w: WF.track_inputs(w.seq, w.method)),
     output:
@@ -24,6 +25,7 @@ rule track:
         silhouettes=lambda w, input: frames_folder(input.silhouettes),
         flows=lambda w, input: frames_folder(input.flows),
         flow=lambda w: stage_params(w.seq, "flow")[w.method],
+        frames=lambda w: WF.method_frames(w.seq, w.method),
         track=lambda w: stage_params(w.seq, "track"),
     log:
         "logs/{seq}/{method}/{variant}/track.log",
@@ -44,7 +46,7 @@ rule markers:
         check=lambda w: checked(w.seq),
         aligned=lambda w: WF.rest_mesh(w.seq),
         motion="results/{seq}/{method}/step_a/motion.npz",
-        silhouettes=lambda w: silhouette_paths(w.seq),
+        silhouettes=lambda w: WF.method_silhouette_paths(w.seq, w.method),
     output:
         markers="results/{seq}/{method}/markers/markers.json",
         segmentation="results/{seq}/{method}/markers/segmentation.npz",
@@ -82,6 +84,7 @@ rule track_step_b:
         silhouettes=lambda w, input: frames_folder(input.silhouettes),
         flows=lambda w, input: frames_folder(input.flows),
         flow=lambda w: stage_params(w.seq, "flow")[w.method],
+        frames=lambda w: WF.method_frames(w.seq, w.method),
         track=lambda w: stage_params(w.seq, "track"),
         step_b=lambda w: stage_params(w.seq, "step_b"),
     log:

@@ -141,3 +141,50 @@ def test_sequence_pattern_matches_only_the_given_sequences():
     pattern = wf.sequence_pattern(["a.b"])
     assert re.fullmatch(pattern, "a.b") and not re.fullmatch(pattern, "aXb")
     assert re.fullmatch(wf.sequence_pattern([]), "a.b") is None
+
+
+def test_max_frames_limits_one_methods_flows_tracking_inputs_and_flow_rules():
+    """flow.max_frames {brox: 3} on a 6-frame sequence: brox's flows are pairs 0-1 only, its
+    tracking reads 3 frames' silhouettes; dis keeps all 6 frames; a limit beyond the sequence
+    (per-sequence override) is the whole sequence."""
+    wf = workflow_config(
+        {
+            "sequences": {"w": synthetic(frames=6), "long": synthetic(frames=6, flow={"max_frames": {"brox": 50}})},
+            "flow": {"max_frames": {"brox": 3}},
+        }
+    )
+    assert wf.method_frames("w", "brox") == 3 and wf.method_frames("w", "dis") == 6
+    assert wf.method_frames("long", "brox") == 6  # 50 > 6 frames: the whole sequence
+    assert wf.flow_frames("w", "brox") == ["000000", "000001"]
+    assert wf.flow_frames("w", "dis") == wf.flow_frames("w") == [f"{t:06d}" for t in range(5)]
+    assert wf.flow_files("w", "brox", "cam00") == [
+        "results/w/flow/brox/cam00/000000.exr",
+        "results/w/flow/brox/cam00/000001.exr",
+    ]
+    assert len(wf.flow_files("w", "dis")) == 2 * 5
+    brox = wf.track_inputs("w", "brox")
+    assert len(brox["silhouettes"]) == 2 * 3 and brox["silhouettes"][-1] == "results/w/silhouettes/cam01/000002.png"
+    assert len(wf.track_inputs("w", "dis")["silhouettes"]) == 2 * 6
+    # one flow rule for the whole-sequence methods, one for the limited one
+    groups = wf.flow_rule_groups("w", ["brox", "dis", "lk"])
+    assert groups == [("", ["dis", "lk"], wf.flow_frames("w")), ("__brox", ["brox"], ["000000", "000001"])]
+    assert wf.flow_rule_groups("long", ["brox", "dis"]) == [("", ["brox", "dis"], wf.flow_frames("long"))]
+
+
+@pytest.mark.parametrize(
+    "max_frames, problem",
+    [
+        ({"brox": 1}, "1 is less than the minimum of 2"),
+        ({"borx": 3}, "did you mean 'brox'"),
+        ({"dis": "5"}, "not of type"),
+    ],
+)
+def test_max_frames_is_validated(max_frames, problem):
+    from meshtrack.workflow.config import config_problem
+
+    line = config_problem({"sequences": {"w": synthetic()}, "flow": {"max_frames": max_frames}}, SCHEMA)
+    assert line is not None and line.startswith("config: flow.max_frames") and problem in line, line
+    wf = workflow_config({"sequences": {"w": synthetic()}})
+    over = WorkflowConfig({**wf.config, "sequences": {"w": synthetic(flow={"max_frames": max_frames})}}, SCHEMA)
+    with pytest.raises(MeshtrackError, match=r"sequences\.w\.flow\.max_frames"):
+        over.validate_overrides()

@@ -17,5 +17,6 @@ with stage(snakemake.log[0], f"track {variant}") as log:
         flows_dir=p.flows,
         markers_json=i.get("markers"),
         step_b=p.get("step_b"),
+        frames=p.frames,
     )
     write_track(result, i.aligned, snakemake.output[0], snakemake.output.get("meshes"))

@@ -324,21 +324,54 @@ class WorkflowConfig:
         frames = self.frames(seq) if frames is None else frames
         return [f"results/{seq}/silhouettes/{c}/{f}.png" for c in cams for f in frames]
 
+    def method_silhouette_paths(self, seq: str, method: str, cams=None) -> list[str]:
+        """The silhouettes of the frames the flow method ``method`` is used on (method_frames),
+        all cameras unless given."""
+        return self.silhouette_paths(seq, cams, self.frames(seq)[: self.method_frames(seq, method)])
+
     def rest_mesh(self, seq: str) -> str:
         """The model of frame 0 the tracking stages start from: refined, or the aligned scan."""
         if self.stage_params(seq, "refine")["enabled"]:
             return f"results/{seq}/align/scan_refined.ply"
         return f"results/{seq}/align/scan_aligned.ply"
 
+    # frame limits (flow.max_frames)
+    def method_frames(self, seq: str, method: str) -> int:
+        """How many leading frames of ``seq`` the flow method ``method`` is used on: its
+        ``flow.max_frames`` entry (a meshtrack addition, so that an expensive method tracks the
+        first N frames while the others track all), capped at the sequence's length; every
+        frame when the method has no entry."""
+        n = self.num_frames(seq)
+        limit = (self.stage_params(seq, "flow").get("max_frames") or {}).get(method)
+        return n if limit is None else min(int(limit), n)
+
+    def limited_methods(self, seq: str, methods) -> list[str]:
+        """Those of ``methods`` that ``flow.max_frames`` limits to fewer frames than ``seq`` has."""
+        return [m for m in methods if self.method_frames(seq, m) < self.num_frames(seq)]
+
+    def flow_rule_groups(self, seq: str, methods) -> list[tuple[str, list[str], list[str]]]:
+        """The flow rules of a sequence as (name suffix, methods, frames a flow starts from): one
+        for every method that tracks the whole sequence (suffix ''), one per method that
+        ``flow.max_frames`` limits (suffix ``__<method>``, its frames only); a group whose
+        methods have no frame pair is left out."""
+        limited = self.limited_methods(seq, methods)
+        groups = [("", [m for m in methods if m not in limited], self.flow_frames(seq))]
+        groups += [(f"__{m}", [m], self.flow_frames(seq, m)) for m in limited]
+        return [g for g in groups if g[1] and g[2]]
+
     # flow
-    def flow_frames(self, seq: str) -> list[str]:
-        """The frames (6-digit strings) a forward flow starts from: 0 .. F-2."""
-        return self.frames(seq)[:-1]
+    def flow_frames(self, seq: str, method: str | None = None) -> list[str]:
+        """The frames (6-digit strings) a forward flow starts from: 0 .. F-2, or with ``method``
+        0 .. N-2 of the N frames that method is used on (method_frames)."""
+        n = self.num_frames(seq) if method is None else self.method_frames(seq, method)
+        return self.frames(seq)[: max(n - 1, 0)]
 
     def flow_files(self, seq: str, method: str, cam: str | None = None) -> list[str]:
-        """Every flow file of a method for a sequence (or one camera of it)."""
+        """Every flow file of a method for a sequence (or one camera of it): the frame pairs of
+        the frames the method is used on (method_frames)."""
         cams = [cam] if cam is not None else self.cameras(seq)
-        return [f"results/{seq}/flow/{method}/{c}/{f}.exr" for c in cams for f in self.flow_frames(seq)]
+        frames = self.flow_frames(seq, method)
+        return [f"results/{seq}/flow/{method}/{c}/{f}.exr" for c in cams for f in frames]
 
     def flow_methods(self, seq: str) -> list[str]:
         """The methods the default target computes for a sequence (flow.methods)."""
@@ -352,9 +385,9 @@ class WorkflowConfig:
         """What the default target asks of the flow stage: epe.json where ground truth exists, else the flows."""
         out = []
         for seq in self.sequences:
-            if len(self.flow_frames(seq)) == 0:
-                continue
             for method in self.flow_methods(seq):
+                if len(self.flow_frames(seq, method)) == 0:
+                    continue
                 out += (
                     [f"results/{seq}/flow/{method}/epe.json"] if self.has_gt_flow(seq) else self.flow_files(seq, method)
                 )
@@ -372,12 +405,13 @@ class WorkflowConfig:
         return []
 
     def track_inputs(self, seq: str, method: str) -> dict:
-        """The inputs of the track rules: dataset, check, the model of frame 0, silhouettes, cached flows."""
+        """The inputs of the track rules: dataset, check, the model of frame 0, silhouettes, cached
+        flows; the silhouettes and flows of the frames the method is used on (method_frames)."""
         return {
             "dataset": self.dataset_marker(seq),
             "check": self.checked(seq),
             "aligned": self.rest_mesh(seq),
-            "silhouettes": self.silhouette_paths(seq),
+            "silhouettes": self.method_silhouette_paths(seq, method),
             "flows": self.track_flow_inputs(seq, method),
         }
 
