@@ -94,12 +94,13 @@ def test_markdown_has_every_row_with_ours_and_the_papers():
     assert len(lines) == 6
     cells = [[c.strip() for c in ln.strip("|").split("|")] for ln in lines]
     assert [c[0] for c in cells] == [r["label"] for r in rows]
-    assert all(len(c) == 12 for c in cells)
-    assert cells[0][1] == "n/a" and cells[0][2] == "109 s"  # no benchmark: n/a, never a made-up time
-    assert cells[1][1] == "4.0 s (3.0 + 1.0)"
-    assert cells[2][7:9] == ["12.00 mm", "26.45 mm"]
-    assert cells[3][3:7] == ["1.25 %", "2.77 %", "0.042 (0.040)", "0.029"]
-    assert cells[5][2] == "—" and cells[5][8] == "—"  # DIS: the paper has no figure
+    assert all(len(c) == 13 for c in cells)
+    assert all(c[1] == "5" for c in cells)  # the frames column: fake_metrics covers 5 frames
+    assert cells[0][2] == "n/a" and cells[0][3] == "109 s"  # no benchmark: n/a, never a made-up time
+    assert cells[1][2] == "4.0 s (3.0 + 1.0)"
+    assert cells[2][8:10] == ["12.00 mm", "26.45 mm"]
+    assert cells[3][4:8] == ["1.25 %", "2.77 %", "0.042 (0.040)", "0.029"]
+    assert cells[5][3] == "—" and cells[5][9] == "—"  # DIS: the paper has no figure
     assert "160x120" in md
     # the CSV carries the same rows, machine-readable
     table = list(csv.DictReader(io.StringIO(table_csv(rows, metrics))))
@@ -190,7 +191,7 @@ def test_table1_and_report_targets_run_through_snakemake(tmp_path):
     assert "98.66 mm" in md and "426 s" in md
     t = json.loads((res / "brox/step_b/metrics.json").read_text())["time"]
     assert t["seconds_per_frame_pair"] == pytest.approx((6.0 + 3.0) / 3)
-    assert "| ST-AB (BR) | 3.0 s (2.0 + 1.0) | 111 s |" in md
+    assert "| ST-AB (BR) | 4 | 3.0 s (2.0 + 1.0) | 111 s |" in md
     for fig in ("fig5.png", "fig6.png"):
         assert (res / fig).stat().st_size > 10000
     rep = res / "brox" / "report"
@@ -210,3 +211,40 @@ def test_table1_and_report_targets_run_through_snakemake(tmp_path):
     dry = run_snakemake(tmp_path, cfg2, "-n", "results/ball/table1.md", "results/ball/brox/report")
     out = dry.stdout + dry.stderr
     assert "rule report:" in out and "rule evaluate:" not in out and "rule table1:" not in out
+
+
+def test_rows_of_different_frame_counts_and_a_failed_row():
+    """A method flow.max_frames limits covers fewer frames: its row says how many, the table says
+    rows differ; a row without an evaluation is a failed row (its reason shown), not a crash;
+    the CSV carries frames and status; Fig. 5 draws the short curve where it ends."""
+    rows = table_rows("dis", ["dis", "brox", "lk"])
+    metrics = {(r["method"], r["variant"]): fake_metrics(10.0) for r in rows}
+    metrics[("brox", "step_b")] = {**fake_metrics(8.0), "frames": 3}
+    del metrics[("lk", "step_b")]
+    rows[-1]["failed"] = "logs/w/lk/step_b/track.log: ERROR track step_b failed: boom"
+    md = render_markdown("w", rows, metrics, {"frames": 5, "cameras": 2, "has_ground_truth": True})
+    line = {r["label"]: next(ln for ln in md.splitlines() if ln.startswith(f"| {r['label']} |")) for r in rows}
+    assert line["ST-AB (BR)"].split("|")[2].strip() == "3" and line["ST-AB (DIS)"].split("|")[2].strip() == "5"
+    assert "failed: logs/w/lk/step_b/track.log: ERROR track step_b failed: boom" in line["ST-AB (LK)"]
+    assert "76.24 mm" in line["ST-AB (LK)"]  # the paper's figure stays beside the failed row
+    assert "Rows cover different frames" in md
+    table = {r["label"]: r for r in csv.DictReader(io.StringIO(table_csv(rows, metrics)))}
+    assert table["ST-AB (BR)"]["frames"] == "3" and table["ST-AB (BR)"]["status"] == "ok"
+    assert table["ST-AB (LK)"]["status"].startswith("failed") and table["ST-AB (LK)"]["error_mm"] == ""
+    # every row over the same frames: no such note
+    same = {k: v for k, v in metrics.items() if k != ("brox", "step_b")}
+    assert "Rows cover different frames" not in render_markdown("w", rows[:3], same, {"frames": 5})
+
+
+def test_a_short_curve_is_labelled_with_its_frames(tmp_path, monkeypatch):
+    import matplotlib.axes
+
+    labels = []
+    orig = matplotlib.axes.Axes.plot
+    monkeypatch.setattr(
+        matplotlib.axes.Axes, "plot", lambda self, *a, **k: labels.append(k.get("label")) or orig(self, *a, **k)
+    )
+    long = {"frame": np.arange(6.0), "error_mean_mm": np.linspace(5, 20, 6)}
+    short = {"frame": np.arange(3.0), "error_mean_mm": np.linspace(5, 9, 3)}
+    plot_fig5({"dis": long, "brox": short}, tmp_path / "fig5.png", "w", "dis")
+    assert labels == ["DIS", "BR (frames 0-2 only)"]

@@ -98,17 +98,24 @@ def _paper(row, key, digits, unit=""):
     return "—" if p is None else f"{p[key]:.{digits}f}{unit}"
 
 
-def render_markdown(seq: str, rows: list[dict], metrics: dict[tuple[str, str], dict], info: dict) -> str:
-    """Table 1 as Markdown: our figure and the paper's side by side for every column.
+def row_frames(metrics: dict | None) -> int | None:
+    """The frames an evaluation covers (metrics.json ``frames``), None for a failed row."""
+    return None if metrics is None or metrics.get("frames") is None else int(metrics["frames"])
 
-    metrics: (method, variant) -> metrics.json; info: {"frames", "cameras",
-    "vertices", "faces", "image_size", "has_ground_truth"} of the sequence.
+
+def render_markdown(seq: str, rows: list[dict], metrics: dict[tuple[str, str], dict], info: dict) -> str:
+    """Table 1 as Markdown: our figure and the paper's side by side for every column, and the
+    frames each row's figures cover (a method flow.max_frames limits covers fewer).
+
+    metrics: (method, variant) -> metrics.json; a row without one (its tracking or evaluation
+    failed) is shown as failed, with the row's ``failed`` text if it has one. info: {"frames",
+    "cameras", "vertices", "faces", "image_size", "has_ground_truth"} of the sequence.
     """
     head = (
-        "| alternative | TIME ours (track + flow) | TIME paper | VOLCHG ours | VOLCHG paper "
+        "| alternative | frames | TIME ours (track + flow) | TIME paper | VOLCHG ours | VOLCHG paper "
         "| MQLT ours (frame 0) | MQLT paper | ERROR ours | ERROR paper | peak error | E_ov | iterations |"
     )
-    sep = "|" + "---|" * 12
+    sep = "|" + "---|" * 13
     lines = [
         f"# Table 1 — sequence `{seq}`",
         "",
@@ -121,7 +128,15 @@ def render_markdown(seq: str, rows: list[dict], metrics: dict[tuple[str, str], d
         sep,
     ]
     for row in rows:
-        v = row_values(metrics[(row["method"], row["variant"])])
+        m = metrics.get((row["method"], row["variant"]))
+        if m is None:
+            why = row.get("failed") or "no evaluation"
+            cells = [row["label"], "—", f"failed: {why}", _paper(row, "time_s", 0, " s"), "—"]
+            cells += [_paper(row, "volchg_pct", 2, " %"), "—", _paper(row, "mqlt", 3), "—"]
+            cells += [_paper(row, "error_mm", 2, " mm"), "—", "—", "—"]
+            lines.append("| " + " | ".join(cells) + " |")
+            continue
+        v = row_values(m)
         time = _f(v["time_s"], 1, " s")
         if v["track_s"] is not None or v["flow_s"] is not None:
             time += f" ({_f(v['track_s'], 1)} + {_f(v['flow_s'], 1)})"
@@ -131,6 +146,7 @@ def render_markdown(seq: str, rows: list[dict], metrics: dict[tuple[str, str], d
             + " | ".join(
                 [
                     row["label"],
+                    str(row_frames(m)),
                     time,
                     _paper(row, "time_s", 0, " s"),
                     _f(v["volchg_pct"], 2, " %"),
@@ -146,9 +162,17 @@ def render_markdown(seq: str, rows: list[dict], metrics: dict[tuple[str, str], d
             )
             + " |"
         )
+    counts = {row_frames(metrics.get((r["method"], r["variant"]))) for r in rows} - {None}
+    if len(counts) > 1 or (counts and info.get("frames") is not None and counts != {int(info["frames"])}):
+        lines += [
+            "",
+            "Rows cover different frames (flow.max_frames limits the expensive methods): each row's "
+            "figures are over the first `frames` frames of the sequence only; compare rows of "
+            "different frame counts with care (errors tend to grow over a sequence).",
+        ]
     lines += [
         "",
-        "Columns, as in the paper: TIME = seconds per frame pair t -> t+1 (ours: this machine, the "
+        "Columns, as in the paper: frames = the frames the row's figures cover (from frame 0); TIME = seconds per frame pair t -> t+1 (ours: this machine, the "
         "tracking stage's benchmark plus the flow stage's over all cameras, divided by F - 1; the "
         "paper: a Pentium IV 3 GHz); VOLCHG = mean over frames of |V(t) - V(0)| / V(0) (holes capped); "
         "MQLT = Frobenius aspect ratio minus 1 (0 = equilateral) averaged over triangles and frames, in "
@@ -186,16 +210,30 @@ def table_csv(rows: list[dict], metrics: dict[tuple[str, str], dict]) -> str:
     ]
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(
-        ["label", "method", "variant", *keys, "paper_time_s", "paper_volchg_pct", "paper_mqlt", "paper_error_mm"]
+        [
+            "label",
+            "method",
+            "variant",
+            "status",
+            "frames",
+            *keys,
+            "paper_time_s",
+            "paper_volchg_pct",
+            "paper_mqlt",
+            "paper_error_mm",
+        ]
     )
     for row in rows:
-        v = row_values(metrics[(row["method"], row["variant"])])
+        m = metrics.get((row["method"], row["variant"]))
+        v = row_values(m) if m is not None else dict.fromkeys(keys)
         p = row["paper"] or {}
         w.writerow(
             [
                 row["label"],
                 row["method"],
                 row["variant"],
+                "ok" if m is not None else f"failed: {row.get('failed') or 'no evaluation'}",
+                "" if m is None else row_frames(m),
                 *["" if v[k] is None else f"{v[k]:.6g}" for k in keys],
                 *[p.get(k, "") for k in ("time_s", "volchg_pct", "mqlt", "error_mm")],
             ]
@@ -238,11 +276,16 @@ def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highligh
         ]
         * 4
     )
+    longest = max((len(c["frame"]) for _, c in series), default=0)
     for label, columns in series:
         x, y, ylabel = _error_series(columns)
         kw = (
             {"lw": 2.4, "color": "tab:red", "zorder": 3} if label == highlight else {"lw": 1.5, "color": next(others)}
         )  # red only for the reference (as the paper's Fig. 5)
+        if len(x) < longest:  # a method flow.max_frames limits: its curve ends where its tracking did
+            label = f"{label} (frames 0-{len(x) - 1} only)"
+            kw["marker"] = "o"
+            kw["ms"] = 3
         ax.plot(x, y, label=label, **kw)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("frame")

@@ -736,33 +736,56 @@ def run_evaluate(
     return summary, columns
 
 
-def run_table1(seq: str, rows: list[dict], dataset_dir, reference: str, out: dict, log=log) -> None:
-    """The table1 stage: Table 1 (Markdown and CSV) and Figs. 5 and 6 of a sequence from the
-    evaluations the rows name (their metrics.json and per_frame.csv), written to the paths
-    ``out`` gives for table, csv, fig5 and fig6."""
-    from meshtrack.data.atomic import atomic_path
-    from meshtrack.evaluation.evaluate import read_per_frame_csv
-    from meshtrack.evaluation.paper_table import plot_fig5, plot_fig6, render_markdown, table_csv
+def table1_metrics(rows: list[dict]) -> dict:
+    """(method, variant) -> metrics.json of every row whose evaluation exists; a row without one
+    is left out (Table 1 shows it as failed)."""
+    return {
+        (r["method"], r["variant"]): json.loads(Path(r["metrics"]).read_text())
+        for r in rows
+        if Path(r["metrics"]).is_file()
+    }
 
-    metrics = {(r["method"], r["variant"]): json.loads(Path(r["metrics"]).read_text()) for r in rows}
+
+def table1_markdown(seq: str, rows: list[dict], dataset_dir, metrics: dict | None = None) -> str:
+    """Table 1 of a sequence as Markdown from the evaluations the rows name (table1_metrics unless
+    ``metrics`` is given); a row whose evaluation is missing is a failed row."""
+    from meshtrack.evaluation.paper_table import render_markdown
+
+    metrics = table1_metrics(rows) if metrics is None else metrics
     ds = Dataset(dataset_dir, check_frames=False)
-    first = metrics[(rows[0]["method"], rows[0]["variant"])]
-    sizes = sorted({f"{c.width}x{c.height}" for c in ds.cameras.values()})
+    first = next(iter(metrics.values()), None)
+    if first is None:  # every row failed: the scan's own sizes
+        V, F = ds.scan
+        first = {"vertices": len(V), "faces": len(F), "has_ground_truth": ds.has_ground_truth}
     info = {
-        "frames": first["frames"],
-        "cameras": len(first["cameras"]),
-        "image_size": ", ".join(sizes),
+        "frames": ds.num_frames,
+        "cameras": len(ds.camera_names),
+        "image_size": ", ".join(sorted({f"{c.width}x{c.height}" for c in ds.cameras.values()})),
         "vertices": first["vertices"],
         "faces": first["faces"],
         "has_ground_truth": first["has_ground_truth"],
     }
-    md = render_markdown(seq, rows, metrics, info)
+    return render_markdown(seq, rows, metrics, info)
+
+
+def run_table1(seq: str, rows: list[dict], dataset_dir, reference: str, out: dict, log=log) -> None:
+    """The table1 stage: Table 1 (Markdown and CSV) and Figs. 5 and 6 of a sequence from the
+    evaluations the rows name (their metrics.json and per_frame.csv), written to the paths
+    ``out`` gives for table, csv, fig5 and fig6. Each row states the frames it covers (a method
+    flow.max_frames limits covers fewer; its curves end there)."""
+    from meshtrack.data.atomic import atomic_path
+    from meshtrack.evaluation.evaluate import read_per_frame_csv
+    from meshtrack.evaluation.paper_table import plot_fig5, plot_fig6, table_csv
+
+    metrics = table1_metrics(rows)
+    md = table1_markdown(seq, rows, dataset_dir, metrics)
     with atomic_path(out["table"]) as tmp:
         tmp.write_text(md)
     with atomic_path(out["csv"]) as tmp:
         tmp.write_text(table_csv(rows, metrics))
-    fig5 = {r["method"]: read_per_frame_csv(r["per_frame"]) for r in rows if r["variant"] == "step_b"}
-    fig6 = {r["variant"]: read_per_frame_csv(r["per_frame"]) for r in rows if r["method"] == reference}
+    done = [r for r in rows if (r["method"], r["variant"]) in metrics and Path(r["per_frame"]).is_file()]
+    fig5 = {r["method"]: read_per_frame_csv(r["per_frame"]) for r in done if r["variant"] == "step_b"}
+    fig6 = {r["variant"]: read_per_frame_csv(r["per_frame"]) for r in done if r["method"] == reference}
     plot_fig5(fig5, out["fig5"], seq, reference)
     plot_fig6(fig6, out["fig6"], seq, reference)
     log.info("Table 1 of %s (%d rows):\n%s", seq, len(rows), md)
