@@ -7,7 +7,7 @@ BIN    := $(VENV)/bin
 CORES  ?= 2
 export PATH := $(abspath $(BIN)):$(PATH)
 
-.PHONY: setup run test test-fast lint dry lock clean-results table1 suite
+.PHONY: setup run test test-fast lint dry lock clean-results table1 suite paper
 
 setup:
 	@./envs/bootstrap.sh
@@ -51,6 +51,13 @@ table1: setup
 # tracked (RAWFL, ST-A, ST-AB) and evaluated; results/suite.md, suite.csv and suite.png.
 suite: setup
 	$(BIN)/python bench/bench_suite.py --cores $(CORES)
+
+# The paper-scale benchmark end to end (config/paper.yaml: walk and skirt, 8 cameras of 1004x1004,
+# 26K triangles, 100 frames; brox on the frames flow.max_frames gives it): synthesis, every stage,
+# Table 1 of both sequences; results/paper.md with the tables, job seconds per stage, wall time,
+# peak memory and the machine. Hours. PAPER_ARGS for more options, e.g. PAPER_ARGS="--frames 10".
+paper: setup
+	$(BIN)/python bench/bench_paper.py --cores $(CORES) $(PAPER_ARGS)
 
 dry: setup
 	$(BIN)/snakemake --profile profiles/default --cores $(CORES) -n

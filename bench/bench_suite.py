@@ -29,21 +29,11 @@ import sys
 import time
 from pathlib import Path
 
-from common import REPO, merged_config  # bench/ is the script's folder
+from common import REPO, cpu_name, merged_config  # bench/ is the script's folder
 
 sys.path.insert(0, str(REPO))
 
 from meshtrack.evaluation.suite_table import VARIANT_LABEL, collect, summarize, write_suite
-
-
-def cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def main(argv=None) -> int:

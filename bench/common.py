@@ -9,6 +9,19 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 
 
+def cpu_name() -> str:
+    """The CPU model of this machine (/proc/cpuinfo), for a benchmark's notes."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    import platform
+
+    return platform.processor() or "unknown CPU"
+
+
 def merged_config(configfiles: list[str]) -> dict:
     """The configfiles deep-merged in order (as snakemake --configfile A B does), validated
     against config/schema.yaml with its defaults filled in."""
