@@ -169,3 +169,44 @@ def test_error_scoring_known_answer():
     tot = summarize_errors([s, s])
     assert tot["epe"] == pytest.approx(50.0 / 34) and tot["outliers"] == pytest.approx(14 / 36)
     assert np.isnan(summarize_errors([])["epe"])
+
+
+def test_dis_auto_finest_scale_known_answers():
+    """finest_scale auto: the coarsest level, capped by the preset's, keeping the subject >= min_px."""
+    from meshtrack.imaging.flow import dis_auto_finest_scale
+
+    assert dis_auto_finest_scale(320, 1, 200.0) == 0  # the suite's 320 px: full resolution
+    assert dis_auto_finest_scale(399, 1, 200.0) == 0
+    assert dis_auto_finest_scale(400, 1, 200.0) == 1
+    assert dis_auto_finest_scale(680, 1, 200.0) == 1  # the paper's 1004 px (subjects 580-760 px): medium's level
+    assert dis_auto_finest_scale(850, 2, 200.0) == 2  # fast preset: 850 / 4 = 212 px
+    assert dis_auto_finest_scale(700, 2, 200.0) == 1
+    assert dis_auto_finest_scale(5000, 0, 200.0) == 0  # never coarser than the preset
+
+
+def test_dis_auto_follows_a_thin_bar_the_preset_level_blurs():
+    """A 3 px textured bar moving 8 px over a grey background in a 320 px image: auto (level 0
+    here, the mask's box is 249 px) follows it; medium's level 1 (patches of 16 px of the
+    image) lets the background drag it. Measured mean |u - 8| on the bar: auto 0.00 px,
+    level 1 0.12 px."""
+    import cv2
+
+    from meshtrack.imaging.flow import synthetic_texture
+
+    tex = synthetic_texture(320, 320, seed=3)[..., 0]
+
+    def frame(dx):
+        img = np.full((320, 320), 128, np.float32)
+        bar = np.zeros((320, 320), bool)
+        bar[60:260, 150 + dx : 153 + dx] = True
+        img[bar] = np.roll(tex, dx, axis=1)[bar]
+        return img, bar
+
+    (a, bar0), (b, bar1) = frame(0), frame(8)
+    mask = cv2.dilate((bar0 | bar1).astype(np.uint8), np.ones((49, 49), np.uint8)) > 0
+    err = {}
+    for key, fs in (("auto", "auto"), ("preset", None)):
+        f = compute_flow("dis", a, b, {"finest_scale": fs}, mask=mask)
+        err[key] = float(np.abs(f[bar0][:, 0] - 8.0).mean())
+    assert err["auto"] < 0.03, err
+    assert err["auto"] < err["preset"] / 2, err

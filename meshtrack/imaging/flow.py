@@ -39,8 +39,9 @@ takes float, rounded to uint8 where it needs 8 bits (dis, lk, rlof).
 
 Masks: with ``mask`` (H, W) bool, flow is needed only inside the mask. Every
 method then runs on the mask's bounding box grown by ``margin`` pixels (so it
-sees the context it needs for motions up to about ``margin`` pixels), and ``lk``
-tracks only the mask's pixels. The returned field holds the flow inside the
+sees the context it needs for motions up to about ``margin`` pixels), ``lk``
+tracks only the mask's pixels, and ``dis`` with ``finest_scale: auto`` sizes its
+pyramid by the mask's box (the subject's size in pixels). The returned field holds the flow inside the
 mask and NaN everywhere outside it.
 
 Threads: the OpenCV methods use ``cv2.setNumThreads``; the caller sets it (the
@@ -399,12 +400,34 @@ _DIS_SETTERS = {  # parameter: (setter, type)
 }
 
 
+def dis_auto_finest_scale(extent_px: int, preset_finest: int, min_px: float) -> int:
+    """The finest pyramid level of DIS's ``finest_scale: auto``: the coarsest level, no
+    coarser than the preset's own, at which the subject (``extent_px``, the longer side
+    of the flow's mask box, or of the image without a mask) still measures ``min_px``.
+
+    DIS's patches are 8 px wide at the finest level it computes and the field is
+    interpolated below it: a part narrower than a patch there takes the motion of what
+    surrounds it (a limb that of the background). The patch footprint is so bounded
+    relative to the subject, whatever the image size (docs/METHOD.md 1c)."""
+    s = 0
+    while s < preset_finest and extent_px / 2 ** (s + 1) >= min_px:
+        s += 1
+    return s
+
+
 def _dis(g0, g1, p, mask=None):
-    """cv2 DIS: ``preset`` then every non-null override."""
+    """cv2 DIS: ``preset`` then every non-null override (``finest_scale: auto``: by the subject's size)."""
     d = cv2.DISOpticalFlow_create(_DIS_PRESETS[p["preset"]])
     for key, (setter, kind) in _DIS_SETTERS.items():
-        if p.get(key) is not None:
+        if p.get(key) is not None and not (key == "finest_scale" and p[key] == "auto"):
             getattr(d, setter)(kind(p[key]))
+    if p.get("finest_scale") == "auto":
+        if mask is not None and mask.any():
+            ys, xs = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+            extent = max(ys[-1] - ys[0] + 1, xs[-1] - xs[0] + 1)
+        else:
+            extent = max(g0.shape[:2])
+        d.setFinestScale(dis_auto_finest_scale(int(extent), d.getFinestScale(), float(p["auto_min_px"])))
     return d.calc(_u8(g0), _u8(g1), None)
 
 
@@ -524,9 +547,10 @@ METHODS: dict[str, FlowMethod] = {
             "dis",
             _dis,
             colour=False,
+            uses_mask=True,
             summary=_dis.__doc__.splitlines()[0],
             choices={"preset": list(_DIS_PRESETS)},
-            defaults={"preset": "medium", **dict.fromkeys(_DIS_SETTERS)},
+            defaults={"preset": "medium", **dict.fromkeys(_DIS_SETTERS), "finest_scale": "auto", "auto_min_px": 200.0},
         ),
         FlowMethod(
             "farneback",
