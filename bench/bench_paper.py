@@ -37,7 +37,7 @@ import threading
 import time
 from pathlib import Path
 
-from common import REPO, cpu_name, merged_config  # bench/ is the script's folder
+from common import REPO, cpu_name, merged_config, snakemake_cmd  # bench/ is the script's folder
 
 sys.path.insert(0, str(REPO))
 
@@ -247,21 +247,7 @@ def main(argv=None) -> int:
 
     wall, rc, tree, since = None, None, None, None
     if not args.no_run:
-        cmd = [
-            sys.executable,
-            "-m",
-            "snakemake",
-            *[f"results/{s}/table1.md" for s in seqs],
-            "-s",
-            str(REPO / "Snakefile"),
-            "-d",
-            str(W),
-            "--cores",
-            str(args.cores),
-            "--keep-going",
-            "--configfile",
-            str(run_cfg),
-        ]
+        cmd = snakemake_cmd([f"results/{s}/table1.md" for s in seqs], W, args.cores, [str(run_cfg)])
         print("running:", " ".join(cmd), flush=True)
         since = time.time()
         t0 = time.perf_counter()

@@ -29,7 +29,7 @@ import sys
 import time
 from pathlib import Path
 
-from common import REPO, cpu_name, merged_config  # bench/ is the script's folder
+from common import REPO, cpu_name, merged_config, snakemake_cmd  # bench/ is the script's folder
 
 sys.path.insert(0, str(REPO))
 
@@ -61,21 +61,7 @@ def main(argv=None) -> int:
     W = args.workdir.resolve()
     wall = None
     if not args.no_run:
-        cmd = [
-            sys.executable,
-            "-m",
-            "snakemake",
-            *targets,
-            "-s",
-            str(REPO / "Snakefile"),
-            "-d",
-            str(W),
-            "--cores",
-            str(args.cores),
-            "--keep-going",
-            "--configfile",
-            *configs,
-        ]
+        cmd = snakemake_cmd(targets, W, args.cores, configs)
         print("running:", " ".join(cmd), flush=True)
         t0 = time.perf_counter()
         rc = subprocess.run(cmd, env={**os.environ, "PYTHONPATH": str(REPO)}).returncode

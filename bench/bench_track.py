@@ -29,31 +29,17 @@ import argparse
 import csv
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
-from common import REPO, merged_config  # bench/ is the script's folder
+from common import REPO, merged_config, snakemake_cmd  # bench/ is the script's folder
 
 PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
 
 
 def run_pipeline(args, targets: list[str]) -> None:
-    # targets first: --configfile takes every argument after it
-    cmd = [
-        sys.executable,
-        "-m",
-        "snakemake",
-        *targets,
-        "-s",
-        str(REPO / "Snakefile"),
-        "-d",
-        str(args.workdir),
-        "--cores",
-        str(args.cores),
-        "--configfile",
-        *[str(Path(c).resolve()) for c in args.configfile],
-    ]
+    configs = [str(Path(c).resolve()) for c in args.configfile]
+    cmd = snakemake_cmd(targets, args.workdir, args.cores, configs, keep_going=False)
     print("running:", " ".join(cmd), flush=True)
     subprocess.run(cmd, check=True)
 

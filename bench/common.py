@@ -22,6 +22,30 @@ def cpu_name() -> str:
     return platform.processor() or "unknown CPU"
 
 
+def snakemake_cmd(
+    targets: list[str], workdir, cores: int, configfiles: list[str], keep_going: bool = True
+) -> list[str]:
+    """The command line that runs this checkout's workflow for ``targets`` in ``workdir`` (targets
+    first: --configfile takes every argument after it), with this interpreter."""
+    import sys
+
+    return [
+        sys.executable,
+        "-m",
+        "snakemake",
+        *targets,
+        "-s",
+        str(REPO / "Snakefile"),
+        "-d",
+        str(workdir),
+        "--cores",
+        str(cores),
+        *(["--keep-going"] if keep_going else []),
+        "--configfile",
+        *[str(c) for c in configfiles],
+    ]
+
+
 def merged_config(configfiles: list[str]) -> dict:
     """The configfiles deep-merged in order (as snakemake --configfile A B does), validated
     against config/schema.yaml with its defaults filled in."""
