@@ -185,3 +185,31 @@ def test_batched_casts_match_one_camera_at_a_time(sphere):
         assert np.array_equal(scene.visible(cam, V, normals), ok)
     assert vis[:-1].sum(axis=1).min() > 0.3 * len(V)  # measured: 41 to 45 % of the vertices per camera
     assert not vis[-1].any() and not renders[-1].mask.any()  # the camera looking away sees nothing
+
+
+@pytest.mark.parametrize("model,distortion", [("PINHOLE", ()), ("OPENCV", (-0.3, 0.1, 0.001, -0.002))])
+def test_footprint_rendering_equals_window_rendering(sphere, model, distortion, monkeypatch):
+    """Casting only the rays of MeshScene.footprint gives exactly the rendering of every ray of
+    the window (two balls, one seen off-centre close to the camera, where lens distortion
+    bends the edges most)."""
+    V, F = sphere
+    cams = [
+        Camera.look_at(
+            "a", [0.3, -2.0, 0.2], [0, 0, 0], [0, 0, 1], 320, 240, 300.0, model=model, distortion=distortion
+        ),
+        cam_on_axis(model, distortion, size=300, focal=400.0),
+    ]
+    small = 0.4 * V
+    scene = MeshScene(np.vstack([small - [0.5, 0, 0.3], small + [0.5, 0, 0.3]]), np.vstack([F, F + len(V)]))
+    fast = scene.render_all(cams)
+    feet = [scene.footprint(c) for c in cams]
+    assert all(m is not None for _, m in feet)
+    for ((x0, y0, x1, y1), m), r in zip(feet, fast):
+        # the mask leaves out most of the window (it keeps 26 % of it, measured) and no hit
+        assert m.mean() < 0.4 and not r.mask[y0:y1, x0:x1][~m].any()
+    monkeypatch.setattr(MeshScene, "footprint", lambda self, cam: (self.window(cam), None))
+    for a, b in zip(fast, scene.render_all(cams)):
+        assert b.mask.any()
+        np.testing.assert_array_equal(a.tri, b.tri)
+        np.testing.assert_array_equal(a.bary, b.bary)
+        np.testing.assert_array_equal(a.depth, b.depth)
