@@ -678,6 +678,16 @@ properties:
             type: number
             minimum: 0
             default: 2.0
+          bake_px:
+            description: >
+              Baked texture (a meshtrack addition, docs/METHOD.md 1a): > 0 textures a
+              lattice of points about this many pixels apart on every drawn triangle once
+              per texture and interpolates it for every fragment of every rendering,
+              instead of texturing each fragment from the images (the reference pass's
+              texture of frame 0 serves the whole sequence). 0 = every fragment exactly.
+            type: number
+            minimum: 0
+            default: 0.0
       sceneflow:
         description: Scene flow from the 2D flows (Vedula et al.; docs/METHOD.md 2).
         type: object

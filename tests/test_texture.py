@@ -263,3 +263,36 @@ def test_bad_inputs():
         ProjectiveTexture(V, F, cams, [np.zeros((24, 32, 3))])
     with pytest.raises(ValueError, match="cam01"):
         ProjectiveTexture(V, F, cams, [np.zeros((24, 32, 3)), np.zeros((24, 30, 3))])
+
+
+def test_baked_texture_matches_exact_texturing(setup):
+    """bake_px: the first drawing of a camera is the exact one, later ones come from the
+    baked lattice, within a fraction of a grey level of the exact texturing of the moved model."""
+    cams, V, F, bgs, imgs = setup
+    exact = ProjectiveTexture(V, F, cams, imgs)
+    baked = ProjectiveTexture(V, F, cams, imgs, bake_px=1.0)
+    scene = MeshScene(rigid(V, 4.0, [0.01, -0.02, 0.0]), F)
+    diffs, flags = [], []
+    for k, cam in enumerate(cams):
+        r = scene.render(cam)
+        want = exact.render(k, r, background=bgs[k])
+        first = baked.render(k, r, background=bgs[k])
+        assert np.array_equal(first.image, want.image) and np.array_equal(first.textured, want.textured)
+        got = baked.render(k, r, background=bgs[k])
+        assert np.array_equal(got.mask, want.mask)
+        both = got.textured & want.textured
+        diffs.append(np.abs(got.image - want.image).mean(axis=2)[both])
+        flags.append((got.textured != want.textured)[want.mask])
+        assert np.array_equal(got.image[~want.mask], want.image[~want.mask])  # the background
+    d = np.concatenate(diffs)
+    # measured: mean 0.22 (pinhole) / 0.22 (OpenCV) grey levels, 99th percentile 1.3 / 1.3
+    # measured: mean 0.27 grey levels (pinhole and OpenCV), 95th percentile 0.67 / 0.68, 99th
+    # 4.7 (where the lattice spans an edge of visibility, between the balls); the textured
+    # flag differs on 0.03 % of the fragments
+    assert d.mean() < 0.4, d.mean()
+    assert np.percentile(d, 95) < 1.0 and np.percentile(d, 99) < 6.0
+    assert np.concatenate(flags).mean() < 0.001
+    # leave_out and return_weights always texture every fragment exactly
+    r = scene.render(cams[0])
+    for kw in ({"leave_out": True}, {"return_weights": True}):
+        assert np.array_equal(baked.render(0, r, **kw).image, exact.render(0, r, **kw).image)

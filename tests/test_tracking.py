@@ -67,6 +67,33 @@ def test_step_a_with_estimated_flow_beats_rawfl(ball6):
     assert out["step_a"][-1] < 0.6 * out["rawfl"][-1], out
 
 
+def test_baked_texture_tracks_like_exact_texturing(ball6):
+    """track.texture.bake_px: Step A over 3 pairs, three iterations each and the reference pass
+    (every texture drawn again), follows the exact texturing's track within a fraction of a pixel
+    (1 px is about 17 mm here) and as close to the ground truth."""
+    ds, cams, V, F, gt = ball6
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    out = {}
+    for bake in (0.0, 1.0):
+        p = TrackParams(
+            filter_sigma=0.05,
+            cached_flow_first_iteration=False,
+            reference_variants=("step_a",),
+            tr_ov=0.0,
+            max_iterations=3,
+            min_improvement=0.0,
+            texture_bake_px=bake,
+        )
+        res = Tracker(cams, F, frames, FlowProvider("dis"), p, rest_vertices=V).run(gt[0], StepA(), 4)
+        assert (res.iterations[1:] == 3).all()
+        out[bake] = res.vertices
+    diff = np.linalg.norm(out[1.0] - out[0.0], axis=2).mean(axis=1) * 1000
+    # measured: 0.45, 1.27, 2.63 mm at frames 1-3; errors 7.34 mm exact, 7.44 mm baked at frame 3
+    assert diff[-1] < 4.0 and diff.mean() < 2.0, diff
+    err_exact, err_baked = errors_mm(out[0.0], gt[:4])[-1], errors_mm(out[1.0], gt[:4])[-1]
+    assert err_baked < err_exact + 0.5, (err_exact, err_baked)
+
+
 def test_library_defaults_are_the_schema_defaults():
     """TrackParams() is what the track stage runs with an empty config section: every
     field the schema's track section knows has the schema's default."""

@@ -5,7 +5,8 @@ For a mesh state ``vertices (V, 3)`` with fixed ``faces (T, 3)`` and a camera, a
 the barycentric weights of that triangle's three vertices, and the depth (camera
 z, inf where not hit); its ``mask`` is the rendered silhouette. Rays are the
 camera's true rays through every pixel centre (lens distortion included), and
-only pixels inside the projected bounding box of the mesh are cast.
+only pixels that can hit the mesh are cast (:meth:`MeshScene.footprint`: tiles near the
+projected vertices, inside the mesh's projected bounding box); the others are misses.
 
     scene = MeshScene(vertices, faces)
     r = scene.render(camera)                     # Render

@@ -80,6 +80,7 @@ class TrackParams:
     background_margin_px: int = 3
     texture_alpha: float = 4.0
     texture_band_px: float = 2.0
+    texture_bake_px: float = 0.0
     flow_mask_dilation_px: int = 24
     roi: bool = True
     sceneflow_weights: str = "cosine"
@@ -381,8 +382,7 @@ class Tracker:
         return t1
 
     def render(self, vertices: np.ndarray) -> list[Render]:
-        scene = MeshScene(vertices, self.faces, self.p.nthreads)
-        return [scene.render(c) for c in self.cameras]
+        return MeshScene(vertices, self.faces, self.p.nthreads).render_all(self.cameras)
 
     def _masked(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px."""
@@ -739,6 +739,7 @@ class Tracker:
             renders=renders_t,
             alpha=p.texture_alpha,
             band_px=p.texture_band_px,
+            bake_px=p.texture_bake_px,
             nthreads=p.nthreads,
         )
         t0 = self._tick("texture", t0)
@@ -787,6 +788,7 @@ class Tracker:
                 renders=renders,
                 alpha=self.p.texture_alpha,
                 band_px=self.p.texture_band_px,
+                bake_px=self.p.texture_bake_px,
                 nthreads=self.p.nthreads,
             )
         X, X_prev = X0, None

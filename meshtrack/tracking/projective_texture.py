@@ -15,7 +15,9 @@ draws the *currently deformed* mesh into a camera with that texture (Step A 2):
 
 The lookup is per fragment (ray hit), never per-vertex colour: a 26K-triangle
 body covers 10-20 pixels per triangle at 1004^2, so per-vertex colours would blur
-away the texture that optical flow needs. Every fragment of the deformed mesh is
+away the texture that optical flow needs (``bake_px`` bakes it instead on a lattice of
+points about a pixel apart on the surface, for textures drawn again; :class:`_BakedTexture`).
+Every fragment of the deformed mesh is
 a fixed point of the surface (its triangle and barycentric coordinates), so the
 fixed per-vertex data of the triangle's corners, interpolated barycentrically,
 give its texture coordinates uv_j in every camera j, its depth z_j in camera j
@@ -59,10 +61,12 @@ import numpy as np
 from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene, Render
-from meshtrack.imaging.sampling import sample_image
+from meshtrack.imaging.sampling import crop_box, sample_image
 
 # Fragments processed at a time by ProjectiveTexture.fragment_weights.
 _FRAGMENT_BLOCK = 4096
+# Most subdivisions of a triangle's edge in a baked texture (_BakedTexture).
+_BAKE_MAX_N = 32
 
 
 # ---------------------------------------------------------------------------- images
@@ -106,11 +110,20 @@ def blending_weights(
 
 
 def silhouette_band(mask: np.ndarray, band_px: float) -> np.ndarray:
-    """(H, W) bool: pixels of ``mask`` within ``band_px`` pixels of its boundary."""
-    if band_px <= 0:
-        return np.zeros(mask.shape, dtype=bool)
-    dist = cv2.distanceTransform(mask.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    return mask & (dist <= band_px)
+    """(H, W) bool: pixels of ``mask`` within ``band_px`` pixels of its boundary.
+
+    The distances are taken in the mask's bounding box grown by more than ``band_px``
+    (every zero pixel within ``band_px`` of the mask lies in it): the same band as over
+    the whole image, for the mask's share of the time."""
+    out = np.zeros(mask.shape, dtype=bool)
+    box = crop_box(mask, int(np.ceil(band_px)) + 2) if band_px > 0 else None
+    if box is None:
+        return out
+    y0, y1, x0, x1 = box
+    m = mask[y0:y1, x0:x1]
+    dist = cv2.distanceTransform(m.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    out[y0:y1, x0:x1] = m & (dist <= band_px)
+    return out
 
 
 # ---------------------------------------------------------------------------- texture
@@ -154,7 +167,13 @@ class ProjectiveTexture:
     read at the nearest pixel centre);
     ray_tol: occlusion tolerance (metres) of the per-vertex ray test;
     min_weight: normalised weights below it are dropped (and the rest renormalised),
-    which saves sampling cameras that would contribute next to nothing.
+    which saves sampling cameras that would contribute next to nothing;
+    bake_px > 0: from the second time :meth:`render` draws a camera on, it looks the
+    colours up in a texture baked on the surface (:class:`_BakedTexture`, a lattice of
+    points about ``bake_px`` pixels apart in every drawn triangle, each textured as a
+    fragment is) instead of texturing every fragment; the first drawing of each camera,
+    which a texture used once (a frame pair of one iteration) is all there is, textures
+    every fragment, since baking costs about as much as that. 0 textures every fragment.
 
     Attributes: uv (K, V, 2) float32 pixel coordinates (DATASET.md convention,
     distortion included); depth (K, V) float32 camera-frame z; cos (K, V) float32
@@ -180,6 +199,7 @@ class ProjectiveTexture:
         min_weight: float = 1e-3,
         normals: np.ndarray | None = None,
         nthreads: int = 0,
+        bake_px: float = 0.0,
     ):
         self.vertices = np.asarray(vertices, dtype=np.float64)
         self.faces = np.asarray(faces, dtype=np.int32)
@@ -201,6 +221,9 @@ class ProjectiveTexture:
         self.rel_depth_tol = float(rel_depth_tol)
         self.slope_px = float(slope_px)
         self.min_weight = float(min_weight)
+        self.bake_px = float(bake_px)
+        self._bake = None  # _BakedTexture, made at the first baked render
+        self._drawn = np.zeros(K, dtype=bool)  # cameras render() has drawn exactly
 
         scene = None
         if renders is None:
@@ -208,14 +231,22 @@ class ProjectiveTexture:
             renders = scene.render_all(self.cameras)
         elif len(renders) != K:
             raise ValueError(f"{K} cameras but {len(renders)} renders")
-        self.depth_maps = [np.where(r.mask, r.depth, np.nan).astype(np.float32) for r in renders]
-        self.band_masks = [silhouette_band(r.mask, self.band_px) for r in renders]
-
+        masks = [r.mask for r in renders]
         self._sizes = np.array([[c.width, c.height] for c in self.cameras], dtype=np.int64)
-        self._offsets = np.concatenate([[0], np.cumsum(self._sizes[:, 0] * self._sizes[:, 1])[:-1]])
+        ends = np.cumsum(self._sizes[:, 0] * self._sizes[:, 1])
+        self._offsets = np.concatenate([[0], ends[:-1]])
+        # the depth maps and bands, each a view of one flat array the fragments index
+        self._depth_flat = np.full(int(ends[-1]), np.nan, dtype=np.float32)
+        self._band_flat = np.zeros(int(ends[-1]), dtype=bool)
+        self.depth_maps, self.band_masks = [], []
+        for cam, r, m, s, e in zip(self.cameras, renders, masks, self._offsets, ends):
+            d = self._depth_flat[s:e].reshape(cam.height, cam.width)
+            np.copyto(d, r.depth, where=m)
+            self.depth_maps.append(d)
+            self._band_flat[s:e] = silhouette_band(m, self.band_px).ravel()
+            self.band_masks.append(self._band_flat[s:e].reshape(cam.height, cam.width))
+
         self._focal = np.array([np.mean(c.focal) for c in self.cameras], dtype=np.float32)
-        self._depth_flat = np.concatenate([d.ravel() for d in self.depth_maps])
-        self._band_flat = np.concatenate([b.ravel() for b in self.band_masks])
 
         normals = vertex_normals(self.vertices, self.faces) if normals is None else normals
         V = len(self.vertices)
@@ -238,13 +269,14 @@ class ProjectiveTexture:
                 px = np.floor(uv[idx]).astype(np.int64)
                 px[:, 0] = np.clip(px[:, 0], 0, cam.width - 1)
                 px[:, 1] = np.clip(px[:, 1], 0, cam.height - 1)
-                vis[idx] = renders[k].mask[px[:, 1], px[:, 0]] & ~self.band_masks[k][px[:, 1], px[:, 0]]
+                vis[idx] = masks[k][px[:, 1], px[:, 0]] & ~self.band_masks[k][px[:, 1], px[:, 0]]
             self.visible[k] = vis
         # Per-vertex data the fragments interpolate, laid out (V, 4 K) for one gather per corner.
         self._vdata = np.ascontiguousarray(
             np.stack([self.uv[..., 0], self.uv[..., 1], self.depth, self.cos], axis=0).transpose(2, 0, 1),
             dtype=np.float32,
         ).reshape(V, 4 * K)
+        self._fdata = self._vdata[self.faces]  # (T, 3, 4 K): one gather per fragment
         w = blending_weights(self.vertices, normals, self.cameras, self.visible, self.alpha)
         if self.min_weight > 0:
             w[w < self.min_weight] = 0.0
@@ -289,7 +321,7 @@ class ProjectiveTexture:
         (camera ``exclude`` contributes nothing)."""
         N, K = len(tri), len(self.cameras)
         # Interpolate u, v, z, cos of the triangle's corners: (4, N, K), each (N, K) contiguous.
-        f = np.einsum("nc,ncj->nj", bary, self._vdata[self.faces[tri]])
+        f = np.einsum("nc,ncj->nj", bary, self._fdata[tri])
         u, v, z, cos = np.ascontiguousarray(f.reshape(N, 4, K).transpose(1, 0, 2))
         if exclude is not None:
             cos[:, exclude] = -1.0
@@ -337,6 +369,26 @@ class ProjectiveTexture:
             w = np.divide(w, total, out=np.zeros_like(w), where=total > 0)
         return w, u, v
 
+    def _colors(self, tri: np.ndarray, bary: np.ndarray, exclude: int | None = None):
+        """The texture of points of the surface at t (triangle ids (N,), barycentrics (N, 3)):
+        colours (N, 3) float32 (0 where no camera saw the point), textured (N,) bool and the
+        weights (N, K) float32; camera ``exclude`` contributes nothing."""
+        N, K = len(tri), len(self.cameras)
+        # Weights and texture coordinates per block of points (cache-sized temporaries),
+        # then one bilinear lookup per camera over every point it textures.
+        w_all = np.empty((N, K), dtype=np.float32)
+        uv = np.empty((K, N, 2), dtype=np.float32)
+        for s in range(0, N, _FRAGMENT_BLOCK):
+            e = min(s + _FRAGMENT_BLOCK, N)
+            w_all[s:e], u, v = self._fragment_block(tri[s:e], bary[s:e], exclude)
+            uv[:, s:e, 0], uv[:, s:e, 1] = u.T, v.T
+        color = np.zeros((N, 3), dtype=np.float32)
+        for j in range(K):
+            sel = np.flatnonzero(w_all[:, j] > 0)
+            if len(sel):
+                color[sel] += w_all[sel, j, None] * sample_image(self.images[j], uv[j, sel])
+        return color, w_all.sum(axis=1) > 0, w_all
+
     def render(
         self,
         k: int,
@@ -358,6 +410,8 @@ class ProjectiveTexture:
         box: (y0, y1, x0, x1) (meshtrack.imaging.sampling.crop_box): draw only that window;
         every array returned is then the window's (identical to the same window of the
         full-size result), and fragments outside it are not drawn.
+        With ``bake_px`` > 0 the colours come from the baked texture when camera ``k``
+        has been drawn before, except with ``return_weights`` or ``leave_out``.
         """
         cam = self.cameras[k]
         H, W = cam.height, cam.width
@@ -379,21 +433,14 @@ class ProjectiveTexture:
         pix = np.flatnonzero(mask.ravel())  # into the window
         tri = render.tri[y0:y1, x0:x1][mask]
         bary = render.bary[y0:y1, x0:x1][mask]
-        N, K = len(pix), len(self.cameras)
-        # Weights and texture coordinates per block of fragments (cache-sized temporaries),
-        # then one bilinear lookup per camera over every fragment it textures.
-        w_all = np.empty((N, K), dtype=np.float32)
-        uv = np.empty((K, N, 2), dtype=np.float32)
-        for s in range(0, N, _FRAGMENT_BLOCK):
-            e = min(s + _FRAGMENT_BLOCK, N)
-            w_all[s:e], u, v = self._fragment_block(tri[s:e], bary[s:e], k if leave_out else None)
-            uv[:, s:e, 0], uv[:, s:e, 1] = u.T, v.T
-        color = np.zeros((N, 3), dtype=np.float32)
-        for j in range(K):
-            sel = np.flatnonzero(w_all[:, j] > 0)
-            if len(sel):
-                color[sel] += w_all[sel, j, None] * sample_image(self.images[j], uv[j, sel])
-        textured = w_all.sum(axis=1) > 0
+        if self.bake_px > 0 and self._drawn[k] and not (return_weights or leave_out):
+            if self._bake is None:
+                self._bake = _BakedTexture(self, self.bake_px)
+            color, textured = self._bake.lookup(tri, bary)
+            w_all = None
+        else:
+            color, textured, w_all = self._colors(tri, bary, k if leave_out else None)
+            self._drawn[k] |= not leave_out
         color[~textured] = np.asarray(fill, dtype=np.float32)
         flat = image.reshape(-1, 3)
         flat[pix] = color
@@ -427,3 +474,85 @@ class ProjectiveTexture:
             self.render(k, r, background=backgrounds[k], fill=fill)
             for k, r in enumerate(scene.render_all(self.cameras))
         ]
+
+
+class _BakedTexture:
+    """The texture of a ProjectiveTexture baked on the surface (``bake_px``, a meshtrack addition).
+
+    A texture's colours are fixed (frame t's for its pair, frame 0's for the reference pass),
+    so they are worth computing once per point of the surface rather than once per fragment
+    of every rendering. Triangle f
+    carries the lattice of barycentric points (n - i - j, i, j) / n, 0 <= i, j, i + j <= n,
+    with n_f = ceil(L_f / bake_px) (at most _BAKE_MAX_N), L_f the longest projected edge of f
+    in the cameras that see a corner of it at t (that it faces, if none does): the points
+    are about ``bake_px`` pixels apart where f is
+    drawn largest. Each point is textured exactly as a fragment there would be
+    (ProjectiveTexture._colors), the first time a fragment of its triangle is drawn; a
+    fragment then takes the linear interpolation of the three lattice points around it
+    (one gather instead of the visibility tests and up to K bilinear lookups), over those
+    of them some camera saw (textured when they hold at least half its weight).
+    """
+
+    def __init__(self, tex: ProjectiveTexture, spacing_px: float):
+        self.tex = tex
+        faces = tex.faces
+        # longest projected edge of every triangle in every camera it faces (any corner faces it)
+        uv = tex.uv[:, faces]  # (K, T, 3, 2)
+        edge = np.sqrt(((uv - np.roll(uv, 1, axis=2)) ** 2).sum(axis=3)).max(axis=2)  # (K, T)
+        edge = np.where(np.isfinite(edge), edge, 0.0)
+        seen = tex.visible[:, faces].any(axis=2)
+        facing = (tex.cos[:, faces] > 0).any(axis=2)
+        length = np.where(
+            seen.any(axis=0), np.where(seen, edge, 0.0).max(axis=0), np.where(facing, edge, 0.0).max(axis=0)
+        )
+        self.n = np.clip(np.ceil(length / spacing_px), 1, _BAKE_MAX_N).astype(np.int32)
+        count = (self.n + 1) * (self.n + 2) // 2
+        self.start = np.concatenate([[0], np.cumsum(count)[:-1]]).astype(np.int32)
+        self.color = np.zeros((int(count.sum()), 3), dtype=np.float32)
+        self.seen = np.zeros(len(self.color), dtype=bool)
+        self.baked = np.zeros(len(faces), dtype=bool)
+
+    def _bake(self, tris: np.ndarray) -> None:
+        """Texture the lattice points of the triangles ``tris`` (unique, not baked yet)."""
+        n = self.n[tris].astype(np.int64)
+        count = (n + 1) * (n + 2) // 2
+        t = np.repeat(tris, count)
+        q = np.arange(int(count.sum())) - np.repeat(np.cumsum(count) - count, count)  # point in its triangle
+        nn = np.repeat(n, count)
+        # point q of a triangle of n: row i holds n + 1 - i points, q = i (n + 1) - i (i - 1) / 2 + j
+        b = 2 * nn + 3
+        i = np.floor((b - np.sqrt(b * b - 8.0 * q)) / 2).astype(np.int64)
+        i -= (i * (nn + 1) - i * (i - 1) // 2) > q  # guard the square root's rounding
+        i += ((i + 1) * (nn + 1) - (i + 1) * i // 2) <= q
+        j = q - (i * (nn + 1) - i * (i - 1) // 2)
+        bary = np.stack([nn - i - j, i, j], axis=1).astype(np.float32) / nn[:, None].astype(np.float32)
+        idx = self.start[t] + q
+        self.color[idx], self.seen[idx], _ = self.tex._colors(t.astype(np.int32), bary)
+        self.baked[tris] = True
+
+    def lookup(self, tri: np.ndarray, bary: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Colours (N, 3) float32 (0 where untextured) and textured (N,) bool of fragments
+        (triangle ids (N,), barycentrics (N, 3))."""
+        new = np.unique(tri[~self.baked[tri]])
+        if len(new):
+            self._bake(new)
+        n = self.n[tri]
+        s, r = (np.maximum(bary[:, c] * n, np.float32(0)) for c in (1, 2))  # float32
+        i = np.minimum(s.astype(np.int32), n - 1)  # s, r >= 0: the cast floors them
+        j = np.minimum(r.astype(np.int32), n - 1 - i)
+        fs, fr = s - i, r - j
+        # the lower cell (i, j), (i, j + 1), (i + 1, j), or the upper one with (i + 1, j + 1) first
+        up = (fs + fr > 1) & (i + j < n - 1)
+        p00 = self.start[tri] + i * (n + 1) - i * (i - 1) // 2 + j
+        p10 = p00 + (n + 1 - i)
+        corners = (np.where(up, p10 + 1, p00), p00 + 1, p10)
+        one = np.float32(1)
+        weights = (np.where(up, fs + fr - one, one - fs - fr), np.where(up, one - fs, fr), np.where(up, one - fr, fs))
+        color = np.zeros((len(tri), 3), dtype=np.float32)
+        total = np.zeros(len(tri), dtype=np.float32)  # of the seen corners; all three sum to 1
+        for c, w in zip(corners, weights):
+            w = np.maximum(w, 0) * self.seen[c]
+            color += w[:, None] * self.color[c]
+            total += w
+        np.divide(color, total[:, None], out=color, where=total[:, None] > 0)
+        return color, total >= 0.5
