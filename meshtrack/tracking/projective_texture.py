@@ -421,14 +421,14 @@ class ProjectiveTexture:
         h, w = y1 - y0, x1 - x0
         if background is None:
             background = (0.0, 0.0, 0.0)
-        bg = np.asarray(background, dtype=np.float32)
+        bg = np.asarray(background)
         if bg.ndim == 3:
             if bg.shape != (H, W, 3):
                 raise ValueError(f"camera {cam.name}: background of shape {bg.shape}, expected ({H}, {W}, 3)")
-            image = bg[y0:y1, x0:x1].copy()
+            image = bg[y0:y1, x0:x1].astype(np.float32)  # the window only, whatever the plate's dtype
         else:
             image = np.empty((h, w, 3), dtype=np.float32)
-            image[:] = bg.reshape(3)
+            image[:] = bg.astype(np.float32).reshape(3)
         mask = render.tri[y0:y1, x0:x1] >= 0
         pix = np.flatnonzero(mask.ravel())  # into the window
         tri = render.tri[y0:y1, x0:x1][mask]
