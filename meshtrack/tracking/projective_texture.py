@@ -173,7 +173,7 @@ class ProjectiveTexture:
     points about ``bake_px`` pixels apart in every drawn triangle, each textured as a
     fragment is) instead of texturing every fragment; the first drawing of each camera,
     which a texture used once (a frame pair of one iteration) is all there is, textures
-    every fragment, since baking costs about as much as that. 0 textures every fragment.
+    every fragment, since baking costs a little more than that. 0 textures every fragment.
 
     Attributes: uv (K, V, 2) float32 pixel coordinates (DATASET.md convention,
     distortion included); depth (K, V) float32 camera-frame z; cos (K, V) float32
@@ -481,12 +481,11 @@ class _BakedTexture:
 
     A texture's colours are fixed (frame t's for its pair, frame 0's for the reference pass),
     so they are worth computing once per point of the surface rather than once per fragment
-    of every rendering. Triangle f
-    carries the lattice of barycentric points (n - i - j, i, j) / n, 0 <= i, j, i + j <= n,
-    with n_f = ceil(L_f / bake_px) (at most _BAKE_MAX_N), L_f the longest projected edge of f
-    in the cameras that see a corner of it at t (that it faces, if none does): the points
-    are about ``bake_px`` pixels apart where f is
-    drawn largest. Each point is textured exactly as a fragment there would be
+    of every rendering. Triangle f carries the lattice of barycentric points
+    (n - i - j, i, j) / n, 0 <= i, j, i + j <= n, with n = ceil(L_f / bake_px) (at most
+    _BAKE_MAX_N), L_f the longest projected edge of f in the cameras that see a corner of it
+    at t (that it faces, if none does): the points are about ``bake_px`` pixels apart where
+    f is drawn largest. Each point is textured exactly as a fragment there would be
     (ProjectiveTexture._colors), the first time a fragment of its triangle is drawn; a
     fragment then takes the linear interpolation of the three lattice points around it
     (one gather instead of the visibility tests and up to K bilinear lookups), over those
@@ -496,7 +495,7 @@ class _BakedTexture:
     def __init__(self, tex: ProjectiveTexture, spacing_px: float):
         self.tex = tex
         faces = tex.faces
-        # longest projected edge of every triangle in every camera it faces (any corner faces it)
+        # the longest projected edge of every triangle in every camera
         uv = tex.uv[:, faces]  # (K, T, 3, 2)
         edge = np.sqrt(((uv - np.roll(uv, 1, axis=2)) ** 2).sum(axis=3)).max(axis=2)  # (K, T)
         edge = np.where(np.isfinite(edge), edge, 0.0)
@@ -537,7 +536,8 @@ class _BakedTexture:
         if len(new):
             self._bake(new)
         n = self.n[tri]
-        s, r = (np.maximum(bary[:, c] * n, np.float32(0)) for c in (1, 2))  # float32
+        nf = n.astype(np.float32)
+        s, r = (np.maximum(bary[:, c] * nf, np.float32(0)) for c in (1, 2))
         i = np.minimum(s.astype(np.int32), n - 1)  # s, r >= 0: the cast floors them
         j = np.minimum(r.astype(np.int32), n - 1 - i)
         fs, fr = s - i, r - j
