@@ -88,8 +88,10 @@ def test_baked_texture_tracks_like_exact_texturing(ball6):
         assert (res.iterations[1:] == 3).all()
         out[bake] = res.vertices
     diff = np.linalg.norm(out[1.0] - out[0.0], axis=2).mean(axis=1) * 1000
-    # measured: 0.45, 1.27, 2.63 mm at frames 1-3; errors 7.34 mm exact, 7.44 mm baked at frame 3
-    assert diff[-1] < 4.0 and diff.mean() < 2.0, diff
+    # measured with DIS at its auto level (full resolution here): 0.65, 1.08, 5.74 mm at frames 1-3
+    # (a third of a pixel); errors 9.11 mm exact, 7.33 mm baked at frame 3 (at medium's level 1:
+    # 0.45, 1.27, 2.63 mm; 7.34 and 7.44 mm)
+    assert diff[-1] < 8.5 and diff.mean() < 3.0, diff
     err_exact, err_baked = errors_mm(out[0.0], gt[:4])[-1], errors_mm(out[1.0], gt[:4])[-1]
     assert err_baked < err_exact + 0.5, (err_exact, err_baked)
 
