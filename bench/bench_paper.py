@@ -28,7 +28,6 @@ does not run, so the script draws that Table 1 and its figures from the rows tha
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import platform
 import subprocess
@@ -43,6 +42,7 @@ sys.path.insert(0, str(REPO))
 
 import yaml
 
+from meshtrack.evaluation.evaluate import read_benchmark_seconds
 from meshtrack.evaluation.suite_table import first_error_line
 from meshtrack.workflow.config import WorkflowConfig, deep_merge
 
@@ -132,20 +132,10 @@ def read_benchmarks(bench_dir: Path, seqs: list[str], since: float | None) -> li
             end = p.stat().st_mtime
             if since is not None and end < since:
                 continue
-            with p.open() as f:
-                rows = list(csv.DictReader(f, delimiter="\t"))
-            if not rows:
+            sec, rss = read_benchmark_seconds(p)
+            if sec != sec and rss != rss:  # an empty or unreadable file
                 continue
-
-            def num(key, row=rows[-1]):
-                try:
-                    return float(row.get(key, "nan"))
-                except ValueError:
-                    return float("nan")
-
-            out.append(
-                {"seq": seq, "stage": stage_of(p.relative_to(base)), "s": num("s"), "rss": num("max_rss"), "end": end}
-            )
+            out.append({"seq": seq, "stage": stage_of(p.relative_to(base)), "s": sec, "rss": rss, "end": end})
     return out
 
 

@@ -422,11 +422,8 @@ def _dis(g0, g1, p, mask=None):
         if p.get(key) is not None and not (key == "finest_scale" and p[key] == "auto"):
             getattr(d, setter)(kind(p[key]))
     if p.get("finest_scale") == "auto":
-        if mask is not None and mask.any():
-            ys, xs = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
-            extent = max(ys[-1] - ys[0] + 1, xs[-1] - xs[0] + 1)
-        else:
-            extent = max(g0.shape[:2])
+        box = crop_box(mask, 0) if mask is not None else None
+        extent = max(box[1] - box[0], box[3] - box[2]) if box is not None else max(g0.shape[:2])
         d.setFinestScale(dis_auto_finest_scale(int(extent), d.getFinestScale(), float(p["auto_min_px"])))
     return d.calc(_u8(g0), _u8(g1), None)
 
