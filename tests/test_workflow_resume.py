@@ -107,13 +107,19 @@ def test_a_run_killed_in_the_alignment_resumes_to_the_clean_result(ball, clean, 
         start_new_session=True,
     )
     align_log = w / "logs/ball/align.log"
+
+    def logged(text: str) -> bool:
+        return align_log.exists() and text in align_log.read_text()
+
+    # killed the moment the alignment logs its start: the kill lands inside the stage however fast
+    # the machine (no fixed sleep; the ball's alignment measured 1.7 s from start to done here)
     deadline = time.monotonic() + 300
-    while not align_log.exists() and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.2)
+    while not logged("align: start") and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
     assert proc.poll() is None, "the run ended before the alignment started"
-    time.sleep(3.0)  # inside the alignment (about 14 s here): the coarse search and ICP
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=30)
+    assert not logged("align: done"), "the kill came after the alignment had finished"
     res = w / "results/ball"
     assert (res / "hull/000000.ply").is_file()
     # nothing half-written under a final name (Snakemake made the folder before the job)
