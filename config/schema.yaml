@@ -1007,6 +1007,17 @@ properties:
           skirt_walk 66.9 mm instead of 12.8.
         type: boolean
         default: true
+      local_rotations:
+        description: >
+          Local-global rounds after each Step B solve (an addition to the paper;
+          docs/METHOD.md 4e): every vertex's rotation is re-estimated from its 1-ring,
+          rest against the solution (as-rigid-as-possible's local step), and the system
+          is solved again with the rest differential coordinates rotated by them. The
+          marker rotations, blended between markers a limb apart, turn a bent joint's
+          differential coordinates too little and the mesh shrinks there. 0 = the paper.
+        type: integer
+        minimum: 0
+        default: 0
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background

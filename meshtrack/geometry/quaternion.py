@@ -205,7 +205,13 @@ def kabsch(rest: np.ndarray, current: np.ndarray, weights: np.ndarray | None = N
     b = np.asarray(current, dtype=np.float64)
     if weights is None:
         weights = np.ones(a.shape[:-1])
-    H = np.einsum("nk,nki,nkj->nij", weights, a, b)
+    return rotation_of_covariance(np.einsum("nk,nki,nkj->nij", weights, a, b))
+
+
+def rotation_of_covariance(H: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Kabsch's step from the covariances ``H = sum_k w_k a_k b_k^T`` (N, 3, 3): the proper
+    rotations R (N, 3, 3) maximising ``trace(R H)`` and the singular values S (N, 3) of H
+    (see :func:`kabsch`)."""
     U, S, Vt = np.linalg.svd(H)
     V_ = np.swapaxes(Vt, -1, -2)
     Ut = np.swapaxes(U, -1, -2)

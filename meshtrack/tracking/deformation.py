@@ -88,6 +88,11 @@ class LaplacianDeformer:
     the system is positive definite on every component (each holds a marker).
     own_markers: with own_unmeasured, the rows of the markers that are not ``measured``
     go too, except on a connected component that would keep no row at all.
+    local_rotations: after the marker-driven solve, this many local-global rounds
+    (docs/METHOD.md 4e): every vertex's rotation is re-estimated from its 1-ring, rest
+    against the current solution (Kabsch, cotangent weights), and the system is solved
+    again with the rest differential coordinates rotated by them (the same
+    factorisation). 0 = the paper's marker rotations only.
     """
 
     def __init__(
@@ -107,6 +112,7 @@ class LaplacianDeformer:
         dense_weight: float = 0.0,
         own_unmeasured: bool = False,
         own_markers: bool = False,
+        local_rotations: int = 0,
     ):
         P = np.asarray(rest_vertices, dtype=np.float64)
         F = np.asarray(faces, dtype=np.int64)
@@ -160,6 +166,10 @@ class LaplacianDeformer:
         self._scale = np.sum(np.where(nb >= 0, length, 0), 1) / np.maximum((nb >= 0).sum(1), 1)  # mean |e0| per marker
         self.rest_normals = vertex_normals(P, F)[m]
         self._root = int(np.argmax(np.bincount(self.tree.ravel(), minlength=n))) if n > 1 else 0
+        self.local_rotations = int(local_rotations)
+        if self.local_rotations < 0:
+            raise MeshtrackError("Laplacian deformation: local_rotations must be >= 0")
+        self._ring = _RingRotations(P, self.L) if self.local_rotations > 0 else None
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -296,4 +306,39 @@ class LaplacianDeformer:
         q, qg = self.marker_rotations(targets, normals, update_state)
         field, fb = self.rotation_field(q, qg)
         p = self.reconstruct(targets, field, dense_targets, measured)
+        for _ in range(self.local_rotations):
+            field = self._ring.field(p, field)
+            p = self.reconstruct(targets, field, dense_targets, measured)
         return DeformResult(vertices=p, q_markers=quat.multiply(q, qg), field=field, fallback=fb)
+
+
+class _RingRotations:
+    """Per-vertex best rotations from the 1-rings of the rest mesh to those of a deformed one
+    (the local step of as-rigid-as-possible deformation, Sorkine and Alexa 2007).
+
+    For vertex i, ``H_i = sum_j w_ij e0_ij e_ij^T`` over its mesh neighbours j, with the rest
+    offsets e0_ij = p_j - p_i, the current ones e_ij = x_j - x_i and w_ij the Laplacian's
+    (clamped cotangent) weights; R_i is Kabsch's rotation of H_i. The sums are one sparse
+    product over the directed edges, the 3x3 SVDs one batched call."""
+
+    def __init__(self, rest: np.ndarray, L: sp.csr_matrix):
+        C = sp.coo_matrix(L)
+        off = (C.row != C.col) & (C.data < 0)
+        self._i, self._j = C.row[off], C.col[off]
+        n, e = L.shape[0], int(off.sum())
+        self._sum = sp.csr_matrix((-C.data[off], (self._i, np.arange(e))), shape=(n, e))  # (NV, E) weights
+        self._e0 = rest[self._j] - rest[self._i]  # (E, 3)
+        # a vertex whose ring spans less than a plane has no rotation of its own
+        _, S = quat.rotation_of_covariance(self._covariance(rest))
+        self._ok = S[:, 1] > 1e-6 * np.maximum(S[:, 0], 1e-300)
+
+    def _covariance(self, X: np.ndarray) -> np.ndarray:
+        e = X[self._j] - X[self._i]
+        outer = (self._e0[:, :, None] * e[:, None, :]).reshape(-1, 9)
+        return np.asarray(self._sum @ outer).reshape(-1, 3, 3)
+
+    def field(self, X: np.ndarray, fallback: np.ndarray) -> np.ndarray:
+        """Unit quaternions (NV, 4) of the 1-ring rotations rest -> X; ``fallback`` (NV, 4)
+        stands in where a ring is degenerate."""
+        R, _ = quat.rotation_of_covariance(self._covariance(np.asarray(X, dtype=np.float64)))
+        return np.where(self._ok[:, None], quat.from_matrix(R), fallback)

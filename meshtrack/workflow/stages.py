@@ -274,6 +274,7 @@ def build_deformer(V, F, markers, params: dict):
         dense_weight=float(params["dense_weight"]),
         own_unmeasured=bool(params["own_unmeasured"]),
         own_markers=bool(params["own_unmeasured_markers"]),
+        local_rotations=int(params["local_rotations"]),
     )
 
 
