@@ -18,6 +18,7 @@ markers:
   max_step_a_overlap: null   # tsc and mov on every frame of Step A
 step_b:
   dense_weight: 0.0           # markers are the only positional constraints
+  local_rotations: 0          # the markers' blended rotations only
 refine:                       # the paper's Laplacian touch-up of the aligned scan, flow only
   dense_weight: 0.0
   silhouette_weight: 0.0

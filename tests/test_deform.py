@@ -140,6 +140,8 @@ def test_bad_inputs():
         LaplacianDeformer(V, F, [1, 1, 2])
     with pytest.raises(MeshtrackError, match="positive"):
         LaplacianDeformer(V, F, [1, 2, 3], weights=[1.0, 0.0, 1.0])
+    with pytest.raises(MeshtrackError, match="local_rotations"):
+        LaplacianDeformer(V, F, [1, 2, 3], local_rotations=-1)
     d = LaplacianDeformer(V, F, [1, 2, 3, 40])
     with pytest.raises(MeshtrackError, match=r"\(4, 3\)"):
         d.deform(V[:3])
@@ -288,3 +290,44 @@ def test_unmeasured_markers_own_rows_would_hold_the_patch_back(mesh):
     # 2 of the 30 markers in the 61-vertex patch; the displacement there is about 0.14
     assert err[False] > 0.15  # measured 0.214: the two marker rows drag the patch back
     assert err[True] < 0.05  # measured 0.036: what is left comes from their targets' share in the rotations
+
+
+def test_local_rotations_keep_rest_and_rigid_motion_exact(mesh):
+    """The 1-ring rotations of the rest mesh are the identity and of a rigidly moved mesh the
+    motion's rotation, so the local-global rounds leave both reconstructions exact."""
+    V, F, m = mesh
+    d = LaplacianDeformer(V, F, m, weights=1.0, dense_weight=0.1, local_rotations=2)
+    assert np.abs(d.deform(V[m], dense_targets=V).vertices - V).max() < RIGID_TOL
+    R = Q.to_matrix(Q.from_axis_angle([0.3, -0.5, 0.8], np.radians(70)))
+    moved = V @ R.T + [0.2, -1.0, 3.0]
+    assert np.abs(d.deform(moved[m], dense_targets=moved).vertices - moved).max() < RIGID_TOL
+
+
+def bent(X: np.ndarray, radius: float) -> np.ndarray:
+    """The tube (axis z) bent isometrically about a circle of this radius in the y-z plane."""
+    y, z = X[:, 1], X[:, 2]
+    out = X.copy()
+    out[:, 1] = radius - (radius - y) * np.cos(z / radius)
+    out[:, 2] = (radius - y) * np.sin(z / radius)
+    return out
+
+
+def test_local_rotations_follow_a_bend_the_markers_do_not_resolve():
+    """A tube of radius 0.15 and length 1.3 bent by 124 degrees (radius 0.6), its 6 markers
+    and every vertex (soft rows, as Step B's scene flow) at the bent positions: the markers'
+    blended rotations turn the differential coordinates too little, so the reconstruction
+    cuts the bend short and loses volume; re-estimating every vertex's rotation from its
+    1-ring (2 rounds) follows it."""
+    from meshtrack.evaluation.metrics import signed_volume
+
+    V, F = tube(0.15, 1.0, 24)
+    m = segment(V, F, 6).candidates
+    G = bent(V, 0.6)
+    err, vol = {}, {}
+    for k in (0, 2):
+        p = LaplacianDeformer(V, F, m, dense_weight=0.1, local_rotations=k).deform(G[m], dense_targets=G).vertices
+        err[k] = np.linalg.norm(p - G, axis=1).mean()
+        vol[k] = abs(signed_volume(p, F) / signed_volume(G, F) - 1)
+    assert err[0] > 2.5e-3  # measured 3.04 mm
+    assert err[2] < 0.5 * err[0]  # measured 1.12 mm
+    assert vol[2] < 0.5 * vol[0]  # measured 0.37 % against 0.98 % of the bent tube's volume

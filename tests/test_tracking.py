@@ -155,3 +155,4 @@ def test_faithful_config_is_the_papers_loop():
     ):
         assert getattr(got, name) == getattr(want, name), name
     assert cfg["step_b"]["dense_weight"] == 0 and cfg["markers"]["max_step_a_overlap"] is None
+    assert cfg["step_b"]["local_rotations"] == 0

@@ -21,7 +21,9 @@ VI.  each marker's rotation since frame 0 by Kabsch on its neighbour offsets
 VII. the harmonic quaternion field ``normalize(Phi @ q)``, nearest-marker fallback where
      |q| < min_norm;
 VIII. ``(L^T L + A^T A) p = L^T (q delta q*) + A^T b``: three back-substitutions (with
-     ``own_unmeasured``, the system without the soft rows of the unmeasured vertices).
+     ``own_unmeasured``, the system without the soft rows of the unmeasured vertices);
+     then ``local_rotations`` rounds (docs/METHOD.md 4e): every vertex's rotation re-estimated
+     from its 1-ring (rest against the solution) and VIII solved again with that field.
 
 With markers at their rest positions the result is the rest mesh; with rigidly moved
 targets it is the rigidly moved mesh, because L annihilates translations and commutes with
