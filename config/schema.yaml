@@ -1015,9 +1015,14 @@ properties:
           is solved again with the rest differential coordinates rotated by them. The
           marker rotations, blended between markers a limb apart, turn a bent joint's
           differential coordinates too little and the mesh shrinks there. 0 = the paper.
+          Suite (40 frames), ST-AB mean error 0 -> 1 round: median 15.3 -> 12.0 mm,
+          kick_4cams 17.1 -> 6.8, turn_light 20.8 -> 13.6, walk_circle 12.4 -> 8.4, run
+          15.3 -> 12.0, but jump 72.9 -> 92.6 and walk_fast_tall 18.1 -> 18.9; paper-scale
+          walk (30 frames) 11.3 -> 11.1 mm, MQLT 0.123 -> 0.066 (template 0.031). 2 rounds
+          measured the same as 1 on five sequences (sum of means 56.4 against 56.0 mm).
         type: integer
         minimum: 0
-        default: 0
+        default: 1
   silhouettes:
     description: >
       The silhouettes stage (results/<seq>/silhouettes/<camera>/<frame>.png): background
