@@ -331,6 +331,15 @@ def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray,
     return np.clip((a + 1.0) / (b + 1.0), 0.5, 2.0)
 
 
+def release(renders: list[Render]) -> None:
+    """Empty a set of renders the loop is done with, which frames further up may still name:
+    the renders of a state are handed down from run() through track_pair to the iterations,
+    and a set is 160 MB at the paper's scale (8 cameras of 1004x1004: triangle ids,
+    barycentrics, depth), so a state the loop leaves is freed in place, not when every
+    caller has returned."""
+    renders.clear()
+
+
 class Tracker:
     """The loop of the paper's Fig. 3 over a sequence (module docstring).
 
@@ -458,10 +467,8 @@ class Tracker:
             Y_new = move(Y, rows)
             if Y_new is None:
                 break
-            t0 = self._tick("deform", t0)
-            renders_new = self.render(Y_new)
-            self._tick("render", t0)
-            e_new = overlap_error([r.mask for r in renders_new], sil_n)
+            self._tick("deform", t0)
+            renders_new, e_new = self._rendered(Y_new, sil_n)
             if not e_new < e:
                 break
             Y, renders, e = Y_new, renders_new, e_new
@@ -546,7 +553,9 @@ class Tracker:
 
     def _step(self, Y, renders, flows, deformation, sil_n, sdf_n, weights):
         """One deformation iteration from the flows of the state Y: scene flow (with the
-        silhouette rows), the filter, the deformation and the renders of the result."""
+        silhouette rows), the filter and the deformation; returns the new vertices (the caller
+        renders them with :meth:`_rendered` once it has let go of what it no longer needs: a
+        set of renders is 160 MB at the paper's scale)."""
         p = self.p
         t0 = time.perf_counter()
         lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull, p.silhouette_max_px)
@@ -584,10 +593,15 @@ class Tracker:
             measured = valid
         t0 = self._tick("filter", t0)
         Y_new = deformation.apply(Y, disp, valid, measured)
-        t0 = self._tick("deform", t0)
-        renders_new = self.render(Y_new)
+        self._tick("deform", t0)
+        return Y_new
+
+    def _rendered(self, Y: np.ndarray, sil_n) -> tuple[list[Render], float]:
+        """The renders of the state Y and its E_ov against the silhouettes ``sil_n``."""
+        t0 = time.perf_counter()
+        renders = self.render(Y)
         self._tick("render", t0)
-        return Y_new, renders_new, overlap_error([r.mask for r in renders_new], sil_n)
+        return renders, overlap_error([r.mask for r in renders], sil_n)
 
     def _pair_frames(self, t: int, t0: float):
         """The inputs of pair t -> t+1: images of t, images (masked with background "mask") and
@@ -622,13 +636,12 @@ class Tracker:
         e_start = overlap_error([r.mask for r in renders], sil_n)
         if p.predict > 0 and X_prev is not None and deformation.name in p.predict_variants:
             Y_pred = X_t + p.predict * (X_t - X_prev)
-            t0 = time.perf_counter()
-            renders_pred = self.render(Y_pred)
-            self._tick("render", t0)
-            e_pred = overlap_error([r.mask for r in renders_pred], sil_n)
+            renders_pred, e_pred = self._rendered(Y_pred, sil_n)
             if e_pred < e_start:
+                release(renders)  # X_t's: the texture has what it needs of them
                 Y, renders, e_start = Y_pred, renders_pred, e_pred
                 cached = None  # the model has left its pose of t
+            del renders_pred  # not through the coarse step when it lost
         if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
             Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
             if p.coarse_parts > 1 and e_c > p.tr_ov:
@@ -640,6 +653,7 @@ class Tracker:
                     key=lambda c: c[2],
                 )
             if e_c < e_start:
+                release(renders)
                 Y, renders, e_start = Yc, renders_c, e_c
                 cached = None
         return Y, renders, e_start, cached
@@ -662,9 +676,14 @@ class Tracker:
                 flows = cached
             else:
                 flows = self._flows(tex, renders, images_n, sil_n, plates, t, state)
-            Y_new, renders_new, e = self._step(Y, renders, flows, deformation, sil_n, sdf_n, weights)
+            Y_new = self._step(Y, renders, flows, deformation, sil_n, sdf_n, weights)
+            del state, flows
+            if renders is not best[2]:
+                release(renders)  # Y is left and is not the best state
+            renders_new, e = self._rendered(Y_new, sil_n)
             history.append(e)
             if e < best[0] or not p.keep_best:
+                release(best[2])  # the start's may still be named by the callers
                 best = (e, Y_new, renders_new, it)
             Y, renders = Y_new, renders_new
             if e < p.tr_ov:
@@ -696,7 +715,9 @@ class Tracker:
             textured_only=True,
             shading=tex if p.reference_gain_sigma_px > 0 else None,
         )
-        Y_r, renders_r, e_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
+        Y_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
+        del state, flows
+        renders_r, e_r = self._rendered(Y_r, sil_n)
         history.append(e_r)
         kept = e_r <= max(e_b * (1.0 + p.reference_max_rise), p.tr_ov)
         if log.isEnabledFor(logging.DEBUG):
@@ -720,6 +741,8 @@ class Tracker:
     ) -> tuple[PairResult, list[Render]]:
         """Track frame t -> t+1 from the model X_t (V, 3); returns the result and the
         renders of the kept model (they are the renders at t+1 of the next pair).
+        ``renders_t``, the renders of X_t (made here when None), are emptied (:func:`release`)
+        once the pair has left X_t.
 
         With ``params.predict`` > 0 and the model of t-1 ``X_prev``, the iterations
         start from the constant-velocity prediction X_t + predict (X_t - X_prev)
