@@ -394,14 +394,16 @@ class Tracker:
         return MeshScene(vertices, self.faces, self.p.nthreads).render_all(self.cameras)
 
     def _masked(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px."""
+        """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px,
+        in the image's dtype (a frame stays 8-bit, a quarter of a float32 copy; _flows hands the
+        flow float32 windows)."""
         import cv2
 
         d = int(self.p.background_margin_px)
         m = mask.astype(np.uint8)
         if d > 0:
             m = cv2.dilate(m, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * d + 1, 2 * d + 1)))
-        return np.where(m[..., None] > 0, image, np.float32(MASK_GREY)).astype(np.float32, copy=False)
+        return np.where(m[..., None] > 0, image, image.dtype.type(MASK_GREY))
 
     def _flow_mask(self, rendered_mask: np.ndarray, sil_next: np.ndarray) -> np.ndarray:
         import cv2
@@ -532,7 +534,8 @@ class Tracker:
             image = self._masked(image, T.mask) if masked else image
             t0 = self._tick("texture", t0)
             fmask = self._flow_mask(T.mask, sil_n[k][y0:y1, x0:x1])
-            fl = self.flow(k, t, image, images_n[k][y0:y1, x0:x1], fmask, state, box=box)
+            nxt = images_n[k][y0:y1, x0:x1]
+            fl = self.flow(k, t, image, nxt.astype(np.float32) if masked else nxt, fmask, state, box=box)
             if textured_only:
                 fl = np.where((T.mask & ~T.textured)[..., None], np.float32(np.nan), fl)
             flow[y0:y1, x0:x1] = fl
