@@ -857,6 +857,14 @@ properties:
             type: number
             minimum: 0
             default: 1.0
+          cover:
+            description: >
+              Weight of a coverage row (meshtrack.tracking.rim_constraints.coverage_constraints):
+              video contour farther than max_px outside the model's silhouette pulls the
+              model's nearest rim vertex towards it (0 = none).
+            type: number
+            minimum: 0
+            default: 0.0
   markers:
     description: >
       Automatic marker selection (paper 3.3): a curvature-based segmentation of the

@@ -54,3 +54,57 @@ def test_rim_rows_pull_a_shifted_model_back():
     assert rim.sum() > 100
     along = sf.displacement[rim] @ (-shift / np.linalg.norm(shift))
     assert np.median(along) > 0.0005 and (along > -0.001).mean() > 0.9
+
+
+def blob_case(with_blob: bool):
+    """The ball of radius 0.4 as the model; the video silhouettes are the ball's own plus, with
+    ``with_blob``, a ball of radius 0.12 whose centre is 0.7 from the model's (a limb the flow
+    lost: 0.18 beyond the model's surface, about 25 px in these cameras)."""
+    from meshtrack.tracking.rim_constraints import coverage_constraints
+
+    cams = list(ring_cameras(6, 400, 300, focal=400.0).values())
+    V, F = ball(radius=0.4, subdivisions=4)
+    Vb, Fb = ball(radius=0.12, subdivisions=3)
+    centre = np.array([0.7, 0.0, 0.0])
+    video = [MeshScene(V, F).render(c).mask for c in cams]
+    if with_blob:
+        video = [m | MeshScene(Vb + centre, Fb).render(c).mask for m, c in zip(video, cams)]
+    sdf = [signed_distance(m, precise=False) for m in video]
+    renders = [MeshScene(V, F).render(c) for c in cams]
+    rows = coverage_constraints(V, vertex_normals(V, F), cams, renders, sdf, weight=1.0, min_px=8.0)
+    return cams, V, F, centre, video, sdf, renders, rows
+
+
+def test_no_coverage_rows_when_the_model_covers_the_silhouettes():
+    *_, rows = blob_case(with_blob=False)
+    assert (rows.weight > 0).sum() == 0
+
+
+def test_coverage_rows_reach_a_lost_limb_the_rim_rows_do_not():
+    cams, V, F, centre, video, sdf, renders, rows = blob_case(with_blob=True)
+    k, v = np.nonzero(rows.weight > 0)
+    assert len(k) > 10  # measured 22 rows in 4 of the 6 cameras
+    # every row points from its rim vertex towards the blob, and its target lies on the blob's contour
+    c_uv = np.stack([c.project(centre[None])[0][0] for c in cams])  # (K, 2)
+    uv = np.stack([c.project(V)[0] for c in cams])  # (K, V, 2)
+    towards = np.einsum("ni,ni->n", rows.normal[k, v], c_uv[k] - uv[k, v])
+    assert (towards > 0).all()
+    # the targets (means of the uncovered contour pixels each rim vertex is nearest to) lie on
+    # the blob: inside the video silhouette, outside the model's
+    t = np.floor(rows.target[k, v]).astype(int)
+    video_d = np.array([sdf[kk][y, x] for kk, (x, y) in zip(k, t)])
+    model_d = np.array([signed_distance(renders[kk].mask, precise=False)[y, x] for kk, (x, y) in zip(k, t)])
+    assert video_d.max() <= 0.5  # measured -0.5: inside
+    assert model_d.min() > 4.0  # measured 9.5 px outside at least, 30.9 px the median
+    # the rim rows of the same state stop at max_px: none of them reaches the blob
+    rim = rim_constraints(V, vertex_normals(V, F), cams, renders, sdf, weight=1.0, max_px=8.0)
+    ask = np.einsum("kvi,kvi->kv", rim.normal, rim.target - uv)[rim.weight > 0]
+    assert np.abs(ask).max() <= 8.0
+    # with flows that see nothing (zero), the scene flow moves the covered-side vertices towards the blob
+    K, n = len(cams), len(V)
+    vis = np.stack([MeshScene(V, F).visible(c, V, vertex_normals(V, F)) for c in cams])
+    sf = solve_scene_flow(V, cams, np.zeros((K, n, 2)), vis.astype(float), min_condition=1e-3, lines=rows)
+    moved = sf.valid & (rows.count > 0)
+    assert moved.sum() > 5  # measured 22
+    along = sf.displacement[moved] @ np.array([1.0, 0.0, 0.0])
+    assert np.median(along) > 0.02  # measured: the median pulled vertex moves 6.8 cm towards it

@@ -48,6 +48,7 @@ from meshtrack.imaging.render import MeshScene, Render
 from meshtrack.imaging.sampling import crop_box, signed_distance
 from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
+    coverage_constraints,
     merge_constraints,
     outside_constraints,
     part_rigid_displacements,
@@ -99,6 +100,7 @@ class TrackParams:
     silhouette_max_cos: float = 0.5
     silhouette_pull: float = 0.5
     silhouette_pull_min_px: float = 1.0
+    silhouette_cover: float = 0.0
     filter_accept_closer: bool = True
     coarse_iterations: int = 3
     coarse_max_px: float = 24.0
@@ -404,11 +406,20 @@ class Tracker:
         return m > 0
 
     def _silhouette_rows(
-        self, Y: np.ndarray, renders: list[Render], sdf_n, rim_weight: float, pull_weight: float, max_px: float
+        self,
+        Y: np.ndarray,
+        renders: list[Render],
+        sdf_n,
+        rim_weight: float,
+        pull_weight: float,
+        max_px: float,
+        cover_weight: float = 0.0,
     ):
         """The silhouette rows of the state Y (meshtrack.tracking.rim_constraints): rim rows of weight
-        ``rim_weight`` reaching ``max_px``, and pull rows of weight ``pull_weight``, which take
-        precedence where a vertex has both; a weight of 0 leaves that kind out (None: none)."""
+        ``rim_weight`` reaching ``max_px``, pull rows of weight ``pull_weight`` and coverage rows of
+        weight ``cover_weight`` from the video contour beyond ``max_px``; where a vertex has
+        several, coverage rows take precedence over pull rows and pull rows over rim rows; a
+        weight of 0 leaves that kind out (None: none)."""
         p = self.p
         rows = None
         if rim_weight > 0:
@@ -433,6 +444,19 @@ class Tracker:
                 camera_tolerance=p.filter_camera_tolerance,
             )
             rows = pull if rows is None else merge_constraints(rows, pull)
+        if cover_weight > 0:
+            cover = coverage_constraints(
+                Y,
+                vertex_normals(Y, self.faces),
+                self.cameras,
+                renders,
+                sdf_n,
+                weight=cover_weight,
+                min_px=max_px,
+                band_px=p.silhouette_band_px,
+                max_cos=p.silhouette_max_cos,
+            )
+            rows = cover if rows is None else merge_constraints(rows, cover)
         return rows
 
     def _coarse(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n):
@@ -549,7 +573,9 @@ class Tracker:
         silhouette rows), the filter, the deformation and the renders of the result."""
         p = self.p
         t0 = time.perf_counter()
-        lines = self._silhouette_rows(Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull, p.silhouette_max_px)
+        lines = self._silhouette_rows(
+            Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull, p.silhouette_max_px, p.silhouette_cover
+        )
         sf = scene_flow(
             Y,
             self.faces,
@@ -607,7 +633,13 @@ class Tracker:
         if masked:
             images_n = [self._masked(img, s) for img, s in zip(images_n, sil_n)]
         t0 = self._tick("io", t0)
-        need_sdf = p.silhouette_weight > 0 or p.silhouette_pull > 0 or p.filter_accept_closer or p.coarse_iterations > 0
+        need_sdf = (
+            p.silhouette_weight > 0
+            or p.silhouette_pull > 0
+            or p.silhouette_cover > 0
+            or p.filter_accept_closer
+            or p.coarse_iterations > 0
+        )
         sdf_n = [signed_distance(s, precise=False) for s in sil_n] if need_sdf else None
         return images_t, images_n, sil_n, plates, cached, sdf_n, t0
 

@@ -171,6 +171,74 @@ def outside_constraints(
     )
 
 
+def coverage_constraints(
+    vertices: np.ndarray,
+    normals: np.ndarray,
+    cameras: Sequence[Camera],
+    renders: Sequence[Render],
+    video_sdf: Sequence[np.ndarray],
+    weight: float = 0.5,
+    min_px: float = 8.0,
+    band_px: float = 1.5,
+    max_cos: float = 0.5,
+) -> LineConstraints:
+    """Coverage rows: the video contour the model does not reach pulls the model's nearest rim.
+
+    Rim and pull rows go from the model to the video silhouette; a limb the flow has lost
+    by more than the rim rows' reach leaves part of the silhouette uncovered, and nothing
+    moves the model there. For camera k, every pixel of the video silhouette's contour that
+    lies more than ``min_px`` outside the model's rendered silhouette is a data point; each
+    goes to its nearest rim vertex (as in :func:`rim_constraints`: in the band inside the
+    rendered contour, seen edge-on, not occluded), and a rim vertex with data points gets
+    the row n . (pi_k(x + f) - u) = |c - u| towards their mean c (n = (c - u) / |c - u|).
+    """
+    from scipy.spatial import cKDTree
+
+    X = np.asarray(vertices, dtype=np.float64)
+    K, V = len(cameras), len(X)
+    w = np.zeros((K, V))
+    nrm = np.zeros((K, V, 2))
+    tgt = np.zeros((K, V, 2))
+    r = int(np.ceil(band_px))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    for k, cam in enumerate(cameras):
+        mask = renders[k].mask
+        sil = (np.asarray(video_sdf[k]) <= 0).astype(np.uint8)
+        contour = (sil > 0) & ~cv2.erode(sil, cross, borderValue=0).astype(bool)
+        model_sdf = signed_distance(mask, precise=False)
+        ys, xs = np.nonzero(contour & (model_sdf > min_px))
+        if len(ys) < 3:
+            continue
+        data = np.stack([xs + 0.5, ys + 0.5], axis=1)
+        band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
+        uv, z = cam.project(X)
+        view = cam.center - X
+        cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
+        idx = np.flatnonzero((z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos))
+        px = np.floor(uv[idx]).astype(np.int64)
+        idx = idx[band[px[:, 1], px[:, 0]]]
+        px = np.floor(uv[idx]).astype(np.int64)
+        idx = idx[np.abs(renders[k].depth[px[:, 1], px[:, 0]] - z[idx]) < 0.02 + 0.01 * z[idx]]
+        if not len(idx):
+            continue
+        _, nearest = cKDTree(uv[idx]).query(data)
+        count = np.bincount(nearest, minlength=len(idx))
+        sx = np.bincount(nearest, weights=data[:, 0], minlength=len(idx))
+        sy = np.bincount(nearest, weights=data[:, 1], minlength=len(idx))
+        has = count > 0
+        c = np.stack([sx[has], sy[has]], axis=1) / count[has, None]
+        sel = idx[has]
+        d = c - uv[sel]
+        length = np.linalg.norm(d, axis=1)
+        good = length > 1e-6
+        sel, d, c = sel[good], d[good] / length[good, None], c[good]
+        w[k, sel] = weight
+        nrm[k, sel] = d
+        tgt[k, sel] = c
+    return LineConstraints(weight=w, normal=nrm, target=tgt)
+
+
 def merge_constraints(first: LineConstraints, second: LineConstraints) -> LineConstraints:
     """One row per camera and vertex: ``second``'s where it has one, else ``first``'s."""
     use = second.weight > 0
