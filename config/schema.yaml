@@ -861,7 +861,10 @@ properties:
             description: >
               Weight of a coverage row (meshtrack.tracking.rim_constraints.coverage_constraints):
               video contour farther than max_px outside the model's silhouette pulls the
-              model's nearest rim vertex towards it (0 = none).
+              model's nearest rim vertex towards it (docs/METHOD.md 2; 0 = none, the default).
+              Off until it helps more than it costs: on the suite (40 frames, with 1 round of
+              step_b.local_rotations) weight 0.5 took jump from 92.6 to 81.0 mm (68.4 with the
+              rows in the coarse step too) but walk_quad from 12.8 to 14.8 mm.
             type: number
             minimum: 0
             default: 0.0
