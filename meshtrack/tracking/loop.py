@@ -433,10 +433,11 @@ class Tracker:
         weight of 0 leaves that kind out (None: none)."""
         p = self.p
         rows = None
+        normals = vertex_normals(Y, self.faces) if rim_weight > 0 or cover_weight > 0 else None
         if rim_weight > 0:
             rows = rim_constraints(
                 Y,
-                vertex_normals(Y, self.faces),
+                normals,
                 self.cameras,
                 renders,
                 sdf_n,
@@ -458,7 +459,7 @@ class Tracker:
         if cover_weight > 0:
             cover = coverage_constraints(
                 Y,
-                vertex_normals(Y, self.faces),
+                normals,
                 self.cameras,
                 renders,
                 sdf_n,

@@ -57,6 +57,30 @@ class LineConstraints:
         return (self.weight > 0).sum(axis=0)
 
 
+def rim_vertices(
+    vertices: np.ndarray, normals: np.ndarray, cam: Camera, render: Render, band_px: float, max_cos: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The model's rim in camera ``cam``: (indices (n,) of the vertices that project into the band
+    of width ``band_px`` inside the outer boundary of ``render``'s silhouette, are seen nearly
+    edge-on (|cos| of normal and viewing direction below ``max_cos``) and are the rendered
+    surface there (not occluded), the projections uv (V, 2) of every vertex)."""
+    X = vertices
+    mask = render.mask
+    r = int(np.ceil(band_px))
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
+    band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
+    uv, z = cam.project(X)
+    view = cam.center - X
+    cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
+    idx = np.flatnonzero((z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos))
+    px = np.floor(uv[idx]).astype(np.int64)
+    idx = idx[band[px[:, 1], px[:, 0]]]
+    # depth check: the rendered surface at the pixel is this vertex's (not an occluder)
+    px = np.floor(uv[idx]).astype(np.int64)
+    idx = idx[np.abs(render.depth[px[:, 1], px[:, 0]] - z[idx]) < 0.02 + 0.01 * z[idx]]
+    return idx, uv
+
+
 def rim_constraints(
     vertices: np.ndarray,
     normals: np.ndarray,
@@ -80,24 +104,9 @@ def rim_constraints(
     w = np.zeros((K, V))
     nrm = np.zeros((K, V, 2))
     tgt = np.zeros((K, V, 2))
-    r = int(np.ceil(band_px))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     for k, cam in enumerate(cameras):
         mask = renders[k].mask
-        band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
-        uv, z = cam.project(X)
-        view = cam.center - X
-        cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
-        ok = (z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos)
-        idx = np.flatnonzero(ok)
-        px = np.floor(uv[idx]).astype(np.int64)
-        idx = idx[band[px[:, 1], px[:, 0]]]
-        if not len(idx):
-            continue
-        # depth check: the rendered surface at the pixel is this vertex's (not an occluder)
-        px = np.floor(uv[idx]).astype(np.int64)
-        d_map = renders[k].depth[px[:, 1], px[:, 0]]
-        idx = idx[np.abs(d_map - z[idx]) < 0.02 + 0.01 * z[idx]]
+        idx, uv = rim_vertices(X, normals, cam, renders[k], band_px, max_cos)
         if not len(idx):
             continue
         J = cam.jacobian(X[idx])  # (n, 2, 3)
@@ -188,8 +197,7 @@ def coverage_constraints(
     by more than the rim rows' reach leaves part of the silhouette uncovered, and nothing
     moves the model there. For camera k, every pixel of the video silhouette's contour that
     lies more than ``min_px`` outside the model's rendered silhouette is a data point; each
-    goes to its nearest rim vertex (as in :func:`rim_constraints`: in the band inside the
-    rendered contour, seen edge-on, not occluded), and a rim vertex with data points gets
+    goes to its nearest rim vertex (:func:`rim_vertices`), and a rim vertex with data points gets
     the row n . (pi_k(x + f) - u) = |c - u| towards their mean c (n = (c - u) / |c - u|).
     """
     from scipy.spatial import cKDTree
@@ -199,27 +207,15 @@ def coverage_constraints(
     w = np.zeros((K, V))
     nrm = np.zeros((K, V, 2))
     tgt = np.zeros((K, V, 2))
-    r = int(np.ceil(band_px))
-    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     for k, cam in enumerate(cameras):
-        mask = renders[k].mask
         sil = (np.asarray(video_sdf[k]) <= 0).astype(np.uint8)
         contour = (sil > 0) & ~cv2.erode(sil, cross, borderValue=0).astype(bool)
-        model_sdf = signed_distance(mask, precise=False)
-        ys, xs = np.nonzero(contour & (model_sdf > min_px))
+        ys, xs = np.nonzero(contour & (signed_distance(renders[k].mask, precise=False) > min_px))
         if len(ys) < 3:
             continue
         data = np.stack([xs + 0.5, ys + 0.5], axis=1)
-        band = mask & ~cv2.erode(mask.astype(np.uint8), kernel, borderValue=0).astype(bool)
-        uv, z = cam.project(X)
-        view = cam.center - X
-        cos = np.einsum("ij,ij->i", normals, view) / np.maximum(np.linalg.norm(view, axis=1), 1e-30)
-        idx = np.flatnonzero((z > 0) & cam.in_image(uv, margin=1.0) & (np.abs(cos) < max_cos))
-        px = np.floor(uv[idx]).astype(np.int64)
-        idx = idx[band[px[:, 1], px[:, 0]]]
-        px = np.floor(uv[idx]).astype(np.int64)
-        idx = idx[np.abs(renders[k].depth[px[:, 1], px[:, 0]] - z[idx]) < 0.02 + 0.01 * z[idx]]
+        idx, uv = rim_vertices(X, normals, cam, renders[k], band_px, max_cos)
         if not len(idx):
             continue
         _, nearest = cKDTree(uv[idx]).query(data)
