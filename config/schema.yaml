@@ -864,7 +864,8 @@ properties:
               model's nearest rim vertex towards it (docs/METHOD.md 2; 0 = none, the default).
               Off until it helps more than it costs: on the suite (40 frames, with 1 round of
               step_b.local_rotations) weight 0.5 took jump from 92.6 to 81.0 mm (68.4 with the
-              rows in the coarse step too) but walk_quad from 12.8 to 14.8 mm.
+              rows in the coarse step too) and walk_fast_tall from 18.9 to 16.8, but walk_quad
+              from 12.8 to 14.8 and turn_light from 13.6 to 14.4; the median stayed 12.0.
             type: number
             minimum: 0
             default: 0.0
