@@ -47,9 +47,9 @@ def child(args) -> None:
 
     sampler = RssSampler().start()
 
-    from meshtrack.data.atomic import write_npz
-    from meshtrack.data.dataset import Dataset
-    from meshtrack.evaluation.evaluate import evaluate_motion, load_motion, silhouette_reader
+    from meshtrack.data.dataset import Dataset, silhouette_reader
+    from meshtrack.data.motion import read_motion, write_motion
+    from meshtrack.evaluation.evaluate import evaluate_motion
     from meshtrack.workflow.stages import run_track
 
     data, work = Path(args.child), Path(args.out)
@@ -72,11 +72,11 @@ def child(args) -> None:
             data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"], oracle=args.flow == "oracle"
         )
         out["seconds_per_pair"] = (time.perf_counter() - t0) / max(ds.num_frames - 1, 1)
-        write_npz(work / "motion.npz", **res.to_npz_dict(F))
+        write_motion(work / "motion.npz", res.motion(F))
         out["track_rss_at_10_50_90_pct_mb"] = sampler.at_fractions("track")
     else:
         sil = data / "ground_truth" / "silhouettes"
-        motion = load_motion(work / "motion.npz", n_vertices=len(V))
+        motion = read_motion(work / "motion.npz", n_vertices=len(V))
         cams = [ds.cameras[c] for c in ds.camera_names]
         sampler.enter(args.stage)
         summary, _ = evaluate_motion(motion, cams, silhouette_reader(sil, ds.cameras), gt=ds.gt_frames)
