@@ -7,6 +7,7 @@ track:
   background: plate           # the rendering over the clean plate
   coarse: {iterations: 0}     # no rigid silhouette step before the flow
   reference: {every: 0}       # no pass with the texture of frame 0
+  relight: {enabled: false}   # textures keep the shading of their frame
   filter:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras

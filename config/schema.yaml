@@ -665,6 +665,54 @@ properties:
             items: {enum: [rawfl, step_a, step_b]}
             uniqueItems: true
             default: [step_b]
+      relight:
+        description: >
+          Shading-aware texture (an addition to the paper; docs/METHOD.md 1d). A texture
+          carries the shading of the frame it was taken from; the studio's lights stay
+          put while the subject turns, so drawn on the model's new pose it shows the old
+          shading and the flow follows the shading part of the way: the tracked surface
+          turns too little at every frame pair and the error adds up, and the reference
+          pass measures the shading instead of the misplacement. The light (second-order
+          spherical harmonics of the normal and an exposure per frame) is estimated from
+          the texture of frame 0 against each new frame on the tracked model, and every
+          texture is relit from the normals it was taken at to those of the state drawn.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          enabled:
+            description: Estimate the light and relight the textures (false = the paper).
+            type: boolean
+            default: true
+          variants:
+            description: The variants that relight.
+            type: array
+            items: {enum: [rawfl, step_a, step_b]}
+            uniqueItems: true
+            default: [rawfl, step_a, step_b]
+          sigma_px:
+            description: >
+              The image and the texture of frame 0 are low-passed by a Gaussian of this
+              sigma (pixels) before their ratio is taken, so that the texture's own
+              pattern, and a pixel or two of misplacement, cancel.
+            type: number
+            exclusiveMinimum: 0
+            default: 2.0
+          ridge:
+            description: >
+              Weight of the prior "no shading change" per sample: a subject that has not
+              turned relative to the light keeps its textures as they are.
+            type: number
+            minimum: 0
+            default: 0.001
+          forget:
+            description: >
+              The factor by which the samples of earlier frames are kept at each new
+              frame (1 = a light that never changes; smaller follows a changing light).
+            type: number
+            exclusiveMinimum: 0
+            maximum: 1
+            default: 0.95
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering

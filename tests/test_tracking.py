@@ -83,6 +83,9 @@ def test_baked_texture_tracks_like_exact_texturing(ball6):
             max_iterations=3,
             min_improvement=0.0,
             texture_bake_px=bake,
+            # the ball is unlit: the light estimate only sees the tracking error's noise (its
+            # coefficients reach 0.02), which would blur the comparison of the two texturings
+            relight_enabled=False,
         )
         res = Tracker(cams, F, frames, FlowProvider("dis"), p, rest_vertices=V).run(gt[0], StepA(), 4)
         assert (res.iterations[1:] == 3).all()

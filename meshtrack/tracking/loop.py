@@ -57,6 +57,7 @@ from meshtrack.tracking.rim_constraints import (
 )
 from meshtrack.tracking.sceneflow import scene_flow
 from meshtrack.tracking.sceneflow_filter import MeshGaussian, filter_displacements
+from meshtrack.tracking.shading import Shading, pixel_normals
 
 log = logging.getLogger("meshtrack.tracking.loop")
 
@@ -112,6 +113,11 @@ class TrackParams:
     reference_variants: tuple = ("step_b",)
     reference_max_rise: float = 0.1
     reference_gain_sigma_px: float = 0.0
+    relight_enabled: bool = True
+    relight_variants: tuple = ("rawfl", "step_a", "step_b")
+    relight_sigma_px: float = 2.0
+    relight_ridge: float = 0.001
+    relight_forget: float = 0.95
     nthreads: int = 0
 
     @classmethod
@@ -133,6 +139,7 @@ class TrackParams:
             silhouette_pull=0.0,
             coarse_iterations=0,
             reference_every=0,
+            relight_enabled=False,
         )
         return cls(**{**base, **overrides})
 
@@ -146,7 +153,7 @@ class TrackParams:
             else:
                 flat[key] = value
         known = set(cls.__dataclass_fields__)
-        for key in ("predict_variants", "coarse_variants", "reference_variants"):
+        for key in ("predict_variants", "coarse_variants", "reference_variants", "relight_variants"):
             if key in flat:
                 flat[key] = tuple(flat[key])
         return cls(**{k: v for k, v in flat.items() if k in known})
@@ -369,6 +376,8 @@ class Tracker:
         self._gauss = None
         self._rest = np.asarray(rest_vertices, dtype=np.float64)
         self._tex_ref = None
+        self._tex0 = None  # the texture of frame 0 (reference pass, light estimate)
+        self._shading = None  # the light estimate (track.relight) of the variant being run
         self._parts = None
 
     @property
@@ -533,13 +542,20 @@ class Tracker:
         state: IterationState,
         textured_only: bool = False,
         shading: ProjectiveTexture | None = None,
+        exposure: float = 1.0,
     ) -> list[np.ndarray]:
         """The flow of every camera from the textured rendering of the state (``tex`` drawn
         on ``renders``) to the frame t+1; with ``textured_only`` NaN where no camera saw the
         surface when ``tex`` was taken (its fill colour would be matched otherwise); with
         ``shading`` (the texture of frame t) the rendering's low frequencies are matched to
-        that texture's first (reference_gain)."""
+        that texture's first (reference_gain). With the light estimate (track.relight) the
+        rendering is relit from the normals of ``tex``'s state to those of ``state``, times
+        ``exposure`` (frame t+1's over the texture's frame; meshtrack.tracking.shading)."""
         masked = self.p.background == "mask"
+        relit = self._shading is not None and bool(self._shading.m.any() or exposure != 1.0)
+        if relit:
+            n_src = vertex_normals(tex.vertices, self.faces)
+            n_cur = vertex_normals(state.vertices, self.faces)
         flows = []
         for k, cam in enumerate(self.cameras):
             t0 = time.perf_counter()
@@ -552,10 +568,19 @@ class Tracker:
             y0, y1, x0, x1 = box
             T = tex.render(k, renders[k], background=plates[k], box=box)
             image = T.image
+            if relit and T.mask.any():
+                tri, bary = renders[k].tri[y0:y1, x0:x1], renders[k].bary[y0:y1, x0:x1]
+                g = self._shading.gain(
+                    pixel_normals(tri, bary, self.faces, n_cur, T.mask),
+                    pixel_normals(tri, bary, self.faces, n_src, T.mask),
+                    exposure,
+                )
+                image = image.copy()
+                image[T.mask] *= g[:, None]
             if shading is not None:
                 S = shading.render(k, renders[k], background=plates[k], box=box)
                 gain = reference_gain(S.image, T.image, T.textured & S.textured, self.p.reference_gain_sigma_px)
-                image = np.where(T.mask[..., None], T.image * gain, T.image).astype(np.float32)
+                image = np.where(T.mask[..., None], image * gain, image).astype(np.float32)
             image = self._masked(image, T.mask) if masked else image
             t0 = self._tick("texture", t0)
             fmask = self._flow_mask(T.mask, sil_n[k][y0:y1, x0:x1])
@@ -729,6 +754,50 @@ class Tracker:
             e_prev = e
         return best, history, it
 
+    def _update_shading(self, t: int, Y: np.ndarray, renders: list[Render], images_n, sil_n, plates) -> None:
+        """Add the kept model of frame t+1 to the light estimate (meshtrack.tracking.shading):
+        per camera, the image of t+1 over the texture of frame 0 drawn on the model, both
+        low-passed by relight_sigma_px inside the pixels the texture, the model and the
+        silhouette share (2 px in from their edge), every second pixel."""
+        import cv2
+
+        sigma = float(self.p.relight_sigma_px)
+        n0 = vertex_normals(self._tex0.vertices, self.faces)
+        n1 = vertex_normals(Y, self.faces)
+        grey = np.array([0.299, 0.587, 0.114], np.float32)
+        ratios, ref_n, cur_n = [], [], []
+        for k in range(len(self.cameras)):
+            box = self._roi(renders[k], sil_n[k])
+            if box is None:
+                continue
+            y0, y1, x0, x1 = box
+            T = self._tex0.render(k, renders[k], background=plates[k], box=box)
+            m = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.uint8)
+            m = cv2.erode(m, np.ones((5, 5), np.uint8)).astype(bool)
+            m[1::2, :] = False
+            m[:, 1::2] = False
+            if not m.any():
+                continue
+            inside = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.float32)
+            a = np.asarray(T.image, np.float32) @ grey
+            b = np.asarray(images_n[k][y0:y1, x0:x1], np.float32) @ grey
+            wsum = cv2.GaussianBlur(inside, (0, 0), sigma)
+            la = cv2.GaussianBlur(a * inside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
+            lb = cv2.GaussianBlur(b * inside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
+            m &= la > 8.0  # a ratio over a near-black texture says nothing
+            tri, bary = renders[k].tri[y0:y1, x0:x1], renders[k].bary[y0:y1, x0:x1]
+            ratios.append(lb[m] / la[m])
+            ref_n.append(pixel_normals(tri, bary, self.faces, n0, m))
+            cur_n.append(pixel_normals(tri, bary, self.faces, n1, m))
+        if ratios:
+            self._shading.update(t + 1, np.concatenate(ratios), np.concatenate(ref_n), np.concatenate(cur_n))
+            log.debug(
+                "pair %d: light m %s, exposure %.3f",
+                t,
+                np.array2string(self._shading.m, precision=3),
+                self._shading.exposure_of(t + 1),
+            )
+
     def _reference_pass(self, t, it, best, history, tex, deformation, images_n, sil_n, sdf_n, plates):
         """The reference pass (an addition to the paper): the flow from the model drawn with the
         texture of frame 0 to frame t+1 measures where each surface point is now, not only how it
@@ -750,6 +819,7 @@ class Tracker:
             state,
             textured_only=True,
             shading=tex if p.reference_gain_sigma_px > 0 else None,
+            exposure=self._shading.exposure_of(t + 1) if self._shading is not None else 1.0,
         )
         Y_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
         del state, flows
@@ -806,6 +876,8 @@ class Tracker:
         Y, renders, e_start, cached = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
         frames_n = (images_n, sil_n, sdf_n, plates)
         best, history, it = self._iterate(t, tex, Y, renders, e_start, cached, deformation, *frames_n)
+        if self._shading is not None:
+            self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
         if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
             best = self._reference_pass(t, it, best, history, tex, deformation, *frames_n)
         e_best, Y_best, renders_best, _ = best
@@ -836,10 +908,14 @@ class Tracker:
         secs = np.zeros(n_frames)
         renders = self.render(X0)
         e_ov[0] = overlap_error([r.mask for r in renders], self.frames.silhouettes(0))
-        # the reference pass's texture: frame 0 of this run (none for the other variants)
-        self._tex_ref = None
-        if self.p.reference_every > 0 and deformation.name in self.p.reference_variants:
-            self._tex_ref = ProjectiveTexture(
+        # the texture of frame 0 of this run: the reference pass's and the light estimate's
+        self._tex_ref = self._tex0 = self._shading = None
+        p = self.p
+        use_ref = p.reference_every > 0 and deformation.name in p.reference_variants
+        if p.relight_enabled and deformation.name in p.relight_variants:
+            self._shading = Shading(ridge=p.relight_ridge, forget=p.relight_forget)
+        if use_ref or self._shading is not None:
+            self._tex0 = ProjectiveTexture(
                 X0,
                 self.faces,
                 self.cameras,
@@ -850,6 +926,7 @@ class Tracker:
                 bake_px=self.p.texture_bake_px,
                 nthreads=self.p.nthreads,
             )
+        self._tex_ref = self._tex0 if use_ref else None
         X, X_prev = X0, None
         for t in range(n_frames - 1):
             res, renders = self.track_pair(t, X, deformation, renders, X_prev)
