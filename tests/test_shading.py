@@ -139,7 +139,9 @@ def test_relit_texture_of_frame_0_matches_a_later_frame_on_the_true_pose(lit_bal
     tracker.run(gt[0], StepA(), 1)  # builds the texture of frame 0 and the light estimate
     plates = frames.backgrounds()
     for t in range(len(gt) - 1):
-        tracker._update_shading(t, gt[t + 1], tracker.render(gt[t + 1]), frames.images(t + 1), frames.silhouettes(t + 1), plates)
+        tracker._update_shading(
+            t, gt[t + 1], tracker.render(gt[t + 1]), frames.images(t + 1), frames.silhouettes(t + 1), plates
+        )
     shading = tracker._shading
     light = np.array([0.6, -0.5, 0.62]) / np.linalg.norm([0.6, -0.5, 0.62])
     linear = shading.m[:3]
@@ -152,8 +154,17 @@ def test_relit_texture_of_frame_0_matches_a_later_frame_on_the_true_pose(lit_bal
     size = {}
     for relit in (False, True):
         tracker._shading = shading if relit else None
-        flows = tracker._flows(tracker._tex0, renders, images, sil, plates, T - 1, state, textured_only=True,
-                               exposure=shading.exposure_of(T))
+        flows = tracker._flows(
+            tracker._tex0,
+            renders,
+            images,
+            sil,
+            plates,
+            T - 1,
+            state,
+            textured_only=True,
+            exposure=shading.exposure_of(T),
+        )
         f = np.concatenate([fl[r.mask & np.isfinite(fl[..., 0])] for fl, r in zip(flows, renders)])
         size[relit] = float(np.linalg.norm(f, axis=1).mean())
     # the light's linear part (its direction, as the ball's turn about z shows it: the z

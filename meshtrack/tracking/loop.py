@@ -761,6 +761,7 @@ class Tracker:
         silhouette share (2 px in from their edge), every second pixel."""
         import cv2
 
+        t0 = time.perf_counter()
         sigma = float(self.p.relight_sigma_px)
         n0 = vertex_normals(self._tex0.vertices, self.faces)
         n1 = vertex_normals(Y, self.faces)
@@ -797,6 +798,7 @@ class Tracker:
                 np.array2string(self._shading.m, precision=3),
                 self._shading.exposure_of(t + 1),
             )
+        self._tick("texture", t0)
 
     def _reference_pass(self, t, it, best, history, tex, deformation, images_n, sil_n, sdf_n, plates):
         """The reference pass (an addition to the paper): the flow from the model drawn with the
