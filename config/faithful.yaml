@@ -14,6 +14,7 @@ track:
     max_step_m: 0.0           # no bound on a displacement
     fill_invalid: false       # invalid displacements are zeroed
     accept_closer: false      # valid only if the displaced vertex ends inside
+    robust: 0.0               # the plain normalised convolution
   silhouette: {weight: 0.0, pull: 0.0}   # flow rows only in the scene flow
 markers:
   max_step_a_overlap: null   # tsc and mov on every frame of Step A

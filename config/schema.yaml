@@ -848,6 +848,16 @@ properties:
               move with the surface around them.
             type: boolean
             default: true
+          robust:
+            description: >
+              Huber factor of the low-pass's outlier weights (0 = plain normalised
+              convolution, the paper): a valid vector whose leave-one-out residual against
+              its neighbourhood exceeds this many times the mesh's robust spread of those
+              residuals is down-weighted in proportion, so one flow outlier cannot drag its
+              vertex or a marker off the surface around it.
+            type: number
+            minimum: 0
+            default: 3.0
           accept_closer:
             description: >
               A vertex that already lies outside the silhouettes may also move by a

@@ -275,3 +275,30 @@ def test_invalid_displacements_zeroed_by_the_paper_filled_by_default(silhouette_
     # no valid vector within reach: nothing to fill from, the vertex stays
     none = filter_displacements(V, disp, np.zeros(len(V), bool), cams, sil, g, fill_invalid=True)
     assert (none.displacement == 0).all() and not none.moved.any()
+
+
+@pytest.mark.parametrize("method", METHODS)
+def test_robust_weights_keep_one_outlier_from_dragging_its_vertex(method):
+    """filter.robust: a smooth field (a slow rotation of the ball, a few mm) with one vector
+    0.2 m off at a vertex. The plain normalised convolution keeps much of that outlier at its
+    vertex, whose own vector weighs most in its own mean; with the robust weights the vertex
+    takes what its neighbourhood does, and a field without outliers is left as it was."""
+    V, F = ball(radius=0.5, subdivisions=3)
+    g = MeshGaussian(V, F, 0.03, method=method)
+    f = 0.01 * np.cross([0.0, 0.0, 1.0], V)  # a rigid turn: up to 5 mm
+    ok = np.ones(len(V), bool)
+    plain_clean = g.smooth(f, ok)
+    robust_clean = g.smooth(f, g.robust_weights(f, ok, 3.0))
+    # measured: 0.0 mm (dijkstra), 0.0 mm (diffusion): a smooth field has no outlier
+    assert np.abs(robust_clean - plain_clean).max() < 1e-4
+    bad = f.copy()
+    i = 321
+    bad[i] += [0.0, 0.2, 0.0]
+    plain = np.linalg.norm(g.smooth(bad, ok)[i] - plain_clean[i])
+    w = g.robust_weights(bad, ok, 3.0)
+    robust = np.linalg.norm(g.smooth(bad, w)[i] - plain_clean[i])
+    # measured: plain 174 mm (dijkstra) / 137 mm (diffusion) of the outlier's 200 mm stays at
+    # its vertex (its own weight is most of its kernel's on this coarse ball); robust 27 / 9 mm
+    assert plain > 0.1, plain
+    assert robust < 0.2 * plain, (plain, robust)
+    assert w[i] < 0.05 and (np.delete(w, i) > 0.99).all()  # only the outlier: 0.022 against 1

@@ -178,7 +178,7 @@ def test_relighting_keeps_a_turning_ball_from_lagging(lit_ball):
     """The ball turns 6 degrees a frame under a lamp: its silhouettes never change, so only
     its low-contrast texture says how far it turned, and the shading stays with the lamp.
     Without relighting the flow follows the shading part of the way and the tracked ball lags
-    more with every frame (34 degrees behind at frame 8); relit, much less (10 degrees)."""
+    more with every frame; relit, much less."""
     from meshtrack.tracking.deformation import LaplacianDeformer
     from meshtrack.tracking.loop import DatasetFrames, FlowProvider, StepB, Tracker, TrackParams
 
@@ -192,5 +192,5 @@ def test_relighting_keeps_a_turning_ball_from_lagging(lit_ball):
         res = tracker.run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)), len(gt))
         err[relight] = np.linalg.norm(res.vertices - gt, axis=2).mean(axis=1) * 1000
     # 6 degrees a frame on a 0.5 m ball is 52 mm of surface motion at the equator
-    assert err[False].mean() > 40.0, err  # measured: 78.0 mm over the 9 frames (228 at frame 8)
-    assert err[True].mean() < 0.6 * err[False].mean(), err  # measured: 31.5 mm (80 at frame 8)
+    assert err[False].mean() > 40.0, err  # measured: 59.0 mm over the 9 frames (197 at frame 8)
+    assert err[True].mean() < 0.6 * err[False].mean(), err  # measured: 27.9 mm (46 at frame 8)

@@ -95,6 +95,7 @@ class TrackParams:
     filter_camera_tolerance: int = 1
     filter_max_step_m: float = 0.25
     filter_fill_invalid: bool = True
+    filter_robust: float = 3.0
     silhouette_weight: float = 0.5
     silhouette_band_px: float = 1.5
     silhouette_max_px: float = 8.0
@@ -134,6 +135,7 @@ class TrackParams:
             filter_camera_tolerance=0,
             filter_max_step_m=0.0,
             filter_fill_invalid=False,
+            filter_robust=0.0,
             filter_accept_closer=False,
             silhouette_weight=0.0,
             silhouette_pull=0.0,
@@ -640,6 +642,7 @@ class Tracker:
                 camera_tolerance=p.filter_camera_tolerance,
                 max_step_m=p.filter_max_step_m,
                 fill_invalid=p.filter_fill_invalid,
+                robust=p.filter_robust,
                 closer_sdf=sdf_n if p.filter_accept_closer else None,
             )
             disp, valid, measured = fr.displacement, fr.moved, fr.valid

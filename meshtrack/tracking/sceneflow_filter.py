@@ -262,6 +262,37 @@ class MeshGaussian:
             x = self.matrix @ x
         return x
 
+    def robust_weights(self, field: np.ndarray, valid: np.ndarray, huber: float, rounds: int = 2) -> np.ndarray:
+        """(V,) weights in [0, 1] for the normalised convolution: 1 on ``valid`` vectors that
+        agree with their neighbourhood, ``huber s / r`` on those that differ from it by r more
+        than ``huber s``, 0 off ``valid``. r is the leave-one-out residual (the vector against
+        the weighted kernel mean of the other valid vectors around it; the plain residual for
+        a diffusion kernel of several steps), s the robust spread of r over the mesh (1.4826
+        times its median), no less than a 20th of the kernel's sigma (a smooth field's
+        residuals are near zero, and a few millimetres of disagreement are the flow's noise,
+        not an outlier); ``rounds`` reweighted passes, so that an outlier does not inflate
+        its neighbours' residuals. One vector's pull on the smoothed field is so bounded by
+        what the rest of the mesh does, whatever its own flow says."""
+        f = np.asarray(field, dtype=np.float64).reshape(len(field), -1)
+        m = np.asarray(valid, dtype=np.float64)
+        diag = self.matrix.diagonal() if self.iterations == 1 else None
+        w = m.copy()
+        for _ in range(max(int(rounds), 1)):
+            both = self._apply(np.hstack([f * w[:, None], w[:, None]]))
+            num, den = both[:, :-1], both[:, -1]
+            if diag is not None:
+                d = diag * w  # the vector's own share of its mean
+                num, den = num - d[:, None] * f, den - d
+            has = den > 1e-12 * max(float(den.max(initial=0)), 1e-300)
+            mean = np.divide(num, den[:, None], out=np.zeros_like(f), where=has[:, None])
+            r = np.linalg.norm(f - mean, axis=1)
+            use = (m > 0) & has
+            if not use.any():
+                return m
+            s = max(1.4826 * float(np.median(r[use])), self.sigma / 20.0)
+            w = np.where(use, np.where(r > huber * s, huber * s / np.maximum(r, 1e-300), 1.0), m)
+        return w
+
     def smooth(self, field: np.ndarray, valid: np.ndarray | None = None, return_support: bool = False):
         """Normalised convolution of ``field`` (V, ...) over the ``valid`` (V,) bool entries.
 
@@ -312,6 +343,7 @@ def filter_displacements(
     camera_tolerance: int = 0,
     max_step_m: float = 0.0,
     fill_invalid: bool = False,
+    robust: float = 0.0,
     closer_sdf: Sequence[np.ndarray] | None = None,
 ) -> FilteredFlow:
     """The paper's step 5 on the scene flow of the mesh state ``vertices`` (V, 3).
@@ -330,6 +362,11 @@ def filter_displacements(
     one camera) takes the smoothed displacement of its valid neighbourhood, so
     an occluded patch moves with the surface around it instead of tearing off;
     it stays still where no valid vector lies within the kernel's reach.
+
+    ``robust`` (an addition to the paper; 0 = off): the low-pass weighs each valid vector by
+    :meth:`MeshGaussian.robust_weights` with this Huber factor, so that one vector that
+    disagrees with its neighbourhood (a flow outlier at an occluding edge) cannot drag its
+    vertex, or a marker, away from the surface around it.
 
     ``fill_invalid`` (an addition to the paper): a measured displacement found invalid
     is replaced by the smoothed displacement of its valid neighbourhood too, instead of
@@ -361,7 +398,8 @@ def filter_displacements(
     if max_step_m > 0:
         ok &= np.einsum("ij,ij->i", f, f) <= max_step_m**2
     if smoother is not None:
-        out, support = smoother.smooth(f, ok, return_support=True)
+        weights = smoother.robust_weights(f, ok, robust) if robust > 0 else ok
+        out, support = smoother.smooth(f, weights, return_support=True)
     else:
         out, support = f.copy(), ok.astype(float)
     if fill_invalid:
