@@ -1,5 +1,5 @@
 """Shading-aware texture: the studio's light, estimated from the tracked model, relights the
-texture for the model's new pose (a meshtrack addition; docs/METHOD.md 1c).
+texture for the model's new pose (a meshtrack addition; docs/METHOD.md 1d).
 
 A projective texture is taken from the images of one frame, so it carries that frame's
 shading. The lights of a studio stay where they are while the subject turns, so the shading
