@@ -556,7 +556,7 @@ class Tracker:
         masked = self.p.background == "mask"
         relit = self._shading is not None and bool(self._shading.m.any() or exposure != 1.0)
         if relit:
-            n_src = vertex_normals(tex.vertices, self.faces)
+            n_src = tex.normals
             n_cur = vertex_normals(state.vertices, self.faces)
         flows = []
         for k, cam in enumerate(self.cameras):
@@ -766,7 +766,7 @@ class Tracker:
 
         t0 = time.perf_counter()
         sigma = float(self.p.relight_sigma_px)
-        n0 = vertex_normals(self._tex0.vertices, self.faces)
+        n0 = self._tex0.normals
         n1 = vertex_normals(Y, self.faces)
         grey = np.array([0.299, 0.587, 0.114], np.float32)
         ratios, ref_n, cur_n = [], [], []
@@ -776,13 +776,13 @@ class Tracker:
                 continue
             y0, y1, x0, x1 = box
             T = self._tex0.render(k, renders[k], background=plates[k], box=box)
-            m = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.uint8)
-            m = cv2.erode(m, np.ones((5, 5), np.uint8)).astype(bool)
+            inside = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.uint8)
+            m = cv2.erode(inside, np.ones((5, 5), np.uint8)).astype(bool)
             m[1::2, :] = False
             m[:, 1::2] = False
             if not m.any():
                 continue
-            inside = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.float32)
+            inside = inside.astype(np.float32)
             a = np.asarray(T.image, np.float32) @ grey
             b = np.asarray(images_n[k][y0:y1, x0:x1], np.float32) @ grey
             wsum = cv2.GaussianBlur(inside, (0, 0), sigma)

@@ -249,6 +249,7 @@ class ProjectiveTexture:
         self._focal = np.array([np.mean(c.focal) for c in self.cameras], dtype=np.float32)
 
         normals = vertex_normals(self.vertices, self.faces) if normals is None else normals
+        self.normals = np.asarray(normals, dtype=np.float64)  # (V, 3) of the state textured
         V = len(self.vertices)
         self.uv = np.empty((K, V, 2), dtype=np.float32)
         self.depth = np.empty((K, V), dtype=np.float32)
