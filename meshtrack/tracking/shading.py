@@ -76,10 +76,6 @@ class Shading:
         self._b = np.zeros(N_COEF)
         self._w = 0.0
 
-    def shade(self, n: np.ndarray) -> np.ndarray:
-        """(N,) the shading of unit normals (N, 3)."""
-        return np.exp(sh_basis(n) @ self.m)
-
     def exposure_of(self, t: int) -> float:
         """The exposure of frame t, or of the latest frame before it that has one."""
         if t in self.exposure:
