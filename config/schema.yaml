@@ -927,6 +927,16 @@ properties:
             type: number
             minimum: 0
             default: 0.0
+          carried:
+            description: >
+              Measure the rim and pull rows of a flow iteration where each camera's own
+              flow carries the vertex (its projection plus the flow sampled there), not
+              where the vertex is (docs/METHOD.md 2). The video silhouette is that of t+1:
+              measured at t, a limb that moves farther than max_px between the frames is
+              pulled to the nearest contour of t+1, often the body's, against its flow.
+              False: measured at the vertex (the coarse step, which has no flow, always is).
+            type: boolean
+            default: true
   markers:
     description: >
       Automatic marker selection (paper 3.3): a curvature-based segmentation of the

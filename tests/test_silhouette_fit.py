@@ -108,3 +108,41 @@ def test_coverage_rows_reach_a_lost_limb_the_rim_rows_do_not():
     assert moved.sum() > 5  # measured 22
     along = sf.displacement[moved] @ np.array([1.0, 0.0, 0.0])
     assert np.median(along) > 0.02  # measured: the median pulled vertex moves 6.8 cm towards it
+
+
+def test_rows_carried_by_an_exact_flow_agree_with_it():
+    """A ball that moves 0.15 m sideways between the frames (about 20 px, beyond the rim rows'
+    8 px reach), with the exact 2D flow of every vertex: measured where each camera's flow
+    carries the vertex, the rim and pull rows ask for no more than the flow does, and the scene
+    flow with them is the motion; measured where the vertex is, they pull the ball towards the
+    contours of t+1 nearest to where it was, against the flow."""
+    from meshtrack.tracking.rim_constraints import merge_constraints, outside_constraints
+
+    cams = list(ring_cameras(6, 400, 300, focal=400.0).values())
+    V, F = ball(radius=0.4, subdivisions=4)
+    shift = np.array([0.15, 0.0, 0.0])
+    sdf = [signed_distance(MeshScene(V + shift, F).render(c).mask, precise=False) for c in cams]
+    renders = [MeshScene(V, F).render(c) for c in cams]
+    normals = vertex_normals(V, F)
+    o = np.stack([c.project(V + shift)[0] - c.project(V)[0] for c in cams])  # (K, V, 2)
+    vis = np.stack([MeshScene(V, F).visible(c, V, normals) for c in cams]).astype(float)
+
+    def solve(flows2d):
+        rows = merge_constraints(
+            rim_constraints(V, normals, cams, renders, sdf, weight=1.0, flows2d=flows2d),
+            outside_constraints(V, cams, sdf, weight=1.0, flows2d=flows2d),
+        )
+        sf = solve_scene_flow(V, cams, np.where(vis[..., None] > 0, o, np.nan), vis, gauss_newton=2, lines=rows)
+        err = np.linalg.norm(sf.displacement - shift, axis=1)[sf.valid & (rows.count > 0)]
+        return rows, err
+
+    rows, err = solve(o)
+    uv = np.stack([c.project(V)[0] for c in cams])
+    k = rows.weight > 0
+    beyond = np.einsum("kvi,kvi->kv", rows.normal, rows.target - uv - o)[k]  # what a row asks beyond the flow
+    assert k.sum() > 300  # measured 1766 rows (the flow is 16 px, median)
+    # measured: median -0.06 px, 90th percentile 0.57 px
+    assert abs(np.median(beyond)) < 0.3 and np.percentile(np.abs(beyond), 90) < 1.5
+    assert np.percentile(err, 90) < 0.005  # measured 1.7 mm
+    _, err_at_t = solve(None)
+    assert np.percentile(err_at_t, 90) > 0.02  # measured 39 mm

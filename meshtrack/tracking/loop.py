@@ -103,6 +103,7 @@ class TrackParams:
     silhouette_pull: float = 0.5
     silhouette_pull_min_px: float = 1.0
     silhouette_cover: float = 0.0
+    silhouette_carried: bool = True
     filter_accept_closer: bool = True
     coarse_iterations: int = 3
     coarse_max_px: float = 24.0
@@ -436,12 +437,15 @@ class Tracker:
         pull_weight: float,
         max_px: float,
         cover_weight: float = 0.0,
+        flows2d: np.ndarray | None = None,
     ):
         """The silhouette rows of the state Y (meshtrack.tracking.rim_constraints): rim rows of weight
         ``rim_weight`` reaching ``max_px``, pull rows of weight ``pull_weight`` and coverage rows of
         weight ``cover_weight`` from the video contour beyond ``max_px``; where a vertex has
         several, coverage rows take precedence over pull rows and pull rows over rim rows; a
-        weight of 0 leaves that kind out (None: none)."""
+        weight of 0 leaves that kind out (None: none). With ``flows2d`` (K, V, 2), the flows
+        sampled at the vertices, rim and pull rows are measured where each camera's flow
+        carries the vertex (rim_constraints.carried)."""
         p = self.p
         rows = None
         normals = vertex_normals(Y, self.faces) if rim_weight > 0 or cover_weight > 0 else None
@@ -456,6 +460,7 @@ class Tracker:
                 band_px=p.silhouette_band_px,
                 max_px=max_px,
                 max_cos=p.silhouette_max_cos,
+                flows2d=flows2d,
             )
         if pull_weight > 0:
             pull = outside_constraints(
@@ -465,6 +470,7 @@ class Tracker:
                 weight=pull_weight,
                 min_px=p.silhouette_pull_min_px,
                 camera_tolerance=p.filter_camera_tolerance,
+                flows2d=flows2d,
             )
             rows = pull if rows is None else merge_constraints(rows, pull)
         if cover_weight > 0:
@@ -613,9 +619,19 @@ class Tracker:
         set of renders is 160 MB at the paper's scale)."""
         p = self.p
         t0 = time.perf_counter()
-        lines = self._silhouette_rows(
-            Y, renders, sdf_n, p.silhouette_weight, p.silhouette_pull, p.silhouette_max_px, p.silhouette_cover
-        )
+
+        def lines(flows2d):
+            return self._silhouette_rows(
+                Y,
+                renders,
+                sdf_n,
+                p.silhouette_weight,
+                p.silhouette_pull,
+                p.silhouette_max_px,
+                p.silhouette_cover,
+                flows2d=flows2d if p.silhouette_carried else None,
+            )
+
         sf = scene_flow(
             Y,
             self.faces,

@@ -57,6 +57,21 @@ class LineConstraints:
         return (self.weight > 0).sum(axis=0)
 
 
+def carried(uv: np.ndarray, flows: np.ndarray | None) -> np.ndarray:
+    """Where a camera's own flow carries the projections ``uv`` (n, 2): uv + flow where the
+    flow (n, 2) is finite, uv where it is NaN (the camera has no flow there) or None.
+
+    The silhouette rows are measured there, not at uv: the video silhouette is that of t+1,
+    and a limb that moves by more than the rows' reach between the frames would otherwise be
+    pulled to whatever contour of t+1 lies nearest to where it was at t (often the body's),
+    against its flow. Measured where the flow takes it, a row asks only for what the flow
+    leaves between the vertex and the silhouette, and agrees with an exact flow."""
+    if flows is None:
+        return uv
+    f = np.asarray(flows, dtype=np.float64)
+    return np.where(np.isfinite(f).all(axis=1, keepdims=True), uv + f, uv)
+
+
 def rim_vertices(
     vertices: np.ndarray, normals: np.ndarray, cam: Camera, render: Render, band_px: float, max_cos: float
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -91,12 +106,14 @@ def rim_constraints(
     band_px: float = 1.5,
     max_px: float = 8.0,
     max_cos: float = 0.5,
+    flows2d: np.ndarray | None = None,
 ) -> LineConstraints:
     """Rim constraints of the mesh state ``vertices`` (V, 3) with unit ``normals`` (V, 3).
 
     renders: K Render of this state (the rendered silhouettes); video_sdf: K (H, W)
     signed distances of the video silhouettes at t+1 (meshtrack.imaging.sampling.signed_distance,
-    ``precise=False``).
+    ``precise=False``); flows2d (K, V, 2): each camera's 2D flow at the vertices (NaN where it
+    has none), see :func:`carried`.
     See the module docstring for the construction.
     """
     X = np.asarray(vertices, dtype=np.float64)
@@ -114,14 +131,15 @@ def rim_constraints(
         length = np.linalg.norm(n2, axis=1)
         good = length > 1e-9
         idx, n2 = idx[good], n2[good] / length[good, None]
-        s = sample_bilinear(video_sdf[k], uv[idx]).reshape(-1) - sample_bilinear(
+        p = carried(uv[idx], None if flows2d is None else flows2d[k, idx])
+        s = sample_bilinear(video_sdf[k], p).reshape(-1) - sample_bilinear(
             signed_distance(mask, precise=False), uv[idx]
         ).reshape(-1)
         good = np.isfinite(s) & (np.abs(s) <= max_px)
-        idx, n2, s = idx[good], n2[good], s[good]
+        idx, n2, s, p = idx[good], n2[good], s[good], p[good]
         w[k, idx] = weight
         nrm[k, idx] = n2
-        tgt[k, idx] = uv[idx] - s[:, None] * n2
+        tgt[k, idx] = p - s[:, None] * n2
     return LineConstraints(weight=w, normal=nrm, target=tgt)
 
 
@@ -132,6 +150,7 @@ def outside_constraints(
     weight: float = 0.5,
     min_px: float = 1.0,
     camera_tolerance: int = 1,
+    flows2d: np.ndarray | None = None,
 ) -> LineConstraints:
     """Pull rows for the vertices of ``vertices`` (V, 3) that project outside the video silhouettes.
 
@@ -144,7 +163,9 @@ def outside_constraints(
     along the video signed distance's gradient n (unit, outward) by the distance
     s it lies outside. Together these rows pull it towards the visual hull of
     t+1; once inside, a vertex has none. ``video_sdf``: K (H, W) signed distances
-    (meshtrack.imaging.sampling.signed_distance, ``precise=False``).
+    (meshtrack.imaging.sampling.signed_distance, ``precise=False``); ``flows2d`` (K, V, 2):
+    each camera's 2D flow at the vertices (NaN where it has none): the distance is then
+    measured where camera k's flow carries the vertex (:func:`carried`).
     """
     X = np.asarray(vertices, dtype=np.float64)
     K, V = len(cameras), len(X)
@@ -156,19 +177,20 @@ def outside_constraints(
         ok = (z > 0) & cam.in_image(uv, margin=1.0)
         idx = np.flatnonzero(ok)
         sdf = np.asarray(video_sdf[k], dtype=np.float32)
-        s = sample_bilinear(sdf, uv[idx]).reshape(-1)
+        p = carried(uv[idx], None if flows2d is None else flows2d[k, idx])
+        s = sample_bilinear(sdf, p).reshape(-1)
         out = np.isfinite(s) & (s > min_px)
-        idx, s = idx[out], s[out]
+        idx, s, p = idx[out], s[out], p[out]
         if not len(idx):
             continue
         gy, gx = np.gradient(sdf)
-        g = np.stack([sample_bilinear(gx, uv[idx]).reshape(-1), sample_bilinear(gy, uv[idx]).reshape(-1)], axis=1)
+        g = np.stack([sample_bilinear(gx, p).reshape(-1), sample_bilinear(gy, p).reshape(-1)], axis=1)
         length = np.linalg.norm(g, axis=1)
         good = np.isfinite(length) & (length > 1e-6)
-        idx, s, g = idx[good], s[good], g[good] / length[good, None]
+        idx, s, g, p = idx[good], s[good], g[good] / length[good, None], p[good]
         s_all[k, idx] = s
         n_all[k, idx] = g
-        uv_all[k, idx] = uv[idx]
+        uv_all[k, idx] = p
     outside = np.isfinite(s_all)
     pulled = outside & (outside.sum(axis=0) > camera_tolerance)[None, :]
     w = np.where(pulled, float(weight), 0.0)

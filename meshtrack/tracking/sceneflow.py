@@ -277,7 +277,9 @@ def scene_flow(
     (``flow_support``, ``renders``, ``depth_tol``: see :func:`vertex_flows`; pass
     the renderings of the current state that T_k was drawn from, so flow from an
     occluding or occluded surface next to the vertex is not used); NaN drops the
-    camera.
+    camera. ``lines``: LineConstraints (see :func:`solve_scene_flow`), or a function of
+    the sampled 2D flows (K, V, 2; NaN where a camera has none) that returns them (the
+    silhouette rows measured where each camera's flow carries the vertex).
     """
     X = np.asarray(vertices, dtype=np.float64)
     faces = np.asarray(faces)
@@ -319,6 +321,8 @@ def scene_flow(
         cosines=cosines,
         focals=[np.mean(c.focal) for c in cameras],
     )
+    if callable(lines):
+        lines = lines(o)
     return solve_scene_flow(
         X, cameras, o, w, min_views=min_views, min_condition=min_condition, gauss_newton=gauss_newton, lines=lines
     )
