@@ -834,11 +834,14 @@ properties:
           max_step_m:
             description: >
               A measured displacement longer than this (metres per iteration) is
-              invalid: a flow outlier that would tear a limb off (0 = no bound, the
-              paper). A foot in a fast walk moves about 0.15 m per frame at 25 fps.
+              invalid (0 = no bound, the default and the paper). A bound in metres
+              rejects true motion too: in the suite's jump the hands move up to 0.59 m
+              between frames, and a bound of 0.25 m left them behind even with the exact
+              flow; a single flow outlier is what the filter's robust weights
+              (filter.robust) take out.
             type: number
             minimum: 0
-            default: 0.25
+            default: 0.0
           fill_invalid:
             description: >
               An invalid displacement (its vertex would leave the silhouettes, or it is
@@ -935,6 +938,9 @@ properties:
               measured at t, a limb that moves farther than max_px between the frames is
               pulled to the nearest contour of t+1, often the body's, against its flow.
               False: measured at the vertex (the coarse step, which has no flow, always is).
+              Suite (40 frames, Step B): jump 113.1 -> 69.7 mm, walk_quad 14.4 -> 13.4,
+              walk_fast_tall 6.0 -> 7.3, wave 16.1 -> 16.6 (with filter.max_step_m 0 too:
+              jump 38.5, walk_fast_tall 5.6; median 6.5 -> 6.8 mm).
             type: boolean
             default: true
   markers:

@@ -98,10 +98,12 @@ def test_a_model_started_40_px_off_is_pulled_back(ball):
     print({k: (np.round(v[0], 3), round(v[1], 2)) for k, v in out.items()})
     (e, off), (e_pull, _), (e_paper, _) = out["default"], out["pull only"], out["paper"]
     assert e[0] > 1.5  # measured: 1.62 at the start
-    assert e[1] < 0.08, e  # measured: 0.037 after one pair
-    assert (e[2:] < 0.04).all(), e  # measured: 0.019 .. 0.017
-    assert off < 3.0, off  # measured: 1.37 px at the last frame (1.98 without the light estimate)
-    assert e_pull[3] < 0.5 * e_pull[0], e_pull  # measured: 0.47 after 3 pairs
+    assert e[1] < 0.08, e  # measured: 0.042 after one pair
+    assert (e[2:] < 0.04).all(), e  # measured: 0.026 .. 0.019
+    # measured: 2.64 px at the last frame (1.37 with the silhouette rows measured at the
+    # vertex instead of where its flow carries it, 1.98 without the light estimate either)
+    assert off < 3.0, off
+    assert e_pull[3] < 0.5 * e_pull[0], e_pull  # measured: 0.29 after 3 pairs
     assert e_paper[-1] > 0.8 * e_paper[0], e_paper  # measured: 1.60 of 1.62: the paper's loop stays off
 
 
@@ -121,12 +123,13 @@ def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbou
     within a small multiple of the seen vertices' error, and no vertex runs away.
 
     With the default settings (background: mask, the reference pass, the light estimate, the
-    filter's robust weights): hidden 18.0 mm, seen 4.4 mm (41.4 and 7.8 when this test was
-    written). Without the reference pass the cap lagged: 133.6 against 27.3 mm (the rim
+    filter's robust weights, the silhouette rows measured where the flow carries a vertex):
+    hidden 6.8 mm, seen 2.9 mm (18.0 and 4.4 with the rows measured at the vertex, 41.4 and
+    7.8 when this test was written). Without the reference pass the cap lagged: 133.6 against 27.3 mm (the rim
     vertices next to it, whose displacement it takes, moved too little when the grey
     replaces the plate at this size). Shortfalls, see issue 13: the cap still trails the
-    ball by 5 times the seen error (the issue asks for a cap that moves with the surface
-    around it), the largest vertex error is 17.1 times the mean (the issue's runaway bound
+    ball by 2.3 times the seen error (the issue asks for a cap that moves with the surface
+    around it), the largest vertex error is 26.1 times the mean (the issue's runaway bound
     is 10), and over the clean plate (background: plate) the reference pass makes the cap
     worse, 52.5 mm against 34.7 mm without it (seen 11.4 against 18.8 mm)."""
     ds, cams, V, F, gt = ball21
@@ -144,11 +147,12 @@ def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbou
         cams, F, frames, FlowProvider("dis"), TrackParams(cached_flow_first_iteration=False), rest_vertices=V
     ).run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)), ds.num_frames)
     err = np.linalg.norm(res.vertices - gt, axis=2) * 1000  # (F, V) mm
-    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()  # measured: 4.4 mm after 0.45 m
-    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()  # measured: 18.0 mm
-    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()  # measured: 4.1 times
-    # measured: 17.1 (a marker, vertex 278, 70 mm off at frame 7 and back by frame 12; 24.5 and
-    # 140 mm without the filter's robust weights). The figure swings with the smallest change:
+    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()  # measured: 2.9 mm after 0.45 m
+    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()  # measured: 6.8 mm
+    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()  # measured: 2.3 times
+    # measured: 26.1 (a marker, vertex 529, and the patch around it, 131 mm off at frame 10 and
+    # back within 13 mm by frame 14; 17.1 with the silhouette rows measured at the vertex, a
+    # marker 70 mm off; 24.5 and 140 mm without the filter's robust weights). The figure swings with the smallest change:
     # without them, 13.2 without the light estimate, whose exposure gain alone (1.001 on this
     # unlit ball) made it 18.3 and the hidden cap 50.8 mm
     assert err.max() < 30 * err.mean(), err.max() / err.mean()

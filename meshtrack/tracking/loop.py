@@ -93,7 +93,7 @@ class TrackParams:
     filter_method: str = "dijkstra"
     filter_tolerance_px: float = 2.0
     filter_camera_tolerance: int = 1
-    filter_max_step_m: float = 0.25
+    filter_max_step_m: float = 0.0
     filter_fill_invalid: bool = True
     filter_robust: float = 3.0
     silhouette_weight: float = 0.5
