@@ -381,6 +381,7 @@ class Tracker:
         self._tex_ref = None
         self._tex0 = None  # the texture of frame 0 (reference pass, light estimate)
         self._shading = None  # the light estimate (track.relight) of the variant being run
+        self._tex0_drawn = None  # (renders, {camera: TexturedRender}): _update_shading's drawings
         self._parts = None
 
     @property
@@ -574,7 +575,9 @@ class Tracker:
                 self._tick("texture", t0)
                 continue
             y0, y1, x0, x1 = box
-            T = tex.render(k, renders[k], background=plates[k], box=box)
+            T = self._drawing(tex, renders, k)
+            if T is None:
+                T = tex.render(k, renders[k], background=plates[k], box=box)
             image = T.image
             if relit and T.mask.any():
                 tri, bary = renders[k].tri[y0:y1, x0:x1], renders[k].bary[y0:y1, x0:x1]
@@ -600,6 +603,15 @@ class Tracker:
             flows.append(flow)
             self._tick("flow", t0)
         return flows
+
+    def _drawing(self, tex: ProjectiveTexture, renders: list[Render], k: int):
+        """The texture of frame 0 as _update_shading drew it in camera k on these very
+        ``renders`` (the kept model the reference pass starts from), or None: the reference
+        pass reuses it instead of drawing it again (same texture, renders, box and plate)."""
+        drawn = self._tex0_drawn
+        if drawn is None or tex is not self._tex0 or drawn[0] is not renders:
+            return None
+        return drawn[1].get(k)
 
     def _roi(self, rendered: Render, sil_next: np.ndarray) -> tuple[int, int, int, int] | None:
         """The region of interest of a camera's flow (``track.roi``, a meshtrack addition): the
@@ -786,12 +798,14 @@ class Tracker:
         n1 = vertex_normals(Y, self.faces)
         grey = np.array([0.299, 0.587, 0.114], np.float32)
         ratios, ref_n, cur_n = [], [], []
+        drawn = {}
+        self._tex0_drawn = (renders, drawn)
         for k in range(len(self.cameras)):
             box = self._roi(renders[k], sil_n[k])
             if box is None:
                 continue
             y0, y1, x0, x1 = box
-            T = self._tex0.render(k, renders[k], background=plates[k], box=box)
+            T = drawn[k] = self._tex0.render(k, renders[k], background=plates[k], box=box)
             inside = (T.textured & sil_n[k][y0:y1, x0:x1]).astype(np.uint8)
             m = cv2.erode(inside, np.ones((5, 5), np.uint8)).astype(bool)
             m[1::2, :] = False
@@ -901,6 +915,7 @@ class Tracker:
             self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
         if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
             best = self._reference_pass(t, it, best, history, tex, deformation, *frames_n)
+        self._tex0_drawn = None
         e_best, Y_best, renders_best, _ = best
         res = PairResult(
             vertices=Y_best,
