@@ -381,7 +381,6 @@ class Tracker:
         self._tex_ref = None
         self._tex0 = None  # the texture of frame 0 (reference pass, light estimate)
         self._shading = None  # the light estimate (track.relight) of the variant being run
-        self._tex0_drawn = None  # (renders, {camera: TexturedRender}): _update_shading's drawings
         self._parts = None
 
     @property
@@ -552,6 +551,7 @@ class Tracker:
         textured_only: bool = False,
         shading: ProjectiveTexture | None = None,
         exposure: float = 1.0,
+        drawn: dict | None = None,
     ) -> list[np.ndarray]:
         """The flow of every camera from the textured rendering of the state (``tex`` drawn
         on ``renders``) to the frame t+1; with ``textured_only`` NaN where no camera saw the
@@ -559,7 +559,8 @@ class Tracker:
         ``shading`` (the texture of frame t) the rendering's low frequencies are matched to
         that texture's first (reference_gain). With the light estimate (track.relight) the
         rendering is relit from the normals of ``tex``'s state to those of ``state``, times
-        ``exposure`` (frame t+1's over the texture's frame; meshtrack.tracking.shading)."""
+        ``exposure`` (frame t+1's over the texture's frame; meshtrack.tracking.shading). ``drawn``
+        ({camera: TexturedRender}): drawings of ``tex`` on these ``renders`` already made."""
         masked = self.p.background == "mask"
         relit = self._shading is not None and bool(self._shading.m.any() or exposure != 1.0)
         if relit:
@@ -575,7 +576,7 @@ class Tracker:
                 self._tick("texture", t0)
                 continue
             y0, y1, x0, x1 = box
-            T = self._drawing(tex, renders, k)
+            T = drawn.get(k) if drawn else None
             if T is None:
                 T = tex.render(k, renders[k], background=plates[k], box=box)
             image = T.image
@@ -603,15 +604,6 @@ class Tracker:
             flows.append(flow)
             self._tick("flow", t0)
         return flows
-
-    def _drawing(self, tex: ProjectiveTexture, renders: list[Render], k: int):
-        """The texture of frame 0 as _update_shading drew it in camera k on these very
-        ``renders`` (the kept model the reference pass starts from), or None: the reference
-        pass reuses it instead of drawing it again (same texture, renders, box and plate)."""
-        drawn = self._tex0_drawn
-        if drawn is None or tex is not self._tex0 or drawn[0] is not renders:
-            return None
-        return drawn[1].get(k)
 
     def _roi(self, rendered: Render, sil_next: np.ndarray) -> tuple[int, int, int, int] | None:
         """The region of interest of a camera's flow (``track.roi``, a meshtrack addition): the
@@ -785,11 +777,14 @@ class Tracker:
             e_prev = e
         return best, history, it
 
-    def _update_shading(self, t: int, Y: np.ndarray, renders: list[Render], images_n, sil_n, plates) -> None:
+    def _update_shading(self, t: int, Y: np.ndarray, renders: list[Render], images_n, sil_n, plates) -> dict:
         """Add the kept model of frame t+1 to the light estimate (meshtrack.tracking.shading):
         per camera, the image of t+1 over the texture of frame 0 drawn on the model, both
         low-passed by relight_sigma_px inside the pixels the texture, the model and the
-        silhouette share (2 px in from their edge), every second pixel."""
+        silhouette share (2 px in from their edge), every second pixel.
+
+        Returns those drawings ({camera: TexturedRender} on ``renders``), which the reference
+        pass, drawing the same texture on the same renders, uses instead of drawing it again."""
         import cv2
 
         t0 = time.perf_counter()
@@ -799,7 +794,6 @@ class Tracker:
         grey = np.array([0.299, 0.587, 0.114], np.float32)
         ratios, ref_n, cur_n = [], [], []
         drawn = {}
-        self._tex0_drawn = (renders, drawn)
         for k in range(len(self.cameras)):
             box = self._roi(renders[k], sil_n[k])
             if box is None:
@@ -832,12 +826,14 @@ class Tracker:
                 self._shading.exposure_of(t + 1),
             )
         self._tick("texture", t0)
+        return drawn
 
-    def _reference_pass(self, t, it, best, history, tex, deformation, images_n, sil_n, sdf_n, plates):
+    def _reference_pass(self, t, it, best, history, tex, deformation, images_n, sil_n, sdf_n, plates, drawn=None):
         """The reference pass (an addition to the paper): the flow from the model drawn with the
         texture of frame 0 to frame t+1 measures where each surface point is now, not only how it
         moved since t, so drift along the surface does not accumulate. One step from ``best``, kept
         unless E_ov rises more than reference_max_rise; its E_ov is appended to ``history``.
+        ``drawn``: the light estimate's drawings of the texture of frame 0 on ``best``'s renders.
 
         Returns the kept state (E_ov, vertices, renders, iteration).
         """
@@ -855,6 +851,7 @@ class Tracker:
             textured_only=True,
             shading=tex if p.reference_gain_sigma_px > 0 else None,
             exposure=self._shading.exposure_of(t + 1) if self._shading is not None else 1.0,
+            drawn=drawn,
         )
         Y_r = self._step(Y_b, renders_b, flows, deformation, sil_n, sdf_n, "cosine")
         del state, flows
@@ -911,11 +908,12 @@ class Tracker:
         Y, renders, e_start, cached = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
         frames_n = (images_n, sil_n, sdf_n, plates)
         best, history, it = self._iterate(t, tex, Y, renders, e_start, cached, deformation, *frames_n)
+        drawn = None
         if self._shading is not None:
-            self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
+            drawn = self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
         if self._tex_ref is not None and (t + 1) % p.reference_every == 0:  # run() builds it for the variants
-            best = self._reference_pass(t, it, best, history, tex, deformation, *frames_n)
-        self._tex0_drawn = None
+            # the reference texture is the texture of frame 0 that the light estimate drew
+            best = self._reference_pass(t, it, best, history, tex, deformation, *frames_n, drawn=drawn)
         e_best, Y_best, renders_best, _ = best
         res = PairResult(
             vertices=Y_best,

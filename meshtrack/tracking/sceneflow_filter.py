@@ -262,6 +262,12 @@ class MeshGaussian:
             x = self.matrix @ x
         return x
 
+    def _sums(self, f: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The kernel sums of the weighted field f (V, C) and of the weights w (V,): the numerator
+        (V, C) and denominator (V,) of the normalised convolution, in one pass."""
+        both = self._apply(np.hstack([f * w[:, None], w[:, None]]))
+        return both[:, :-1], both[:, -1]
+
     def robust_weights(self, field: np.ndarray, valid: np.ndarray, huber: float, rounds: int = 2) -> np.ndarray:
         """(V,) weights in [0, 1] for the normalised convolution: 1 on ``valid`` vectors that
         agree with their neighbourhood, ``huber s / r`` on those that differ from it by r more
@@ -278,8 +284,7 @@ class MeshGaussian:
         diag = self.matrix.diagonal() if self.iterations == 1 else None
         w = m.copy()
         for _ in range(max(int(rounds), 1)):
-            both = self._apply(np.hstack([f * w[:, None], w[:, None]]))
-            num, den = both[:, :-1], both[:, -1]
+            num, den = self._sums(f, w)
             if diag is not None:
                 d = diag * w  # the vector's own share of its mean
                 num, den = num - d[:, None] * f, den - d
@@ -304,12 +309,11 @@ class MeshGaussian:
         shape = f.shape
         f = f.reshape(len(f), -1)
         m = np.ones(len(f)) if valid is None else np.asarray(valid, dtype=np.float64)
-        both = self._apply(np.hstack([f * m[:, None], m[:, None]]))
-        den = both[:, -1:]
-        has = den[:, 0] > 1e-12 * den.max(initial=0)
-        out = np.divide(both[:, :-1], den, out=np.zeros_like(f), where=has[:, None])
+        num, den = self._sums(f, m)
+        has = den > 1e-12 * den.max(initial=0)
+        out = np.divide(num, den[:, None], out=np.zeros_like(f), where=has[:, None])
         if return_support:
-            return out.reshape(shape), np.where(has, den[:, 0], 0.0)
+            return out.reshape(shape), np.where(has, den, 0.0)
         return out.reshape(shape)
 
 
