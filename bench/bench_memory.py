@@ -8,7 +8,7 @@ ground-truth silhouettes and frame-0 scan stand in for the earlier stages; no ca
 flows), and the evaluation by meshtrack.evaluation.evaluate.evaluate_motion (with ground truth).
 A sampler thread reads VmRSS from /proc/self/status every 20 ms. Printed per frame
 count and stage: the RSS before the stage's work (imports, dataset opened), the peak
-sampled and ru_maxrss; for the tracking also its RSS at 10, 50 and 90 % of the run (a
+sampled and the kernel's own peak (VmHWM, bench/common.peak_rss_mb); for the tracking also its RSS at 10, 50 and 90 % of the run (a
 leak grows along it), and the size of the motion array (F x V x 3 float32, 12 kB per
 frame at 1,000 vertices), the one thing meant to grow with F.
 
@@ -35,6 +35,7 @@ from common import (  # bench/: the script's folder
     RssSampler,
     child_env,
     merged_config,
+    peak_rss_mb,
     synth_params,
     synthetic_inputs,
 )
@@ -43,8 +44,6 @@ from common import (  # bench/: the script's folder
 def child(args) -> None:
     """One stage (``args.stage``: track or evaluate) of the dataset ``args.child`` in this
     process, as the workflow's track and evaluate jobs run; print one JSON line."""
-    import resource
-
     sampler = RssSampler().start()
 
     from meshtrack.data.dataset import Dataset, silhouette_reader
@@ -85,7 +84,7 @@ def child(args) -> None:
     out.update(
         baseline_mb=sampler.peak["start"],
         peak_mb=sampler.peak[args.stage],
-        maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        maxrss_mb=peak_rss_mb(),
     )
     print(json.dumps(out))
 
@@ -163,7 +162,7 @@ def main() -> None:
     print(
         f"\n{rows[0]['cameras']} cameras of {rows[0]['size']}x{rows[0]['size']}, {rows[0]['vertices']} vertices, "
         f"{rows[0]['faces']} triangles; Step A with {args.flow}, then the evaluation, each in a fresh process. "
-        "RSS in MB: before the stage (imports, dataset open), peak sampled every 20 ms, ru_maxrss; "
+        "RSS in MB: before the stage (imports, dataset open), peak sampled every 20 ms, peak (VmHWM); "
         "tracking's RSS at 10/50/90 % of its run; the motion array's size"
     )
     print(
@@ -183,7 +182,7 @@ def main() -> None:
     if len(rows) > 1:
         a, b = rows[0], rows[-1]
         print(
-            f"peak RSS (ru_maxrss) track {a['track_maxrss_mb']:.0f} MB, evaluate {a['evaluate_maxrss_mb']:.0f} MB "
+            f"peak RSS (VmHWM) track {a['track_maxrss_mb']:.0f} MB, evaluate {a['evaluate_maxrss_mb']:.0f} MB "
             f"at {a['frames']} frames; track {b['track_maxrss_mb']:.0f} MB, evaluate "
             f"{b['evaluate_maxrss_mb']:.0f} MB at {b['frames']} frames"
         )

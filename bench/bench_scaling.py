@@ -22,7 +22,7 @@ frame pair is tracked (that is what the axis measures); elsewhere the first
 Per point: seconds per frame pair of Step A, of Step B and of ST-AB (both, plus the
 marker selection spread over the pairs), the tracker's own per-part clocks (render,
 texture, flow, sceneflow, filter, deform, io) per pair of both steps, and the peak
-RSS of the process (ru_maxrss) with its growth over the RSS before tracking. Written
+RSS of the process (VmHWM) with its growth over the RSS before tracking. Written
 to ``--out``: scaling.csv, scaling.md (the table and the fitted exponents), scaling.png
 (log-log, each axis normalised by its base point, with the fitted exponent
 d log(y) / d log(x) per axis; the dotted line has slope 1).
@@ -52,6 +52,7 @@ from common import (  # bench/: the script's folder
     RssSampler,
     child_env,
     merged_config,
+    peak_rss_mb,
     synth_params,
     synthetic_inputs,
 )
@@ -78,8 +79,6 @@ def point_name(p: dict) -> str:
 
 def child(args) -> None:
     """Step A, markers and Step B of the dataset ``args.child``; one JSON line on stdout."""
-    import resource
-
     sampler = RssSampler().start()
     import numpy as np
 
@@ -128,7 +127,7 @@ def child(args) -> None:
         last_error_mm=float(np.linalg.norm(rb.vertices[-1] - gt, axis=1).mean() * 1000),
         baseline_mb=sampler.peak["start"],
         peak_sampled_mb=sampler.peak["track"],
-        maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        maxrss_mb=peak_rss_mb(),
     )
     for part in PARTS:
         out[f"{part}_s"] = (ra.timing.get(part, 0.0) + rb.timing.get(part, 0.0)) / pairs

@@ -22,7 +22,6 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as workflow_scripts/synthe
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
-import resource
 import shutil
 import sys
 import tempfile
@@ -34,6 +33,8 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+
+from common import peak_rss_mb  # bench/: the script's folder
 
 from meshtrack.data.dataset import Dataset, DatasetWriter
 from meshtrack.imaging.render import MeshScene
@@ -51,10 +52,6 @@ class Clock:
         out = (w - self.wall, c - self.cpu)
         self.wall, self.cpu = w, c
         return out
-
-
-def peak_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main():
@@ -85,7 +82,7 @@ def main():
     )
     print(
         f"set-up (template, motion{' + cloth' if p['clothing'] == 'skirt' else ''}, studio plates): "
-        f"{t_setup[0]:.1f} s wall, {t_setup[1]:.1f} s CPU; peak RSS so far {peak_mb():.0f} MB"
+        f"{t_setup[0]:.1f} s wall, {t_setup[1]:.1f} s CPU; peak RSS so far {peak_rss_mb():.0f} MB"
     )
 
     tmp = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_synth_")) / "walk"
@@ -138,7 +135,7 @@ def main():
         print(f"| {name} | {mw:.3f} | {mc:.3f} |")
     print(f"| total per frame | {tot_w:.3f} | {tot_c:.3f} |")
     print(
-        f"peak RSS {peak_mb():.0f} MB; dataset {size / 1e6:.0f} MB for {F} frames ({size / 1e6 / F:.1f} MB per frame)"
+        f"peak RSS {peak_rss_mb():.0f} MB; dataset {size / 1e6:.0f} MB for {F} frames ({size / 1e6 / F:.1f} MB per frame)"
     )
     print(
         f"extrapolated to all {full_frames} frames: set-up {t_setup[0]:.0f} s + {full_frames} x {tot_w:.2f} s "

@@ -32,7 +32,7 @@ import subprocess
 from pathlib import Path
 
 import numpy as np
-from common import REPO, merged_config, snakemake_cmd  # bench/ is the script's folder
+from common import REPO, merged_config, peak_rss_mb, snakemake_cmd  # bench/ is the script's folder
 
 PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform")
 
@@ -46,8 +46,6 @@ def run_pipeline(args, targets: list[str]) -> None:
 
 def track_first_frames(args, seq: str, method: str, variants: list[str], n: int) -> list[dict]:
     """Step A (and RAWFL), markers and Step B of the first n frames, in this process."""
-    import resource
-
     from meshtrack.data.dataset import Dataset
     from meshtrack.evaluation.metrics import motion_metrics
     from meshtrack.workflow.config import WorkflowConfig
@@ -86,7 +84,7 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
             "iterations": float(np.mean(r.iterations[1:])),
             "seconds": float(np.sum(r.seconds[1:]) / pairs),
             "breakdown": {k: float(v) / pairs for k, v in r.timing.items() if k in PARTS},
-            "track_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "track_rss_mb": peak_rss_mb(),
         }
 
     common = dict(flows_dir=res / "flow" / method, frames=n)
@@ -130,7 +128,7 @@ def track_first_frames(args, seq: str, method: str, variants: list[str], n: int)
     return rows
 
 
-def peak_rss_mb(tsv: Path) -> float | None:
+def job_peak_rss_mb(tsv: Path) -> float | None:
     if not tsv.exists():
         return None
     rows = list(csv.DictReader(tsv.open(), delimiter="\t"))
@@ -160,7 +158,7 @@ def summarise(workdir: Path, seq: str, method: str, variant: str) -> dict | None
         "iterations": iters,
         "seconds": seconds,
         "breakdown": breakdown,
-        "track_rss_mb": peak_rss_mb(track_tsv),
+        "track_rss_mb": job_peak_rss_mb(track_tsv),
     }
 
 

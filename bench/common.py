@@ -105,6 +105,20 @@ def synthetic_inputs(data: Path, work: Path) -> tuple[Path, Path]:
     return aligned, Path(data) / "ground_truth" / "silhouettes"
 
 
+def peak_rss_mb() -> float:
+    """This process's peak resident set size (MB) as the kernel tracks it: VmHWM of
+    /proc/self/status. Not ru_maxrss: Linux carries that over an exec from the forked copy
+    of the parent, so a benchmark's child started by a parent holding 500 MB reports at
+    least 500 MB whatever it does itself; VmHWM starts again with the new program."""
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    import resource
+
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
 class RssSampler:
     """Peak VmRSS (MB) of this process per named phase, sampled by a thread every
     ``interval`` seconds (and at every phase change)."""
