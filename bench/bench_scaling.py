@@ -64,12 +64,14 @@ QUICK_BASE = {k: v[0] for k, v in AXES.items()}
 PARTS = ("render", "texture", "flow", "sceneflow", "filter", "deform", "io")
 
 
-def points(axes: dict, base: dict) -> list[tuple[str, dict]]:
+def points(axes: dict, base: dict, frames_at: dict | None = None) -> list[tuple[str, dict]]:
     """(axis, point) for the base point (axis 'base') and every other value of every axis;
-    the frames axis has all its values (its points track every pair, the others a few)."""
+    the frames axis has all its values (its points track every pair, the others a few), around
+    ``frames_at`` (cameras, size, triangles) if given, else around the base point."""
     out = [("base", dict(base))]
     for axis, values in axes.items():
-        out += [(axis, {**base, axis: v}) for v in values if v != base[axis] or axis == "frames"]
+        around = {**base, **(frames_at or {})} if axis == "frames" else base
+        out += [(axis, {**around, axis: v}) for v in values if v != base[axis] or axis == "frames"]
     return out
 
 
@@ -205,6 +207,15 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
         "RSS peak of the tracking process and its growth over the RSS before tracking (imports, dataset "
         "opened).",
         "",
+    ]
+    fr = [r for r in rows if r["axis"] == "frames"]
+    if fr and any(fr[0][k] != base[k] for k in ("cameras", "size", "triangles")):
+        lines += [
+            f"The frames axis runs at {fr[0]['cameras']} cameras, {fr[0]['size']}x{fr[0]['size']} px and "
+            f"{fr[0]['triangles']} triangles (--frames-at), every pair of each of its sequences.",
+            "",
+        ]
+    lines += [
         "| axis | cameras | size | triangles (actual) | frames | pairs | Step A s | Step B s | ST-AB s "
         "| render | texture | flow | sceneflow | filter | deform | io | peak MB | growth MB |",
         "|---|" + "---:|" * 17,
@@ -276,6 +287,14 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, help="frame pairs per point off the frames axis (default 10, quick 3)")
     ap.add_argument("--out", type=Path, default=Path("/tmp/bench_scaling"), help="where the CSV, table and plot go")
     ap.add_argument("--workdir", type=Path, help="keep the datasets here (default: a temp folder, removed)")
+    ap.add_argument(
+        "--frames-at",
+        type=int,
+        nargs=3,
+        metavar=("CAMERAS", "SIZE", "TRIANGLES"),
+        help="run the frames axis (every pair of 30, 100, 300 frames) at this smaller scale: the time per "
+        "pair and the memory should not depend on the frames, which this shows in a fraction of the time",
+    )
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--track-frames", help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -296,7 +315,8 @@ def main() -> None:
 
     rows = []
     try:
-        for axis, p in points(axes, base):
+        frames_at = dict(zip(("cameras", "size", "triangles"), args.frames_at)) if args.frames_at else None
+        for axis, p in points(axes, base, frames_at):
             n = p["frames"] - 1 if axis == "frames" else min(pairs, p["frames"] - 1)
             t0 = time.perf_counter()
             r = {"axis": axis, **p, **measure(p, n, args.workdir, log)}
