@@ -8,23 +8,27 @@ a synthetic walk; its seconds per pair are those of the ``--pairs`` pairs after 
 (Step A's and Step B's pair clocks, plus the marker selection shared out over every pair).
 Both are measured in this one process, so a busy machine moves them together and the
 ratio holds. With ``--roi both`` (the default) ST-AB runs with track.roi off, then on, and
-the floor is timed before and after; the per-part clocks (Step A + Step B, per pair,
+the floor is timed before and after; with ``--set KEY=VALUE ...`` (keys of the config's track
+section, dotted: ``texture.bake_px=1``) it runs with the defaults, then with those values; the per-part clocks (Step A + Step B, per pair,
 every pair) are printed for each. Last, one flow pass of the tracker (every camera's textured
 rendering, masks and flow) is timed with track.roi off and on alternately, which isolates
 the ROI's saving from the load of the machine.
 
     nice .venv/bin/python bench/bench_pair_ratio.py --workdir /tmp/paper_pair
     nice .venv/bin/python bench/bench_pair_ratio.py --size 480 --cameras 4 --faces 8000
+    nice .venv/bin/python bench/bench_pair_ratio.py --workdir /tmp/paper_pair --set texture.bake_px=1
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import json
 import tempfile
 import time
 from pathlib import Path
 
+import yaml
 from common import REPO, merged_config, synthetic_inputs, synthetic_walk  # bench/: the script's folder
 
 
@@ -32,7 +36,7 @@ def flow_floor(ds, params: dict, repeat: int) -> tuple[float, float]:
     """(seconds of compute_flow, seconds of cv2 DIS alone) of every camera's full pair 0 -> 1, best of ``repeat``."""
     import cv2
 
-    from meshtrack.imaging.flow import _DIS_PRESETS, _DIS_SETTERS, compute_flow, method_params
+    from meshtrack.imaging.flow import _dis, compute_flow, method_params
 
     pairs = [(ds.frame(c, 0), ds.frame(c, 1)) for c in ds.camera_names]
     p = method_params("dis", params)
@@ -45,11 +49,7 @@ def flow_floor(ds, params: dict, repeat: int) -> tuple[float, float]:
         full.append(time.perf_counter() - t0)
         t0 = time.perf_counter()
         for a, b in grey:
-            d = cv2.DISOpticalFlow_create(_DIS_PRESETS[p["preset"]])
-            for key, (setter, kind) in _DIS_SETTERS.items():
-                if p.get(key) is not None:
-                    getattr(d, setter)(kind(p[key]))
-            d.calc(a, b, None)
+            _dis(a, b, p)
         raw.append(time.perf_counter() - t0)
     return min(full), min(raw)
 
@@ -93,15 +93,14 @@ def flows_pass(root: Path, cfg: dict, repeat: int) -> dict:
     return {"off": min(best[False]), "on": min(best[True]), "roi_share": share}
 
 
-def st_ab(root: Path, work: Path, cfg: dict, roi: bool) -> dict:
-    """Step A, markers, Step B of the whole dataset with track.roi = ``roi``."""
+def st_ab(root: Path, work: Path, cfg: dict, label: str, track: dict) -> dict:
+    """Step A, markers, Step B of the whole dataset with the track section ``track``."""
     import numpy as np
 
     from meshtrack.data.dataset import Dataset
     from meshtrack.data.motion import write_motion
     from meshtrack.workflow.stages import run_markers, run_track
 
-    track = {**cfg["track"], "roi": roi}
     aligned, sil = synthetic_inputs(root, work)
     ra = run_track(root, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", track)
     ds = Dataset(root, check_frames=False)
@@ -125,7 +124,7 @@ def st_ab(root: Path, work: Path, cfg: dict, roi: bool) -> dict:
     gt = np.asarray(ds.gt_vertices[: len(rb.vertices)], dtype=np.float64)
     parts = {k: (ra.timing.get(k, 0.0) + rb.timing.get(k, 0.0)) / n_pairs for k in ra.timing}
     return {
-        "roi": roi,
+        "label": label,
         "step_a_s": float(ra.seconds[2:].mean()),
         "step_b_s": float(rb.seconds[2:].mean()),
         "markers_s": markers_s / n_pairs,
@@ -146,6 +145,12 @@ def main() -> None:
     ap.add_argument("--pairs", type=int, default=3, help="timed pairs after the first")
     ap.add_argument("--repeat", type=int, default=3, help="repeats of the flow floor (the best is kept)")
     ap.add_argument("--roi", choices=("both", "on", "off"), default="both")
+    ap.add_argument(
+        "--set",
+        nargs="+",
+        metavar="KEY=VALUE",
+        help="compare the defaults with these track values (dotted keys, YAML values) instead of the ROI",
+    )
     ap.add_argument("--workdir", type=Path, help="keep the dataset here (default: a temp folder)")
     ap.add_argument("--json", type=Path, help="also write the figures here")
     args = ap.parse_args()
@@ -161,13 +166,27 @@ def main() -> None:
     root = synthetic_walk(args.workdir, frames, args.size, args.cameras, args.faces)
     cfg = merged_config([str(REPO / "config/config.yaml")])
     ds = Dataset(root, check_frames=False)
-    settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.roi]
+    if args.set:
+        changed = copy.deepcopy(cfg["track"])
+        for item in args.set:
+            key, _, value = item.partition("=")
+            *path, last = key.split(".")
+            node = changed
+            for k in path:
+                node = node[k]
+            if last not in node:
+                raise SystemExit(f"--set {item}: track.{key} is not a key of the config")
+            node[last] = yaml.safe_load(value)
+        settings = [("defaults", cfg["track"]), (" ".join(args.set), changed)]
+    else:
+        roi = {"both": (False, True), "on": (True,), "off": (False,)}[args.roi]
+        settings = [(f"roi {'on' if r else 'off'}", {**cfg["track"], "roi": r}) for r in roi]
     floors = [flow_floor(ds, cfg["flow"]["dis"], args.repeat)]
     runs = []
-    for roi in settings:
-        work = args.workdir / f"work_roi_{'on' if roi else 'off'}"
+    for i, (label, track) in enumerate(settings):
+        work = args.workdir / f"work_{i}"
         work.mkdir(parents=True, exist_ok=True)
-        runs.append(st_ab(root, work, cfg, roi))
+        runs.append(st_ab(root, work, cfg, label, track))
     floors.append(flow_floor(ds, cfg["flow"]["dis"], args.repeat))
     floor = min(f[0] for f in floors)
     floor_cv = min(f[1] for f in floors)
@@ -181,7 +200,7 @@ def main() -> None:
     for r in runs:
         ratio = r["st_ab_s"] / floor
         print(
-            f"roi {'on ' if r['roi'] else 'off'}: ST-AB {r['st_ab_s']:.2f} s per pair (Step A {r['step_a_s']:.2f}, "
+            f"{r['label']}: ST-AB {r['st_ab_s']:.2f} s per pair (Step A {r['step_a_s']:.2f}, "
             f"markers {r['markers_s']:.2f}, Step B {r['step_b_s']:.2f}; {r['iterations_a']:.1f} / "
             f"{r['iterations_b']:.1f} iterations), ratio {ratio:.2f} "
             f"({(r['st_ab_s'] - r['markers_s']) / floor:.2f} without the markers); "
@@ -191,8 +210,16 @@ def main() -> None:
         out["runs"].append({k: v for k, v in r.items() if k != "step_b_vertices"} | {"ratio": ratio})
     if len(runs) == 2:
         d = np.linalg.norm(runs[0]["step_b_vertices"] - runs[1]["step_b_vertices"], axis=2) * 1000
-        print(f"Step B vertices, roi on vs off: mean {d.mean():.4f} mm, max {d.max():.4f} mm")
-        out["roi_vs_full_mm"] = {"mean": float(d.mean()), "max": float(d.max())}
+        print(
+            f"Step B vertices, {runs[1]['label']} vs {runs[0]['label']}: mean {d.mean():.4f} mm, max {d.max():.4f} mm"
+        )
+        out["second_vs_first_mm"] = {"mean": float(d.mean()), "max": float(d.max())}
+    if args.set:
+        if args.json:
+            args.json.write_text(json.dumps(out, indent=1))
+        if tmp is not None:
+            tmp.cleanup()
+        return
     fp = flows_pass(root, cfg, args.repeat)
     for key in ("off", "on"):
         s, tx, fl = fp[key]
