@@ -84,8 +84,8 @@ def child(args) -> None:
     sampler = RssSampler().start()
     import numpy as np
 
-    from meshtrack.data.atomic import write_npz
     from meshtrack.data.dataset import Dataset
+    from meshtrack.data.motion import write_motion
     from meshtrack.workflow.stages import run_markers, run_track
 
     cfg = merged_config([str(REPO / "config/config.yaml")])
@@ -98,7 +98,7 @@ def child(args) -> None:
     t0 = time.perf_counter()
     ra = run_track(data, aligned, sil, "dis", cfg["flow"]["dis"], "step_a", cfg["track"], frames=n)
     t1 = time.perf_counter()
-    write_npz(work / "step_a.npz", vertices=ra.vertices, overlap_error=ra.overlap_error)
+    write_motion(work / "step_a.npz", ra.motion(ds.scan[1]))  # what the markers stage reads
     mk = run_markers(data, aligned, work / "step_a.npz", sil, cfg["markers"])
     (work / "markers.json").write_text(json.dumps(mk["json"]))
     t2 = time.perf_counter()
@@ -137,14 +137,17 @@ def child(args) -> None:
 
 
 def measure(p: dict, pairs: int, workdir: Path, log) -> dict:
+    """Generate the point's walk (only the frames it tracks: ``pairs`` + 1) and track it in a
+    fresh process."""
     from meshtrack.synthetic import synthesize
 
-    root = workdir / point_name(p)
+    made = {**p, "frames": min(p["frames"], pairs + 1)}
+    root = workdir / point_name(made)
     if not (root / "sequence.yaml").is_file():
         t0 = time.perf_counter()
-        synthesize(root, synth_params(p["frames"], p["size"], p["cameras"], p["triangles"]), threads=2, report=False)
-        log(f"{point_name(p)}: generated in {time.perf_counter() - t0:.0f} s")
-    out = workdir / f"run_{point_name(p)}"
+        synthesize(root, synth_params(made["frames"], p["size"], p["cameras"], p["triangles"]), threads=2, report=False)
+        log(f"{point_name(made)}: generated in {time.perf_counter() - t0:.0f} s")
+    out = workdir / f"run_{point_name(made)}"
     out.mkdir(exist_ok=True)
     env = child_env()
     proc = subprocess.run(
