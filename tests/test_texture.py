@@ -201,6 +201,30 @@ def test_batched_lookups_match_per_block(setup, leave_out):
         T._FRAGMENT_BLOCK = old_block
 
 
+def test_threaded_blocks_give_the_same_texture(setup):
+    """The fragment blocks textured on 3 threads give T_k, its weights and the textured mask bit
+    for bit as on one thread (each block writes only its own rows)."""
+    import meshtrack.tracking.projective_texture as T
+
+    cams, V, F, bgs, imgs = setup
+    one = ProjectiveTexture(V, F, cams, imgs, nthreads=1)
+    three = ProjectiveTexture(V, F, cams, imgs, nthreads=3)
+    scene = MeshScene(rigid(V, 8.0, [0.04, -0.02, 0.03]), F)
+    old_block = T._FRAGMENT_BLOCK
+    try:
+        T._FRAGMENT_BLOCK = 200  # 12 or more blocks per camera at this size (2,462 fragments or more)
+        for k, cam in enumerate(cams):
+            r = scene.render(cam)
+            assert r.mask.sum() > 12 * T._FRAGMENT_BLOCK
+            a = one.render(k, r, background=bgs[k], return_weights=True)
+            b = three.render(k, r, background=bgs[k], return_weights=True)
+            assert np.array_equal(a.image, b.image)  # measured: identical
+            assert np.array_equal(a.weight, b.weight) and np.array_equal(a.textured, b.textured)
+            assert np.array_equal(one.fragment_weights(r)[1], three.fragment_weights(r)[1])
+    finally:
+        T._FRAGMENT_BLOCK = old_block
+
+
 def test_weights_sum_to_one(setup):
     cams, V, F, bgs, imgs = setup
     tex = ProjectiveTexture(V, F, cams, imgs)

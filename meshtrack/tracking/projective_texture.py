@@ -52,7 +52,9 @@ latches onto the silhouette edge (docs/METHOD.md 1a). Pass the camera's clean pl
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cv2
@@ -65,6 +67,24 @@ from meshtrack.imaging.sampling import crop_box, sample_image
 
 # Fragments processed at a time by ProjectiveTexture.fragment_weights.
 _FRAGMENT_BLOCK = 4096
+
+
+def _in_blocks(n: int, work: Callable[[int, int], None], nthreads: int) -> None:
+    """``work(s, e)`` for every block [s, e) of ``_FRAGMENT_BLOCK`` of n fragments, on ``nthreads``
+    threads (0: every core this process may use). Each block writes its own rows of the caller's
+    arrays, so the result is the same as one block after the other; numpy lets go of the GIL
+    in the arithmetic on a block's arrays, which is most of a block's time."""
+    starts = range(0, n, _FRAGMENT_BLOCK)
+    threads = min(int(nthreads) or len(os.sched_getaffinity(0)), len(starts))
+    if threads <= 1:
+        for s in starts:
+            work(s, min(s + _FRAGMENT_BLOCK, n))
+        return
+    with ThreadPoolExecutor(threads) as pool:
+        for _ in pool.map(lambda s: work(s, min(s + _FRAGMENT_BLOCK, n)), starts):
+            pass
+
+
 # Most subdivisions of a triangle's edge in a baked texture (_BakedTexture).
 _BAKE_MAX_N = 32
 
@@ -173,7 +193,9 @@ class ProjectiveTexture:
     points about ``bake_px`` pixels apart in every drawn triangle, each textured as a
     fragment is) instead of texturing every fragment; the first drawing of each camera,
     which a texture used once (a frame pair of one iteration) is all there is, textures
-    every fragment, since baking costs a little more than that. 0 textures every fragment.
+    every fragment, since baking costs a little more than that. 0 textures every fragment;
+    nthreads: threads of the renderer and of the fragments' texturing, which runs in blocks
+    of fragments on that many threads (0: every core; the result does not depend on it).
 
     Attributes: uv (K, V, 2) float32 pixel coordinates (DATASET.md convention,
     distortion included); depth (K, V) float32 camera-frame z; cos (K, V) float32
@@ -222,6 +244,7 @@ class ProjectiveTexture:
         self.slope_px = float(slope_px)
         self.min_weight = float(min_weight)
         self.bake_px = float(bake_px)
+        self.nthreads = int(nthreads)  # the fragment blocks' threads (0: every core), as the renderer's
         self._bake = None  # _BakedTexture, made at the first baked render
         self._drawn = np.zeros(K, dtype=bool)  # cameras render() has drawn exactly
 
@@ -311,10 +334,12 @@ class ProjectiveTexture:
         N, K = len(pix), len(self.cameras)
         w = np.empty((N, K), dtype=np.float32)
         uv = np.empty((N, K, 2), dtype=np.float32)
+
         # Blocks of fragments keep the temporaries in cache (twice as fast as one pass).
-        for s in range(0, N, _FRAGMENT_BLOCK):
-            e = min(s + _FRAGMENT_BLOCK, N)
+        def block(s, e):
             w[s:e], uv[s:e, :, 0], uv[s:e, :, 1] = self._fragment_block(tri[s:e], bary[s:e])
+
+        _in_blocks(N, block, self.nthreads)
         return pix, w, uv, w.sum(axis=1) > 0
 
     def _fragment_block(self, tri: np.ndarray, bary: np.ndarray, exclude: int | None = None):
@@ -379,10 +404,12 @@ class ProjectiveTexture:
         # then one bilinear lookup per camera over every point it textures.
         w_all = np.empty((N, K), dtype=np.float32)
         uv = np.empty((K, N, 2), dtype=np.float32)
-        for s in range(0, N, _FRAGMENT_BLOCK):
-            e = min(s + _FRAGMENT_BLOCK, N)
+
+        def block(s, e):
             w_all[s:e], u, v = self._fragment_block(tri[s:e], bary[s:e], exclude)
             uv[:, s:e, 0], uv[:, s:e, 1] = u.T, v.T
+
+        _in_blocks(N, block, self.nthreads)
         color = np.zeros((N, 3), dtype=np.float32)
         for j in range(K):
             sel = np.flatnonzero(w_all[:, j] > 0)
