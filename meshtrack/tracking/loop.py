@@ -31,8 +31,10 @@ the flows plus about a second at the paper's scale (bench/bench_track.py).
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -1005,11 +1007,20 @@ class DatasetFrames:
             self._cache[key] = make()
         return self._cache[key]
 
+    def _per_camera(self, read: Callable[[str], np.ndarray]) -> list[np.ndarray]:
+        """``read(camera)`` for every camera, in the cameras' order, on threads (decoding an image
+        lets go of the GIL); the first error is raised."""
+        threads = min(len(self.names), len(os.sched_getaffinity(0)))
+        if threads <= 1:
+            return [read(c) for c in self.names]
+        with ThreadPoolExecutor(threads) as pool:
+            return list(pool.map(read, self.names))
+
     def images(self, t):
-        return self._cached(("img", t), lambda: [self.ds.frame(c, t) for c in self.names])
+        return self._cached(("img", t), lambda: self._per_camera(lambda c: self.ds.frame(c, t)))
 
     def silhouettes(self, t):
-        return self._cached(("sil", t), lambda: [self._sil(c, t) for c in self.names])
+        return self._cached(("sil", t), lambda: self._per_camera(lambda c: self._sil(c, t)))
 
     def backgrounds(self):
         if self._plates is None:
@@ -1020,4 +1031,4 @@ class DatasetFrames:
     def cached_flows(self, t):
         if self._flow is None:
             return None
-        return [self._flow(c, t) for c in self.names]
+        return self._per_camera(lambda c: self._flow(c, t))
