@@ -183,6 +183,7 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from meshtrack.data.atomic import atomic_path
 
@@ -267,6 +268,11 @@ def write_outputs(rows: list[dict], axes: dict, base: dict, out: Path, quick: bo
             e = fits[axis]["time" if key == "st_ab_s" else "memory"]
             ax.loglog(x, y, marker=marker, label=f"{axis}: exponent {e:.2f}")
         ax.loglog([lo, hi], [lo, hi], ":", color="grey", label="slope 1 (linear)")
+        for axis_ in (ax.xaxis, ax.yaxis):  # plain numbers: the log axes' default labels overlap
+            axis_.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+            axis_.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set_xticks([0.3, 0.5, 1.0, 2.0, 3.0])
+        ax.set_yticks([0.3, 0.5, 1.0, 2.0, 3.0])
         ax.set_xlabel("axis value / base value")
         ax.set_ylabel(f"{label} / base point's")
         ax.set_title(label)
