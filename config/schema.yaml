@@ -600,13 +600,13 @@ properties:
               each fitted rigidly to its own silhouette rows, the field blended by the
               filter's geodesic Gaussian and applied through the variant's deformation,
               kept while E_ov falls; tried from the rigid step's pose and from the start
-              pose, the better kept. 0 or 1 = none (the rigid step only). Off: with 12
-              patches Step B's mean error on the suite's jump is 121.5 mm against 98.3
-              (run 22.3 against 20.3, kick_4cams 23.2 against 25.1, walk_circle 10.6
-              against 10.8): the silhouettes do not tell where an arm in front of the body is.
+              pose. Its pose is a second start: the pair's flow iterations run from the
+              start without it and from it, and the end with the lower E_ov is kept (the
+              silhouettes alone cannot tell two crossing legs apart). 0 or 1 = none (the
+              rigid step only).
             type: integer
             minimum: 0
-            default: 0
+            default: 12
           part_min_rows:
             description: >
               A part with fewer silhouette rows than this (over its vertices and all

@@ -223,7 +223,7 @@ def test_the_per_part_coarse_step_follows_a_limb_the_rigid_step_cannot():
     body and an arm that moved apart: it brings E_ov only from 0.46 to 0.35 and drags the body
     along with the arm. With the parts (2 asked: the segmentation gives each piece its own),
     each fitted to its own silhouette rows, the start pose of the flow iterations is close to
-    frame t+1. (On the suite's jump the step does not help, docs/METHOD.md 2: it is off.)"""
+    frame t+1. The pair iterates from both starts and keeps the better end (docs/METHOD.md 2)."""
     from meshtrack.evaluation.metrics import overlap_error
 
     cams, V, F, V1, is_arm, sil, sdf = _two_part_case(50.0)
@@ -234,7 +234,10 @@ def test_the_per_part_coarse_step_follows_a_limb_the_rigid_step_cannot():
         deform = StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1))
         renders = tracker.render(V)
         e0 = overlap_error([r.mask for r in renders], sil)
-        Y, _, e, _ = tracker._start_pose(V, None, deform, renders, sil, sdf, None)
+        Y, _, e, _, alt = tracker._start_pose(V, None, deform, renders, sil, sdf, None)
+        assert (alt is None) == (parts == 0)
+        if alt is not None:  # the second start the pair also iterates from
+            Y, _, e = alt
         arm_mm = 1000 * np.linalg.norm(Y - V1, axis=1)[is_arm].mean()
         body_mm = 1000 * np.linalg.norm(Y[~is_arm].mean(axis=0) - V1[~is_arm].mean(axis=0))
         out[parts] = (e0, e, arm_mm, body_mm)

@@ -111,7 +111,7 @@ class TrackParams:
     coarse_max_px: float = 24.0
     coarse_min_px: float = 2.0
     coarse_variants: tuple = ("step_b",)
-    coarse_parts: int = 0
+    coarse_parts: int = 12
     coarse_part_min_rows: int = 30
     reference_every: int = 1
     reference_variants: tuple = ("step_b",)
@@ -713,9 +713,12 @@ class Tracker:
 
     def _start_pose(self, X_t, X_prev, deformation: Deformation, renders_t, sil_n, sdf_n, cached):
         """Where the iterations of a pair start: X_t, or the constant-velocity prediction or the
-        coarse search's pose when its silhouettes fit frame t+1 better.
+        rigid coarse step's pose when its silhouettes fit frame t+1 better; and, with
+        ``coarse_parts``, the per-part coarse step's pose as a second start when its silhouettes
+        fit better still (the caller iterates from both and keeps the better end).
 
-        Returns (Y, renders, e_start, cached): cached is None once the model has left its pose of t.
+        Returns (Y, renders, e_start, cached, alt): cached is None once the model has left its
+        pose of t; alt is (Y, renders, E_ov) of the second start, or None.
         """
         p = self.p
         Y, renders = X_t, renders_t
@@ -728,21 +731,24 @@ class Tracker:
                 Y, renders, e_start = Y_pred, renders_pred, e_pred
                 cached = None  # the model has left its pose of t
             del renders_pred  # not through the coarse step when it lost
+        alt = None
         if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
             Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
             if p.coarse_parts > 1 and e_c > p.tr_ov:
                 # the parts from the rigid step's pose and from the start: a limb far off drags
                 # the rigid fit of the whole model away from where the rest of it is
-                Yc, renders_c, e_c = min(
+                alt = min(
                     self._coarse_parts(Yc, renders_c, e_c, sil_n, sdf_n, deformation),
                     self._coarse_parts(Y, renders, e_start, sil_n, sdf_n, deformation),
                     key=lambda c: c[2],
                 )
+                if not alt[2] < min(e_c, e_start):
+                    alt = None  # no part moved (its renders are one of the two starts')
             if e_c < e_start:
                 release(renders)
                 Y, renders, e_start = Yc, renders_c, e_c
                 cached = None
-        return Y, renders, e_start, cached
+        return Y, renders, e_start, cached, alt
 
     def _iterate(self, t, tex, Y, renders, e_start, cached, deformation, images_n, sil_n, sdf_n, plates):
         """The flow-and-deform iterations of pair t from Y until E_ov is below tr_ov or stops improving.
@@ -907,9 +913,21 @@ class Tracker:
         )
         t0 = self._tick("texture", t0)
         deformation.start(t, X_t)
-        Y, renders, e_start, cached = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
+        Y, renders, e_start, cached, alt = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
         frames_n = (images_n, sil_n, sdf_n, plates)
         best, history, it = self._iterate(t, tex, Y, renders, e_start, cached, deformation, *frames_n)
+        if alt is not None:
+            # the per-part pose is a second start, not a verdict: the silhouettes alone cannot tell
+            # two crossing legs apart, and a part that fits them better can be the wrong leg; the
+            # flow iterations from each start have the texture's say too, and the lower E_ov at
+            # their end is kept
+            best_p, history_p, it_p = self._iterate(t, tex, *alt, None, deformation, *frames_n)
+            log.debug("pair %d: E_ov %.4f from the start, %.4f from the parts' start", t, best[0], best_p[0])
+            if best_p[0] < best[0]:
+                release(best[2])
+                best, history, it, e_start = best_p, history_p, it_p, alt[2]
+            else:
+                release(best_p[2])
         drawn = None
         if self._shading is not None:
             drawn = self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
