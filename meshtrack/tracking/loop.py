@@ -921,13 +921,19 @@ class Tracker:
             # two crossing legs apart, and a part that fits them better can be the wrong leg; the
             # flow iterations from each start have the texture's say too, and the lower E_ov at
             # their end is kept
+            # (the first end's renders are let go meanwhile and drawn again if it wins: a third set
+            # of renders alive is 160 MB at the paper's scale)
+            release(best[2])
             best_p, history_p, it_p = self._iterate(t, tex, *alt, None, deformation, *frames_n)
             log.debug("pair %d: E_ov %.4f from the start, %.4f from the parts' start", t, best[0], best_p[0])
             if best_p[0] < best[0]:
-                release(best[2])
                 best, history, it, e_start = best_p, history_p, it_p, alt[2]
             else:
                 release(best_p[2])
+                del best_p
+                t0 = time.perf_counter()
+                best = (best[0], best[1], self.render(best[1]), best[3])
+                self._tick("render", t0)
         drawn = None
         if self._shading is not None:
             drawn = self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
