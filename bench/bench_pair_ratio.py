@@ -214,20 +214,16 @@ def main() -> None:
             f"Step B vertices, {runs[1]['label']} vs {runs[0]['label']}: mean {d.mean():.4f} mm, max {d.max():.4f} mm"
         )
         out["second_vs_first_mm"] = {"mean": float(d.mean()), "max": float(d.max())}
-    if args.set:
-        if args.json:
-            args.json.write_text(json.dumps(out, indent=1))
-        if tmp is not None:
-            tmp.cleanup()
-        return
-    fp = flows_pass(root, cfg, args.repeat)
-    for key in ("off", "on"):
-        s, tx, fl = fp[key]
-        print(
-            f"one flow pass of the tracker, roi {key:3s}: {s:.3f} s (texture {tx:.3f}, flow {fl:.3f}; best of {args.repeat})"
-        )
-    print("ROI share of each camera's image: " + " ".join(f"{a:.2f}" for a in fp["roi_share"]))
-    out["flow_pass_s"] = {"off": fp["off"][0], "on": fp["on"][0]}
+    if not args.set:  # the ROI's own saving, isolated from the load
+        fp = flows_pass(root, cfg, args.repeat)
+        for key in ("off", "on"):
+            s, tx, fl = fp[key]
+            print(
+                f"one flow pass of the tracker, roi {key:3s}: {s:.3f} s (texture {tx:.3f}, flow {fl:.3f}; "
+                f"best of {args.repeat})"
+            )
+        print("ROI share of each camera's image: " + " ".join(f"{a:.2f}" for a in fp["roi_share"]))
+        out["flow_pass_s"] = {"off": fp["off"][0], "on": fp["on"][0]}
     if args.json:
         args.json.write_text(json.dumps(out, indent=1))
     if tmp is not None:

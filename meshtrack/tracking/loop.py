@@ -31,10 +31,8 @@ the flows plus about a second at the paper's scale (bench/bench_track.py).
 from __future__ import annotations
 
 import logging
-import os
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -48,6 +46,7 @@ from meshtrack.evaluation.metrics import overlap_error
 from meshtrack.imaging.flow import MASK_MARGIN, compute_flow
 from meshtrack.imaging.render import MeshScene, Render
 from meshtrack.imaging.sampling import crop_box, signed_distance
+from meshtrack.parallel import thread_map
 from meshtrack.tracking.projective_texture import ProjectiveTexture
 from meshtrack.tracking.rim_constraints import (
     coverage_constraints,
@@ -921,19 +920,13 @@ class Tracker:
             # two crossing legs apart, and a part that fits them better can be the wrong leg; the
             # flow iterations from each start have the texture's say too, and the lower E_ov at
             # their end is kept
-            # (the first end's renders are let go meanwhile and drawn again if it wins: a third set
-            # of renders alive is 160 MB at the paper's scale)
-            release(best[2])
             best_p, history_p, it_p = self._iterate(t, tex, *alt, None, deformation, *frames_n)
             log.debug("pair %d: E_ov %.4f from the start, %.4f from the parts' start", t, best[0], best_p[0])
             if best_p[0] < best[0]:
+                release(best[2])
                 best, history, it, e_start = best_p, history_p, it_p, alt[2]
             else:
                 release(best_p[2])
-                del best_p
-                t0 = time.perf_counter()
-                best = (best[0], best[1], self.render(best[1]), best[3])
-                self._tick("render", t0)
         drawn = None
         if self._shading is not None:
             drawn = self._update_shading(t, best[1], best[2], images_n, sil_n, plates)
@@ -1033,12 +1026,8 @@ class DatasetFrames:
 
     def _per_camera(self, read: Callable[[str], np.ndarray]) -> list[np.ndarray]:
         """``read(camera)`` for every camera, in the cameras' order, on threads (decoding an image
-        lets go of the GIL); the first error is raised."""
-        threads = min(len(self.names), len(os.sched_getaffinity(0)))
-        if threads <= 1:
-            return [read(c) for c in self.names]
-        with ThreadPoolExecutor(threads) as pool:
-            return list(pool.map(read, self.names))
+        lets go of the GIL; meshtrack.parallel.thread_map); the first error is raised."""
+        return thread_map(read, self.names)
 
     def images(self, t):
         return self._cached(("img", t), lambda: self._per_camera(lambda c: self.ds.frame(c, t)))

@@ -52,9 +52,7 @@ latches onto the silhouette edge (docs/METHOD.md 1a). Pass the camera's clean pl
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import cv2
@@ -64,6 +62,7 @@ from meshtrack.data.cameras import Camera
 from meshtrack.data.mesh import vertex_normals
 from meshtrack.imaging.render import MeshScene, Render
 from meshtrack.imaging.sampling import crop_box, sample_image
+from meshtrack.parallel import thread_map
 
 # Fragments processed at a time by ProjectiveTexture.fragment_weights.
 _FRAGMENT_BLOCK = 4096
@@ -71,18 +70,10 @@ _FRAGMENT_BLOCK = 4096
 
 def _in_blocks(n: int, work: Callable[[int, int], None], nthreads: int) -> None:
     """``work(s, e)`` for every block [s, e) of ``_FRAGMENT_BLOCK`` of n fragments, on ``nthreads``
-    threads (0: every core this process may use). Each block writes its own rows of the caller's
-    arrays, so the result is the same as one block after the other; numpy lets go of the GIL
-    in the arithmetic on a block's arrays, which is most of a block's time."""
-    starts = range(0, n, _FRAGMENT_BLOCK)
-    threads = min(int(nthreads) or len(os.sched_getaffinity(0)), len(starts))
-    if threads <= 1:
-        for s in starts:
-            work(s, min(s + _FRAGMENT_BLOCK, n))
-        return
-    with ThreadPoolExecutor(threads) as pool:
-        for _ in pool.map(lambda s: work(s, min(s + _FRAGMENT_BLOCK, n)), starts):
-            pass
+    threads (meshtrack.parallel.thread_map; 0: every core). Each block writes its own rows of the
+    caller's arrays, so the result is the same as one block after the other; numpy lets go of
+    the GIL in the arithmetic on a block's arrays, which is most of a block's time."""
+    thread_map(lambda s: work(s, min(s + _FRAGMENT_BLOCK, n)), range(0, n, _FRAGMENT_BLOCK), nthreads)
 
 
 # Most subdivisions of a triangle's edge in a baked texture (_BakedTexture).
