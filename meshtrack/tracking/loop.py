@@ -501,14 +501,19 @@ class Tracker:
             Y, renders, e, sil_n, sdf_n, lambda Y, rows: rigid_step(Y, self.cameras, rows, min_px=p.coarse_min_px)
         )
 
-    def _descend(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n, move):
+    def _descend(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n, move, keep_renders=True):
         """Up to ``coarse_iterations`` moves of the model by ``move(Y, rows)`` (the new vertices
         from the coarse step's silhouette rows of Y, or None: nothing to move), each kept only
-        while E_ov falls: the acceptance shared by the rigid and the per-part coarse steps."""
+        while E_ov falls: the acceptance shared by the rigid and the per-part coarse steps.
+        Without ``keep_renders`` a state's renders are let go once its rows are made (the
+        caller's own are left alone) and the returned renders are None."""
         p = self.p
+        start = renders
         for _ in range(int(p.coarse_iterations)):
             t0 = time.perf_counter()
             rows = self._silhouette_rows(Y, renders, sdf_n, 1.0, 1.0, p.coarse_max_px)
+            if not keep_renders and renders is not start:
+                release(renders)
             Y_new = move(Y, rows)
             if Y_new is None:
                 break
@@ -517,7 +522,7 @@ class Tracker:
             if not e_new < e:
                 break
             Y, renders, e = Y_new, renders_new, e_new
-        return Y, renders, e
+        return Y, renders if keep_renders else None, e
 
     def _coarse_parts(self, Y: np.ndarray, renders: list[Render], e: float, sil_n, sdf_n, deformation: Deformation):
         """The per-part coarse step after the rigid one (an addition to the paper): up to
@@ -527,7 +532,8 @@ class Tracker:
         piecewise-rigid field, blended across the part boundaries by the filter's geodesic
         Gaussian, moves the model through ``deformation`` (Step B: the Laplacian keeps its
         shape); kept while E_ov falls. A limb that swings by more than the flow can bridge moves
-        apart from the body, which the rigid step cannot follow."""
+        apart from the body, which the rigid step cannot follow. Returns (vertices, None, E_ov):
+        its renders are not kept."""
         p = self.p
 
         def move(Y, rows):
@@ -538,7 +544,7 @@ class Tracker:
                 return None
             return deformation.apply(Y, self.gauss.smooth(d), np.ones(len(Y), dtype=bool))
 
-        return self._descend(Y, renders, e, sil_n, sdf_n, move)
+        return self._descend(Y, renders, e, sil_n, sdf_n, move, keep_renders=False)
 
     def _flows(
         self,
@@ -717,7 +723,7 @@ class Tracker:
         fit better still (the caller iterates from both and keeps the better end).
 
         Returns (Y, renders, e_start, cached, alt): cached is None once the model has left its
-        pose of t; alt is (Y, renders, E_ov) of the second start, or None.
+        pose of t; alt is (Y, None, E_ov) of the second start (its renders not kept), or None.
         """
         p = self.p
         Y, renders = X_t, renders_t
@@ -734,15 +740,16 @@ class Tracker:
         if p.coarse_iterations > 0 and e_start > p.tr_ov and deformation.name in p.coarse_variants:
             Yc, renders_c, e_c = self._coarse(Y, renders, e_start, sil_n, sdf_n)
             if p.coarse_parts > 1 and e_c > p.tr_ov:
-                # the parts from the rigid step's pose and from the start: a limb far off drags
-                # the rigid fit of the whole model away from where the rest of it is
-                alt = min(
-                    self._coarse_parts(Yc, renders_c, e_c, sil_n, sdf_n, deformation),
-                    self._coarse_parts(Y, renders, e_start, sil_n, sdf_n, deformation),
-                    key=lambda c: c[2],
-                )
-                if not alt[2] < min(e_c, e_start):
-                    alt = None  # no part moved (its renders are one of the two starts')
+                # the parts from the rigid step's pose and from the start (once when the rigid
+                # step did not move): a limb far off drags the rigid fit of the whole model away
+                # from where the rest of it is. Only the better end's vertices are kept: its
+                # renders are drawn again when its iterations start (a set of renders is
+                # 160 MB at the paper's scale, and the first end's would be alive through the
+                # second descent and the first start's iterations)
+                for Ys, renders_s, e_s in [(Yc, renders_c, e_c)] + ([(Y, renders, e_start)] if Yc is not Y else []):
+                    Yp, _, e_p = self._coarse_parts(Ys, renders_s, e_s, sil_n, sdf_n, deformation)
+                    if e_p < min(e_c, e_start) and (alt is None or e_p < alt[2]):
+                        alt = (Yp, None, e_p)
             if e_c < e_start:
                 release(renders)
                 Y, renders, e_start = Yc, renders_c, e_c
@@ -920,7 +927,10 @@ class Tracker:
             # two crossing legs apart, and a part that fits them better can be the wrong leg; the
             # flow iterations from each start have the texture's say too, and the lower E_ov at
             # their end is kept
-            best_p, history_p, it_p = self._iterate(t, tex, *alt, None, deformation, *frames_n)
+            Y_alt, _, e_alt = alt
+            renders_alt, _ = self._rendered(Y_alt, sil_n)
+            best_p, history_p, it_p = self._iterate(t, tex, Y_alt, renders_alt, e_alt, None, deformation, *frames_n)
+            del renders_alt  # best_p names them if no iteration improved on the start
             log.debug("pair %d: E_ov %.4f from the start, %.4f from the parts' start", t, best[0], best_p[0])
             if best_p[0] < best[0]:
                 release(best[2])
