@@ -601,8 +601,9 @@ properties:
               filter's geodesic Gaussian and applied through the variant's deformation,
               kept while E_ov falls; tried from the rigid step's pose and from the start
               pose. Its pose is a second start: the pair's flow iterations run from the
-              start without it and from it, and the end with the lower E_ov is kept (the
-              silhouettes alone cannot tell two crossing legs apart). 0 or 1 = none (the
+              start without it and from it, and the end whose texture of frame t and
+              silhouettes explain frame t+1 better (the residual) is kept: the
+              silhouettes alone cannot tell two crossing legs apart. 0 or 1 = none (the
               rigid step only).
             type: integer
             minimum: 0

@@ -249,3 +249,32 @@ def test_the_per_part_coarse_step_follows_a_limb_the_rigid_step_cannot():
     assert arm_parts < 0.4 * arm_rigid, (arm_parts, arm_rigid)  # measured: 46.7 against 180.9 mm
     assert body_rigid > 20.0, body_rigid  # measured: 26.1 mm, the body's centre (58 mm off at t)
     assert body_parts < 15.0, body_parts  # measured: 7.2 mm
+
+
+def test_the_residual_judges_between_ends_the_silhouettes_cannot_tell_apart(ball):
+    """Tracker._residual, which judges between the ends of a pair's two starts: the texture of
+    frame 0 drawn on the ball at frame 1 explains the image of frame 1 better when the ball is
+    where it is than when it is turned 10 degrees about its own axis, which leaves every
+    silhouette, and so E_ov, as it was; and better than the ball left where it was at frame 0."""
+    from meshtrack.alignment.align import rotation_from_vector
+    from meshtrack.evaluation.metrics import overlap_error
+    from meshtrack.tracking.projective_texture import ProjectiveTexture
+
+    ds, cams, V, F, gt = ball
+    frames = DatasetFrames(ds, silhouette=ds.gt_silhouette)
+    tracker = Tracker(cams, F, frames, None, TrackParams(), rest_vertices=V)
+    tex = ProjectiveTexture(gt[0], F, cams, frames.images(0), renders=tracker.render(gt[0]))
+    images, sil, plates = frames.images(1), frames.silhouettes(1), frames.backgrounds()
+    c = gt[1].mean(axis=0)
+    turned = (gt[1] - c) @ rotation_from_vector(np.radians(10.0) * np.array([0.0, 0.0, 1.0])).T + c
+    out = {}
+    for name, X in (("truth", gt[1]), ("turned", turned), ("still", gt[0])):
+        renders = tracker.render(X)
+        out[name] = (
+            tracker._residual(tex, renders, images, sil, plates),
+            overlap_error([r.mask for r in renders], sil),
+        )
+    print(out)
+    assert abs(out["turned"][1] - out["truth"][1]) < 0.005, out  # measured: E_ov 0.0019 and 0.0
+    assert out["turned"][0] > 3.0 * out["truth"][0], out  # measured: 52.3 against 5.7 grey levels
+    assert out["still"][0] > 2.0 * out["truth"][0], out  # measured: 21.7 (E_ov 0.048)

@@ -791,6 +791,29 @@ class Tracker:
             e_prev = e
         return best, history, it
 
+    def _residual(self, tex: ProjectiveTexture, renders: list[Render], images_n, sil_n, plates) -> float:
+        """How well a state explains frame t+1 in one figure: the mean absolute grey difference
+        between ``tex`` (the texture of frame t) drawn on ``renders`` over the background and the
+        image of t+1, over the union of the model's and the video's silhouettes in every camera.
+        Where the model covers background, or the subject shows through where the model is not,
+        the two differ as much as the subject does from its background; inside both, as much as
+        the texture is out of place. It judges between the ends of a pair's two starts."""
+        grey = np.array([0.299, 0.587, 0.114], np.float32)
+        total, count = 0.0, 0
+        for k in range(len(self.cameras)):
+            box = self._roi(renders[k], sil_n[k])
+            if box is None:
+                continue
+            y0, y1, x0, x1 = box
+            t0 = time.perf_counter()
+            T = tex.render(k, renders[k], background=plates[k], box=box)
+            union = T.mask | sil_n[k][y0:y1, x0:x1]
+            diff = (T.image[union] - np.asarray(images_n[k][y0:y1, x0:x1][union], np.float32)) @ grey
+            total += float(np.abs(diff).sum())
+            count += int(union.sum())
+            self._tick("texture", t0)
+        return total / max(count, 1)
+
     def _update_shading(self, t: int, Y: np.ndarray, renders: list[Render], images_n, sil_n, plates) -> dict:
         """Add the kept model of frame t+1 to the light estimate (meshtrack.tracking.shading):
         per camera, the image of t+1 over the texture of frame 0 drawn on the model, both
@@ -925,14 +948,23 @@ class Tracker:
         if alt is not None:
             # the per-part pose is a second start, not a verdict: the silhouettes alone cannot tell
             # two crossing legs apart, and a part that fits them better can be the wrong leg; the
-            # flow iterations from each start have the texture's say too, and the lower E_ov at
-            # their end is kept
+            # flow iterations from each start have the texture's say too, and the end whose
+            # texture and silhouettes explain frame t+1 better (_residual) is kept: E_ov alone
+            # would keep the wrong leg where it covers the silhouettes a little better
             Y_alt, _, e_alt = alt
             renders_alt, _ = self._rendered(Y_alt, sil_n)
             best_p, history_p, it_p = self._iterate(t, tex, Y_alt, renders_alt, e_alt, None, deformation, *frames_n)
             del renders_alt  # best_p names them if no iteration improved on the start
-            log.debug("pair %d: E_ov %.4f from the start, %.4f from the parts' start", t, best[0], best_p[0])
-            if best_p[0] < best[0]:
+            r, r_p = (self._residual(tex, b[2], images_n, sil_n, plates) for b in (best, best_p))
+            log.debug(
+                "pair %d: E_ov %.4f, residual %.2f from the start; %.4f, %.2f from the parts' start",
+                t,
+                best[0],
+                r,
+                best_p[0],
+                r_p,
+            )
+            if r_p < r:
                 release(best[2])
                 best, history, it, e_start = best_p, history_p, it_p, alt[2]
             else:
