@@ -237,7 +237,7 @@ def test_the_per_part_coarse_step_follows_a_limb_the_rigid_step_cannot():
         Y, _, e, _, alt = tracker._start_pose(V, None, deform, renders, sil, sdf, None)
         assert (alt is None) == (parts == 0)
         if alt is not None:  # the second start the pair also iterates from
-            Y, _, e = alt
+            Y, e = alt
         arm_mm = 1000 * np.linalg.norm(Y - V1, axis=1)[is_arm].mean()
         body_mm = 1000 * np.linalg.norm(Y[~is_arm].mean(axis=0) - V1[~is_arm].mean(axis=0))
         out[parts] = (e0, e, arm_mm, body_mm)

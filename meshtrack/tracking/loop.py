@@ -344,6 +344,10 @@ def reference_gain(current: np.ndarray, reference: np.ndarray, mask: np.ndarray,
     return np.clip((a + 1.0) / (b + 1.0), 0.5, 2.0)
 
 
+# The luma weights of RGB (ITU-R BT.601): the grey of the light estimate and of the residual.
+_GREY = np.array([0.299, 0.587, 0.114], np.float32)
+
+
 def release(renders: list[Render]) -> None:
     """Empty a set of renders the loop is done with, which frames further up may still name:
     the renders of a state are handed down from run() through track_pair to the iterations,
@@ -723,7 +727,7 @@ class Tracker:
         fit better still (the caller iterates from both and keeps the better end).
 
         Returns (Y, renders, e_start, cached, alt): cached is None once the model has left its
-        pose of t; alt is (Y, None, E_ov) of the second start (its renders not kept), or None.
+        pose of t; alt is (Y, E_ov) of the second start (its renders are not kept), or None.
         """
         p = self.p
         Y, renders = X_t, renders_t
@@ -748,8 +752,8 @@ class Tracker:
                 # second descent and the first start's iterations)
                 for Ys, renders_s, e_s in [(Yc, renders_c, e_c)] + ([(Y, renders, e_start)] if Yc is not Y else []):
                     Yp, _, e_p = self._coarse_parts(Ys, renders_s, e_s, sil_n, sdf_n, deformation)
-                    if e_p < min(e_c, e_start) and (alt is None or e_p < alt[2]):
-                        alt = (Yp, None, e_p)
+                    if e_p < min(e_c, e_start) and (alt is None or e_p < alt[1]):
+                        alt = (Yp, e_p)
             if e_c < e_start:
                 release(renders)
                 Y, renders, e_start = Yc, renders_c, e_c
@@ -798,7 +802,6 @@ class Tracker:
         Where the model covers background, or the subject shows through where the model is not,
         the two differ as much as the subject does from its background; inside both, as much as
         the texture is out of place. It judges between the ends of a pair's two starts."""
-        grey = np.array([0.299, 0.587, 0.114], np.float32)
         total, count = 0.0, 0
         for k in range(len(self.cameras)):
             box = self._roi(renders[k], sil_n[k])
@@ -808,7 +811,7 @@ class Tracker:
             t0 = time.perf_counter()
             T = tex.render(k, renders[k], background=plates[k], box=box)
             union = T.mask | sil_n[k][y0:y1, x0:x1]
-            diff = (T.image[union] - np.asarray(images_n[k][y0:y1, x0:x1][union], np.float32)) @ grey
+            diff = (T.image[union] - np.asarray(images_n[k][y0:y1, x0:x1][union], np.float32)) @ _GREY
             total += float(np.abs(diff).sum())
             count += int(union.sum())
             self._tick("texture", t0)
@@ -828,7 +831,6 @@ class Tracker:
         sigma = float(self.p.relight_sigma_px)
         n0 = self._tex0.normals
         n1 = vertex_normals(Y, self.faces)
-        grey = np.array([0.299, 0.587, 0.114], np.float32)
         ratios, ref_n, cur_n = [], [], []
         drawn = {}
         for k in range(len(self.cameras)):
@@ -844,8 +846,8 @@ class Tracker:
             if not m.any():
                 continue
             inside = inside.astype(np.float32)
-            a = np.asarray(T.image, np.float32) @ grey
-            b = np.asarray(images_n[k][y0:y1, x0:x1], np.float32) @ grey
+            a = np.asarray(T.image, np.float32) @ _GREY
+            b = np.asarray(images_n[k][y0:y1, x0:x1], np.float32) @ _GREY
             wsum = cv2.GaussianBlur(inside, (0, 0), sigma)
             la = cv2.GaussianBlur(a * inside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
             lb = cv2.GaussianBlur(b * inside, (0, 0), sigma) / np.maximum(wsum, 1e-6)
@@ -951,7 +953,7 @@ class Tracker:
             # flow iterations from each start have the texture's say too, and the end whose
             # texture and silhouettes explain frame t+1 better (_residual) is kept: E_ov alone
             # would keep the wrong leg where it covers the silhouettes a little better
-            Y_alt, _, e_alt = alt
+            Y_alt, e_alt = alt
             renders_alt, _ = self._rendered(Y_alt, sil_n)
             best_p, history_p, it_p = self._iterate(t, tex, Y_alt, renders_alt, e_alt, None, deformation, *frames_n)
             del renders_alt  # best_p names them if no iteration improved on the start
@@ -966,7 +968,7 @@ class Tracker:
             )
             if r_p < r:
                 release(best[2])
-                best, history, it, e_start = best_p, history_p, it_p, alt[2]
+                best, history, it, e_start = best_p, history_p, it_p, e_alt
             else:
                 release(best_p[2])
         drawn = None
