@@ -9,3 +9,11 @@
 printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
+# While a job waits for a free core, snakemake looks at the waiting jobs again
+# after each timespan of this limit, and each look stats every input file of
+# every waiting job (a tracking job has one silhouette per camera and frame and
+# as many flows). Snakemake's default, 100/1s, looks every second: a quarter of
+# a core of the 2-core test machine went to that during `make paper`. A job that
+# ends still starts the next one at once; only the idle re-looks are a minute
+# apart, and 1,000 submissions a minute is far more than a run needs.
+max-jobs-per-timespan: 1000/60s
