@@ -720,18 +720,22 @@ def run_evaluate(
         "time": timing(n_frames, track_benchmark, list(flow_benchmarks), motion.seconds),
     }
     e, t = summary["error"], summary["time"]
+
+    def num(x):  # a figure of the summary, which may be missing (None)
+        return "n/a" if x is None else f"{x:.2f}"
+
     log.info(
         "error %s mm (peak %s), VOLCHG %.2f %%, MQLT %.4f (frame 0: %.4f), E_ov %.2f %%, "
         "%s s per frame pair (track %s + flow %s; %d flow benchmark files)",
-        "n/a" if e["mean_mm"] is None else f"{e['mean_mm']:.2f}",
-        "n/a" if e["peak_mean_mm"] is None else f"{e['peak_mean_mm']:.2f}",
+        num(e["mean_mm"]),
+        num(e["peak_mean_mm"]),
         summary["volume"]["volchg_pct"],
         summary["mqlt"]["mean"],
         summary["mqlt"]["frame0"],
         summary["eov"]["mean_pct"],
-        t["seconds_per_frame_pair"],
-        t["track_seconds_per_frame_pair"],
-        t["flow_seconds_per_frame_pair"],
+        num(t["seconds_per_frame_pair"]),
+        num(t["track_seconds_per_frame_pair"]),
+        num(t["flow_seconds_per_frame_pair"]),
         t["flow_benchmarks_found"],
     )
     return summary, columns
