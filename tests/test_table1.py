@@ -248,3 +248,14 @@ def test_a_short_curve_is_labelled_with_its_frames(tmp_path, monkeypatch):
     short = {"frame": np.arange(3.0), "error_mean_mm": np.linspace(5, 9, 3)}
     plot_fig5({"dis": long, "brox": short}, tmp_path / "fig5.png", "w", "dis")
     assert labels == ["DIS", "BR (frames 0-2 only)"]
+
+
+def test_log_axis_only_when_one_curve_dwarfs_the_others_over_their_common_frames():
+    from meshtrack.evaluation.paper_table import _log_axis
+
+    walk = np.linspace(0.4, 20.0, 100)  # ST-AB of the paper walk: 0.4 -> 20 mm
+    assert not _log_axis([walk, 2.0 * walk])  # ST-A twice ST-AB: a linear axis shows both
+    assert _log_axis([walk, np.linspace(0.4, 1200.0, 100)])  # RAWFL 60x ST-AB's peak (1,200 vs 20 mm)
+    # brox on frames 0-2 only (0.3 -> 0.4 mm) beside DIS over 100 frames: compared where both are
+    assert not _log_axis([walk, np.array([0.3, 0.25, 0.4])])
+    assert not _log_axis([walk, np.full(100, np.nan)])  # a curve without figures does not count

@@ -253,6 +253,15 @@ def _error_series(columns: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarra
     )
 
 
+def _log_axis(curves: list[np.ndarray], span: float = 20.0) -> bool:
+    """Whether the curves need a log axis: over the frames every curve has, the largest curve's
+    peak over the smallest one's is above ``span``, so that on a linear axis the lower curves
+    would lie flat along its bottom."""
+    n = min((len(y) for y in curves), default=0)
+    peaks = [np.nanmax(y[:n]) for y in curves if np.isfinite(y[:n]).any() and np.nanmax(y[:n]) > 0]
+    return len(peaks) > 1 and max(peaks) > span * min(peaks)
+
+
 def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highlight: str | None = None) -> None:
     import matplotlib
 
@@ -261,7 +270,6 @@ def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highligh
     from matplotlib.ticker import MaxNLocator
 
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    ylabel = ""
     others = iter(
         [
             "tab:blue",
@@ -277,8 +285,10 @@ def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highligh
         * 4
     )
     longest = max((len(c["frame"]) for _, c in series), default=0)
-    for label, columns in series:
-        x, y, ylabel = _error_series(columns)
+    drawn = [(label, *_error_series(columns)) for label, columns in series]
+    log = _log_axis([y for _, _, y, _ in drawn])
+    ylabel = drawn[-1][3] if drawn else ""
+    for label, x, y, _ in drawn:
         kw = (
             {"lw": 2.4, "color": "tab:red", "zorder": 3} if label == highlight else {"lw": 1.5, "color": next(others)}
         )  # red only for the reference (as the paper's Fig. 5)
@@ -289,10 +299,16 @@ def _plot(series: list[tuple[str, dict]], path: str | Path, title: str, highligh
         ax.plot(x, y, label=label, **kw)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("frame")
-    ax.set_ylabel(ylabel)
     ax.set_title(title, fontsize=11)
-    ax.grid(alpha=0.3)
-    ax.set_ylim(bottom=0)
+    if log:  # RAWFL metres off beside ST-AB's millimetres: a linear axis flattens every other curve
+        ax.set_yscale("log")
+        first, *rest = ylabel.split("\n")
+        ax.set_ylabel("\n".join([f"{first}, log scale", *rest]))
+        ax.grid(alpha=0.3, which="both")
+    else:
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.set_ylim(bottom=0)
     ax.legend()
     fig.tight_layout()
     with atomic_path(path) as tmp:
