@@ -427,19 +427,20 @@ properties:
           preset: {description: "Base preset (ultrafast, fast, medium).", enum: [ultrafast, fast, medium], default: medium}
           finest_scale:
             description: >
-              Finest pyramid level computed (0 = full resolution; medium 1, fast 2); null = the
-              preset's. auto (a meshtrack addition, docs/METHOD.md 1c): the coarsest level, no
-              coarser than the preset's, at which the subject (the longer side of the flow
-              mask's bounding box; of the image without a mask) still measures auto_min_px.
-              DIS's patches are 8 px at that level: a limb narrower than a patch takes the
-              motion around it. On the suite's 320 px sequences auto is level 0 (the flow's
-              mean end-point error inside the silhouettes 0.30 px against 0.45 px at the
-              preset's level 1, walk_circle); at 1004 px it is the preset's 1.
+              Finest pyramid level computed (0 = full resolution, the default; medium's own is 1,
+              fast's 2); null = the preset's. At a coarser level DIS underestimates the
+              sub-pixel motions the tracker's later iterations and a weakly textured surface
+              measure (a 0.3 px shift of a 2-grey-level texture: 0.21 px at level 1, 0.26 px at
+              level 0), and the tracked surface lags a little more at every frame pair
+              (docs/METHOD.md 1c). auto (a meshtrack addition): the coarsest level, no coarser
+              than the preset's, at which the subject (the longer side of the flow mask's
+              bounding box; of the image without a mask) still measures auto_min_px: faster on
+              large images (level 1 at 1004 px, a third of level 0's time), at that cost.
             oneOf:
               - {type: integer, minimum: 0}
               - {type: "null"}
               - {enum: [auto]}
-            default: auto
+            default: 0
           auto_min_px: {description: "With finest_scale auto: pixels the subject's longer side keeps at the finest level.", type: number, exclusiveMinimum: 0, default: 200.0}
           patch_size: {description: "Patch side (px; presets 8); null = preset.", type: [integer, "null"], minimum: 2, default: null}
           patch_stride: {description: "Stride between patches (px; medium 3, fast 4); null = preset.", type: [integer, "null"], minimum: 1, default: null}

@@ -184,6 +184,38 @@ def test_dis_auto_finest_scale_known_answers():
     assert dis_auto_finest_scale(5000, 0, 200.0) == 0  # never coarser than the preset
 
 
+def test_dis_default_measures_a_subpixel_shift_of_a_weak_texture():
+    """The tracker's later iterations measure what is left of a pair's motion: fractions of a
+    pixel, on clothing that may have 2 grey levels of texture. A 560 px subject (the paper's
+    1004 px images) with such a texture, shifted 0.3 and 2.5 px over grey: DIS's default
+    (finest_scale 0) measures 0.256 and 2.503 px, the preset's level 1 (what auto chooses
+    for this subject) 0.213 and 2.429 px: a lag the tracker adds up pair after pair."""
+    import cv2
+
+    yy, xx = np.mgrid[:640, :640].astype(np.float64)
+    rng = np.random.default_rng(0)
+    waves = [(rng.uniform(12, 48), rng.uniform(0, np.pi), rng.uniform(0, 2 * np.pi)) for _ in range(12)]
+
+    def frame(dx):  # the texture is evaluated at the shifted coordinates: the shift is exact
+        t = sum(np.cos(2 * np.pi * ((xx - dx) * np.cos(a) + yy * np.sin(a)) / per + ph) for per, a, ph in waves)
+        inside = ((xx - 320 - dx) / 150) ** 2 + ((yy - 320) / 280) ** 2 < 1
+        return np.where(inside, 128 + 3.0 * t / 3.5, 128.0), inside
+
+    a, s0 = frame(0.0)
+    core = cv2.erode(s0.astype(np.uint8), np.ones((25, 25), np.uint8)) > 0
+    assert a[s0].std() < 2.5  # a weak texture (2.1 grey levels)
+    for shift, default_tol, level1_error in ((0.3, 0.2, 0.25), (2.5, 0.01, 0.02)):
+        b, s1 = frame(shift)
+        mask = cv2.dilate((s0 | s1).astype(np.uint8), np.ones((49, 49), np.uint8)) > 0
+        got = {
+            fs: float(compute_flow("dis", a, b, p, mask=mask)[..., 0][core].mean())
+            for fs, p in (("default", {}), ("auto", {"finest_scale": "auto"}))
+        }
+        # measured: 0.3 px -> 0.256 (-15 %) and 0.213 (-29 %); 2.5 px -> 2.503 (+0.1 %) and 2.429 (-2.8 %)
+        assert abs(got["default"] / shift - 1) < default_tol, got
+        assert got["auto"] / shift - 1 < -level1_error, got  # the coarser level falls short
+
+
 def test_dis_auto_follows_a_thin_bar_the_preset_level_blurs():
     """A 3 px textured bar moving 8 px over a grey background in a 320 px image: auto (level 0
     here, the mask's box is 249 px) follows it; medium's level 1 (patches of 16 px of the

@@ -218,7 +218,7 @@ def test_refine_runs_on_a_two_piece_mesh():
     assert res.iterations >= 1
     assert res.overlap_after < 0.75 * res.overlap_before  # measured 0.0092 -> 0.0058 (level 1: 0.0053)
     err = np.linalg.norm(res.vertices - truth, axis=1) * 1000
-    # DIS at full resolution here (finest_scale auto: the subject is about 100 px); at medium's
+    # DIS at full resolution (finest_scale 0, the default); at medium's
     # level 1 the small piece ended 10.0 mm off and the ball moved 0.99 mm
     assert err[comp == 1].mean() < 10.0  # the small piece: 20 -> 5.9 mm
     assert err[comp == 0].mean() < 3.0  # the ball stays put (measured 2.05)

@@ -547,7 +547,7 @@ METHODS: dict[str, FlowMethod] = {
             uses_mask=True,
             summary=_dis.__doc__.splitlines()[0],
             choices={"preset": list(_DIS_PRESETS)},
-            defaults={"preset": "medium", **dict.fromkeys(_DIS_SETTERS), "finest_scale": "auto", "auto_min_px": 200.0},
+            defaults={"preset": "medium", **dict.fromkeys(_DIS_SETTERS), "finest_scale": 0, "auto_min_px": 200.0},
         ),
         FlowMethod(
             "farneback",
