@@ -435,7 +435,7 @@ properties:
               (docs/METHOD.md 1c). auto (a meshtrack addition): the coarsest level, no coarser
               than the preset's, at which the subject (the longer side of the flow mask's
               bounding box; of the image without a mask) still measures auto_min_px: faster on
-              large images (level 1 at 1004 px, a third of level 0's time), at that cost.
+              large images (level 1 at 1004 px, 3.6 times faster than level 0), at that cost.
             oneOf:
               - {type: integer, minimum: 0}
               - {type: "null"}
