@@ -13,7 +13,10 @@ rerun-incomplete: true
 # after each timespan of this limit, and each look stats every input file of
 # every waiting job (a tracking job has one silhouette per camera and frame and
 # as many flows). Snakemake's default, 100/1s, looks every second: a quarter of
-# a core of the 2-core test machine went to that during `make paper`. A job that
-# ends still starts the next one at once; only the idle re-looks are a minute
-# apart, and 1,000 submissions a minute is far more than a run needs.
-max-jobs-per-timespan: 1000/60s
+# a core of the 2-core test machine went to that during `make paper`. But the
+# look is a timer that snakemake waits for before it exits, so every run ends up
+# to one timespan after its last job: 60 s made a 5 s run take 63 s. A toy of four
+# 15 s jobs with 4,000 inputs each, 2 cores: 65.5 s and 15.8 s of master CPU with
+# 100/1s, 69.9 s and 7.4 s with 1000/5s, 125.2 s and 5.3 s with 1000/60s. A job
+# that ends starts the next one at once whatever the limit.
+max-jobs-per-timespan: 1000/5s
