@@ -18,6 +18,13 @@ if _problem := config_problem(config, workflow.source_path("config/schema.yaml")
     sys.exit(f"meshtrack: {_problem}")
 validate(config, "config/schema.yaml")
 
+# Snakemake waits at exit for its scheduler's re-look timer: made a daemon, runs end with their
+# last job whatever the profile's max-jobs-per-timespan (meshtrack.workflow.runtime).
+import snakemake.scheduling.job_scheduler as _job_scheduler
+from meshtrack.workflow.runtime import daemon_reevaluation
+
+daemon_reevaluation(_job_scheduler.JobScheduler)
+
 
 include: "rules/common.smk"
 include: "rules/check.smk"

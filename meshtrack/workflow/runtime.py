@@ -74,3 +74,36 @@ class Progress:
             el,
             left,
         )
+
+
+REEVALUATION = "_schedule_reevalutation"  # (sic) snakemake's name, checked by tests/test_runtime.py
+
+
+def daemon_reevaluation(scheduler_cls) -> bool:
+    """Make the scheduler's re-look timer a daemon thread; the Snakefile passes
+    snakemake's ``JobScheduler`` (this module does not import snakemake).
+
+    While a job waits for a free core, snakemake's scheduler looks at the waiting jobs
+    again after each timespan of ``max-jobs-per-timespan``, on a ``threading.Timer``
+    that is not a daemon, so the process waits for it before it exits: every run ended
+    up to one timespan after its last job, and a short timespan, the way out of that,
+    has the master stat every input of every waiting job that often (42 % of a core
+    during ``make paper`` at 5 s). A daemon timer does the same while snakemake runs and
+    is dropped when it ends, so the profile's timespan can be long. The timer only
+    releases the scheduler's semaphore; a job that ends releases it at once anyway.
+
+    Returns False, changing nothing, if the scheduler has no such method (another
+    snakemake): runs then end up to one timespan late again, nothing worse.
+    """
+    import threading
+
+    if not callable(getattr(scheduler_cls, REEVALUATION, None)):
+        return False
+
+    def reevaluate(self, delay) -> None:
+        timer = threading.Timer(delay, self._open_jobs.release)
+        timer.daemon = True
+        timer.start()
+
+    setattr(scheduler_cls, REEVALUATION, reevaluate)
+    return True

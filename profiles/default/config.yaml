@@ -12,11 +12,14 @@ rerun-incomplete: true
 # While a job waits for a free core, snakemake looks at the waiting jobs again
 # after each timespan of this limit, and each look stats every input file of
 # every waiting job (a tracking job has one silhouette per camera and frame and
-# as many flows). Snakemake's default, 100/1s, looks every second: a quarter of
-# a core of the 2-core test machine went to that during `make paper`. But the
-# look is a timer that snakemake waits for before it exits, so every run ends up
-# to one timespan after its last job: 60 s made a 5 s run take 63 s. A toy of four
-# 15 s jobs with 4,000 inputs each, 2 cores: 65.5 s and 15.8 s of master CPU with
-# 100/1s, 69.9 s and 7.4 s with 1000/5s, 125.2 s and 5.3 s with 1000/60s. A job
-# that ends starts the next one at once whatever the limit.
-max-jobs-per-timespan: 1000/5s
+# as many flows): at 5 s the master took 42 % of a core of the 2-core test
+# machine during `make paper`, at snakemake's default, 100/1s, more. The look is
+# a timer that snakemake would wait for before it exits (every run ending up to
+# one timespan after its last job); the Snakefile makes it a daemon
+# (meshtrack.workflow.runtime.daemon_reevaluation), so the timespan can be long.
+# A toy of a 40 s job on both cores while three jobs with 20,000 inputs each
+# wait, then those three (2 cores): master CPU 21.2 s and the run's end 7.1 s
+# after its last job at 1000/5s, 35.6 s and 3.2 s at 100/1s, 12.1 s and 1.8 s
+# at 1000/60s with the daemon timer (13.6 s and 62.2 s without it). A
+# job that ends starts the next one at once whatever the limit.
+max-jobs-per-timespan: 1000/60s
