@@ -20,10 +20,13 @@ validate(config, "config/schema.yaml")
 
 # Snakemake waits at exit for its scheduler's re-look timer: made a daemon, runs end with their
 # last job whatever the profile's max-jobs-per-timespan (meshtrack.workflow.runtime).
-import snakemake.scheduling.job_scheduler as _job_scheduler
 from meshtrack.workflow.runtime import daemon_reevaluation
 
-daemon_reevaluation(_job_scheduler.JobScheduler)
+try:
+    from snakemake.scheduling.job_scheduler import JobScheduler as _JobScheduler
+except ImportError:  # a snakemake without it: runs end up to one timespan late, nothing worse
+    _JobScheduler = None
+daemon_reevaluation(_JobScheduler)
 
 
 include: "rules/common.smk"

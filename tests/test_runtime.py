@@ -46,6 +46,7 @@ def test_a_scheduler_without_the_method_is_left_alone():
 
     assert not daemon_reevaluation(Other)
     assert not hasattr(Other, REEVALUATION)
+    assert not daemon_reevaluation(None)  # the Snakefile's value when snakemake has no such module
 
 
 def test_the_snakefile_applies_it(tmp_path):

@@ -92,7 +92,7 @@ def daemon_reevaluation(scheduler_cls) -> bool:
     is dropped when it ends, so the profile's timespan can be long. The timer only
     releases the scheduler's semaphore; a job that ends releases it at once anyway.
 
-    Returns False, changing nothing, if the scheduler has no such method (another
+    Returns False, changing nothing, if the scheduler has no such method or is None (another
     snakemake): runs then end up to one timespan late again, nothing worse.
     """
     import threading
