@@ -8,7 +8,7 @@ import sys
 import threading
 
 from snakemake.scheduling.job_scheduler import JobScheduler
-from workflow_utils import REPO, SNAKEMAKE_ENV, snakemake_command
+from workflow_utils import REPO, SNAKEMAKE, SNAKEMAKE_ENV, snakemake_command
 
 from meshtrack.workflow.runtime import REEVALUATION, daemon_reevaluation
 
@@ -52,8 +52,7 @@ def test_a_scheduler_without_the_method_is_left_alone():
 def test_the_snakefile_applies_it(tmp_path):
     # a dry run parses the Snakefile in snakemake's own process; at exit the process reports
     # whether the scheduler's method is still snakemake's
-    # the arguments after "python -m snakemake"
-    argv = snakemake_command(tmp_path, REPO / "config/tiny.yaml", "-n", "-q", cores=1)[3:]
+    argv = snakemake_command(tmp_path, REPO / "config/tiny.yaml", "-n", "-q", cores=1)[len(SNAKEMAKE) :]
     probe = (
         "import atexit, sys\n"
         "import snakemake.scheduling.job_scheduler as js\n"

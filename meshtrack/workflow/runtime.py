@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import sys
+import threading
 import time
 
 from meshtrack.errors import MeshtrackError
@@ -95,8 +96,6 @@ def daemon_reevaluation(scheduler_cls) -> bool:
     Returns False, changing nothing, if the scheduler has no such method or is None (another
     snakemake): runs then end up to one timespan late again, nothing worse.
     """
-    import threading
-
     if not callable(getattr(scheduler_cls, REEVALUATION, None)):
         return False
 
