@@ -8,6 +8,7 @@ track:
   coarse: {iterations: 0}     # no rigid silhouette step before the flow
   reference: {every: 0}       # no pass with the texture of frame 0
   relight: {enabled: false}   # textures keep the shading of their frame
+  aperture: {prior_m: 0.0}    # the flow as measured, textured or not
   filter:
     tolerance_px: 1.0
     camera_tolerance: 0       # valid only inside the silhouettes of all cameras

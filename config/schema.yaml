@@ -715,6 +715,60 @@ properties:
             exclusiveMinimum: 0
             maximum: 1
             default: 0.95
+      aperture:
+        description: >
+          What the flow can measure (an addition to the paper; docs/METHOD.md 2). On a
+          uniform surface (plain clothing) a flow method fills the motion in from the
+          surroundings and the noise, and at every frame pair that guess moves a surface
+          that may be still; along an edge only the motion across it is measured. Each
+          flow vector o is replaced by S (S + tau I)^-1 o, S the structure tensor of the
+          flow's source image there: kept where the image is textured, shortened where it
+          is not, the rest taken from what the neighbourhood measures (spread_m).
+          tau = noise^2 / (4 pi window_px^2 prior_px^2), prior_px being prior_m at the
+          depth of the model in that camera.
+        type: object
+        default: {}
+        additionalProperties: false
+        properties:
+          prior_m:
+            description: >
+              Standard deviation (metres) of the motion a flow is asked to measure on a
+              surface without texture, the zero-mean prior the flow is weighed against
+              (0 = no filter, the paper).
+            type: number
+            minimum: 0
+            default: 0.01
+          spread_m:
+            description: >
+              What the flow cannot measure at a pixel it takes from its neighbourhood
+              (metres at the model's depth; the sigma of a Gaussian): the flow that best
+              explains the measured parts of the flows around it, each in the directions
+              it measures (an outline only across itself). 0 = the zero-motion prior
+              instead, which stops a moving surface of low contrast.
+            type: number
+            minimum: 0
+            default: 0.05
+          noise:
+            description: Image noise (grey levels of 0..255) the structure tensor is weighed against.
+            type: number
+            exclusiveMinimum: 0
+            default: 2.0
+          window_px:
+            description: Sigma (pixels) of the Gaussian window of the structure tensor.
+            type: number
+            exclusiveMinimum: 0
+            default: 3.0
+          presmooth_px:
+            description: Sigma (pixels) of the blur of the image before its gradients (0 = none).
+            type: number
+            minimum: 0
+            default: 1.0
+          variants:
+            description: The variants whose flows go through the filter.
+            type: array
+            items: {enum: [rawfl, step_a, step_b]}
+            uniqueItems: true
+            default: [step_a, step_b]
       background:
         description: >
           What surrounds the subject in the two flow images. plate: the rendering

@@ -192,5 +192,8 @@ def test_relighting_keeps_a_turning_ball_from_lagging(lit_ball):
         res = tracker.run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)), len(gt))
         err[relight] = np.linalg.norm(res.vertices - gt, axis=2).mean(axis=1) * 1000
     # 6 degrees a frame on a 0.5 m ball is 52 mm of surface motion at the equator
-    assert err[False].mean() > 40.0, err  # measured: 59.0 mm over the 9 frames (197 at frame 8)
-    assert err[True].mean() < 0.6 * err[False].mean(), err  # measured: 27.9 mm (46 at frame 8)
+    # measured: 74.3 mm over the 9 frames (225 at frame 8); 59.0 (197) before the aperture filter
+    assert err[False].mean() > 40.0, err
+    # measured: 18.8 mm (27 at frame 8); 27.9 (46) before the aperture filter, 95.5 with it but
+    # without its neighbourhood term (spread_m 0), which holds a moving low-contrast surface back
+    assert err[True].mean() < 0.6 * err[False].mean(), err

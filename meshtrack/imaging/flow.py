@@ -662,6 +662,76 @@ def compute_flow(
     return out
 
 
+# ------------------------------------------------------------------ what a flow can measure
+def aperture_tau(noise: float, prior_px: float, window_px: float) -> float:
+    """The structure-tensor energy ((grey levels / px)^2) at which :func:`aperture_filter` keeps
+    half of a flow component: image noise of ``noise`` grey levels over a Gaussian window of
+    sigma ``window_px`` (4 pi window_px^2 pixels) measures a displacement as well as a zero-mean
+    prior on it of ``prior_px`` pixels standard deviation does."""
+    return float(noise) ** 2 / (4.0 * np.pi * float(window_px) ** 2 * float(prior_px) ** 2)
+
+
+def aperture_filter(
+    flow: np.ndarray,
+    image: np.ndarray,
+    tau: float,
+    presmooth_px: float = 1.0,
+    window_px: float = 3.0,
+    spread_px: float = 0.0,
+) -> np.ndarray:
+    """``flow`` (H, W, 2) with each pixel's vector o replaced by M o + (I - M) o_n, M =
+    S (S + tau I)^-1: what the image measures of the flow there, and the rest from o_n, the
+    flow its measured surroundings have (a meshtrack addition, docs/METHOD.md 2).
+
+    S is the Gaussian-weighted (sigma ``window_px``) mean of grad I grad I^T of the grey image
+    blurred by ``presmooth_px`` (grey levels per pixel). Where the image is textured in every
+    direction (S >> tau) the flow is kept; along an edge only its component across the edge;
+    on a uniform surface, where any flow is a guess (the aperture problem), nearly nothing of
+    it: a flow method fills such regions in from its smoothness term and the noise, and that
+    fill-in moves a still surface. o_n = (G * M)^-1 (G * M o), G a Gaussian of sigma
+    ``spread_px``: the flow that best explains what the neighbourhood measures, each pixel in
+    the directions it measures, so that a uniform patch takes the motion its textured
+    surroundings and its outline measure (an outline only across itself), and a moving surface
+    of low contrast keeps moving. ``spread_px`` 0: o_n = 0 (a zero-motion prior). NaN flow stays NaN and counts as
+    unmeasured. ``image`` (H, W, 3) or (H, W), any range (0..255)."""
+    f = np.asarray(flow, dtype=np.float32)
+    if tau <= 0:
+        return f
+    g = np.asarray(image, dtype=np.float32)
+    if g.ndim == 3:
+        g = g.mean(axis=2)
+    if g.shape != f.shape[:2]:
+        raise ValueError(f"aperture_filter: image {g.shape} and flow {f.shape} differ")
+    if presmooth_px > 0:
+        g = cv2.GaussianBlur(g, (0, 0), float(presmooth_px))
+    gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3) / 8.0  # grey levels per pixel
+    gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3) / 8.0
+    a, b, c = (cv2.GaussianBlur(x, (0, 0), float(window_px)) for x in (gx * gx, gx * gy, gy * gy))
+    t = np.float32(tau)
+    det = (a + t) * (c + t) - b * b  # > 0: S is positive semi-definite
+    m00, m01, m11 = (a * (c + t) - b * b) / det, b * t / det, (c * (a + t) - b * b) / det  # M = M^T
+    finite = np.isfinite(f).all(axis=2)
+    u, v = np.where(finite, f[..., 0], 0.0), np.where(finite, f[..., 1], 0.0)
+    mu, mv = m00 * u + m01 * v, m01 * u + m11 * v  # M o
+    out = np.empty_like(f)
+    if spread_px > 0:
+        # o_n = (G * M)^-1 (G * M o), the flow that best explains the measured parts of the
+        # neighbourhood's flows: an outline measures only the motion across it, and says
+        # nothing of the motion along it
+        m00, m01, m11 = (np.where(finite, x, 0.0).astype(np.float32) for x in (m00, m01, m11))
+        mu, mv = np.where(finite, mu, 0.0).astype(np.float32), np.where(finite, mv, 0.0).astype(np.float32)
+        s00, s01, s11, su, sv = (cv2.GaussianBlur(x, (0, 0), float(spread_px)) for x in (m00, m01, m11, mu, mv))
+        eps = np.float32(1e-3)  # a direction nothing around measures: o_n = 0 there
+        det_n = (s00 + eps) * (s11 + eps) - s01 * s01
+        nu = ((s11 + eps) * su - s01 * sv) / det_n
+        nv = ((s00 + eps) * sv - s01 * su) / det_n
+        mu = mu + (1 - m00) * nu - m01 * nv  # + (I - M) o_n
+        mv = mv - m01 * nu + (1 - m11) * nv
+    out[..., 0] = np.where(finite, mu, np.nan)
+    out[..., 1] = np.where(finite, mv, np.nan)
+    return out
+
+
 # ------------------------------------------------------------------ scoring
 def flow_error_stats(
     flow: np.ndarray, gt: np.ndarray, region: np.ndarray | None = None, outlier_px: float = OUTLIER_PX

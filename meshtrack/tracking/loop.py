@@ -43,7 +43,7 @@ from meshtrack.data.mesh import vertex_normals
 from meshtrack.data.motion import Motion
 from meshtrack.errors import MeshtrackError
 from meshtrack.evaluation.metrics import overlap_error
-from meshtrack.imaging.flow import MASK_MARGIN, compute_flow
+from meshtrack.imaging.flow import MASK_MARGIN, aperture_filter, aperture_tau, compute_flow
 from meshtrack.imaging.render import MeshScene, Render
 from meshtrack.imaging.sampling import crop_box, signed_distance
 from meshtrack.parallel import thread_map
@@ -121,6 +121,12 @@ class TrackParams:
     relight_sigma_px: float = 2.0
     relight_ridge: float = 0.001
     relight_forget: float = 0.95
+    aperture_prior_m: float = 0.01
+    aperture_noise: float = 2.0
+    aperture_window_px: float = 3.0
+    aperture_presmooth_px: float = 1.0
+    aperture_spread_m: float = 0.05
+    aperture_variants: tuple = ("step_a", "step_b")
     nthreads: int = 0
 
     @classmethod
@@ -128,7 +134,7 @@ class TrackParams:
         """The paper's loop, without meshtrack's additions (config/faithful.yaml): no
         prediction, the rendering over the clean plate, the silhouette test in all cameras
         with 1 px of slack, no bound on a displacement, invalid displacements zeroed, no
-        silhouette rim or pull rows, no coarse step."""
+        silhouette rim or pull rows, no coarse step, the flow as measured (no aperture filter)."""
         base = dict(
             predict=0.0,
             predict_variants=(),
@@ -144,6 +150,7 @@ class TrackParams:
             coarse_iterations=0,
             reference_every=0,
             relight_enabled=False,
+            aperture_prior_m=0.0,
         )
         return cls(**{**base, **overrides})
 
@@ -157,7 +164,13 @@ class TrackParams:
             else:
                 flat[key] = value
         known = set(cls.__dataclass_fields__)
-        for key in ("predict_variants", "coarse_variants", "reference_variants", "relight_variants"):
+        for key in (
+            "predict_variants",
+            "coarse_variants",
+            "reference_variants",
+            "relight_variants",
+            "aperture_variants",
+        ):
             if key in flat:
                 flat[key] = tuple(flat[key])
         return cls(**{k: v for k, v in flat.items() if k in known})
@@ -387,6 +400,7 @@ class Tracker:
         self._tex0 = None  # the texture of frame 0 (reference pass, light estimate)
         self._shading = None  # the light estimate (track.relight) of the variant being run
         self._parts = None
+        self._aperture_on = False  # track.aperture applies to the variant being tracked
 
     @property
     def parts(self) -> np.ndarray:
@@ -411,6 +425,40 @@ class Tracker:
 
     def render(self, vertices: np.ndarray) -> list[Render]:
         return MeshScene(vertices, self.faces, self.p.nthreads).render_all(self.cameras)
+
+    def _aperture(self, k: int, flow: np.ndarray, image: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+        """Camera k's flow through the aperture filter (``track.aperture``, a meshtrack addition;
+        meshtrack.imaging.flow.aperture_filter) with ``image`` its source, unchanged when the
+        filter is off. The prior's ``prior_m`` and the neighbourhood's ``spread_m`` metres are
+        taken to pixels at the depth of the model's centroid ``vertices``, so the filter is the
+        same at any image size."""
+        p = self.p
+        if not self._aperture_on:
+            return flow
+        cam = self.cameras[k]
+        _, z = cam.project(np.asarray(vertices, dtype=np.float64).mean(axis=0, keepdims=True))
+        if not (np.isfinite(z[0]) and z[0] > 0):
+            return flow
+        px_per_m = float(np.mean(cam.focal)) / float(z[0])
+        tau = aperture_tau(p.aperture_noise, px_per_m * p.aperture_prior_m, p.aperture_window_px)
+        spread = px_per_m * p.aperture_spread_m
+        return aperture_filter(flow, image, tau, p.aperture_presmooth_px, p.aperture_window_px, spread)
+
+    def _aperture_cached(self, flows: list[np.ndarray], images_t: list[np.ndarray], vertices) -> list[np.ndarray]:
+        """The flow stage's flows of frame t (``images_t`` their sources) through
+        :meth:`_aperture`, each on the box of its finite pixels (plus the filter's reach)."""
+        if not self._aperture_on:
+            return flows
+        reach = int(np.ceil(3 * (self.p.aperture_window_px + self.p.aperture_presmooth_px))) + 1
+        out = []
+        for k, fl in enumerate(flows):
+            box = crop_box(np.isfinite(fl).all(axis=2), reach)
+            fl = np.array(fl, dtype=np.float32)
+            if box is not None:
+                y0, y1, x0, x1 = box
+                fl[y0:y1, x0:x1] = self._aperture(k, fl[y0:y1, x0:x1], images_t[k][y0:y1, x0:x1], vertices)
+            out.append(fl)
+        return out
 
     def _masked(self, image: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """``image`` with the grey of MASK_GREY outside ``mask`` grown by background_margin_px,
@@ -609,6 +657,7 @@ class Tracker:
             fmask = self._flow_mask(T.mask, sil_n[k][y0:y1, x0:x1])
             nxt = images_n[k][y0:y1, x0:x1]
             fl = self.flow(k, t, image, nxt.astype(np.float32) if masked else nxt, fmask, state, box=box)
+            fl = self._aperture(k, fl, image, state.vertices)
             if textured_only:
                 fl = np.where((T.mask & ~T.textured)[..., None], np.float32(np.nan), fl)
             flow[y0:y1, x0:x1] = fl
@@ -944,7 +993,10 @@ class Tracker:
         )
         t0 = self._tick("texture", t0)
         deformation.start(t, X_t)
+        self._aperture_on = p.aperture_prior_m > 0 and deformation.name in p.aperture_variants
         Y, renders, e_start, cached, alt = self._start_pose(X_t, X_prev, deformation, renders_t, sil_n, sdf_n, cached)
+        if cached is not None:
+            cached = self._aperture_cached(cached, images_t, X_t)
         frames_n = (images_n, sil_n, sdf_n, plates)
         best, history, it = self._iterate(t, tex, Y, renders, e_start, cached, deformation, *frames_n)
         if alt is not None:
