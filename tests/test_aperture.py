@@ -69,6 +69,53 @@ def test_a_uniform_disc_takes_the_motion_its_outline_measures():
     assert np.abs(spread[60, 84] - flow[60, 84]).max() < 0.01  # measured: 0.0003 px
 
 
+def test_the_coarse_neighbourhood_flow_is_the_full_resolution_one():
+    """o_n is computed on a grid floor(spread / 3) times coarser and interpolated back: against
+    the same normalised convolution at full resolution, on a textured image with a uniform
+    square, an edge and a NaN band, with a smooth flow plus noise, it differs by a small
+    fraction of the flow."""
+    from meshtrack.imaging.flow import _neighbourhood_flow
+
+    h, w = 300, 340
+    img = _texture(h, w, seed=3)
+    img[100:200, 120:220] = 128.0
+    img[200:, :60] = 40.0
+    yy, xx = np.mgrid[:h, :w] / h
+    rng = np.random.default_rng(4)
+    flow = np.stack([2 * np.sin(3 * xx), np.cos(2 * yy)], -1).astype(np.float32)
+    flow += rng.normal(0, 0.3, flow.shape).astype(np.float32)
+    flow[:40] = np.nan
+    tau, spread = aperture_tau(2.0, 0.25, 3.0), 17.0
+    out = aperture_filter(flow, img, tau, spread_px=spread)
+    ref_n = {}
+    m_only = aperture_filter(flow, img, tau)  # M o, and o_n = 0
+    # the full-resolution reference: M from the filter with o = e_x and o = e_y
+    ex, ey = np.zeros_like(flow), np.zeros_like(flow)
+    ex[..., 0], ey[..., 1] = 1.0, 1.0
+    mx, my = aperture_filter(ex, img, tau), aperture_filter(ey, img, tau)
+    finite = np.isfinite(flow).all(axis=2)
+    m00, m01, m11 = (np.where(finite, x, 0.0).astype(np.float32) for x in (mx[..., 0], mx[..., 1], my[..., 1]))
+    mu, mv = (np.where(finite, m_only[..., i], 0.0).astype(np.float32) for i in (0, 1))
+    s00, s01, s11, su, sv = (
+        cv2.GaussianBlur(x, (0, 0), spread, borderType=cv2.BORDER_CONSTANT)
+        for x in (m00, m01, m11, mu, mv)
+    )
+    det = (s00 + 1e-3) * (s11 + 1e-3) - s01 * s01
+    ref_n["u"] = ((s11 + 1e-3) * su - s01 * sv) / det
+    ref_n["v"] = ((s00 + 1e-3) * sv - s01 * su) / det
+    nu, nv = _neighbourhood_flow(m00, m01, m11, mu, mv, spread)
+    err = np.hypot(nu - ref_n["u"], nv - ref_n["v"])[finite]
+    # measured: 0.008 px (99th percentile) of a flow of up to 2.1 px; the largest, 0.13 px, at the
+    # image's corner inside the uniform patch, 30 px from anything measured
+    assert np.percentile(err, 99) < 0.02 and err.max() < 0.2, (np.percentile(err, 99), err.max())
+    ref = m_only.copy()
+    ref[..., 0] += (1 - m00) * ref_n["u"] - m01 * ref_n["v"]
+    ref[..., 1] += -m01 * ref_n["u"] + (1 - m11) * ref_n["v"]
+    d = np.linalg.norm(out - ref, axis=2)[finite]
+    assert np.percentile(d, 99) < 0.02 and d.max() < 0.2, (np.percentile(d, 99), d.max())  # measured: 0.005 / 0.13 px
+    assert np.array_equal(np.isnan(out), np.isnan(flow))
+
+
 def test_nan_stays_nan_and_tau_zero_is_the_flow_itself():
     img = _texture(40, 50)
     flow = np.full((40, 50, 2), 0.5, np.float32)

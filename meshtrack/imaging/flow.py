@@ -698,19 +698,20 @@ def aperture_filter(
     if tau <= 0:
         return f
     g = np.asarray(image, dtype=np.float32)
-    if g.ndim == 3:
-        g = g.mean(axis=2)
-    if g.shape != f.shape[:2]:
+    if g.ndim == 3:  # the mean of the channels (cv2.transform: a tenth of the time of numpy's mean)
+        g = cv2.transform(g, np.full((1, g.shape[2]), 1.0 / g.shape[2], np.float32))
+    if g.shape[:2] != f.shape[:2]:
         raise ValueError(f"aperture_filter: image {g.shape} and flow {f.shape} differ")
     if presmooth_px > 0:
         g = cv2.GaussianBlur(g, (0, 0), float(presmooth_px))
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=3) / 8.0  # grey levels per pixel
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=3) / 8.0
-    a, b, c = (cv2.GaussianBlur(x, (0, 0), float(window_px)) for x in (gx * gx, gx * gy, gy * gy))
+    # the three products blurred in one call (one pass over a 3-channel image)
+    a, b, c = cv2.split(cv2.GaussianBlur(cv2.merge([gx * gx, gx * gy, gy * gy]), (0, 0), float(window_px)))
     t = np.float32(tau)
     det = (a + t) * (c + t) - b * b  # > 0: S is positive semi-definite
     m00, m01, m11 = (a * (c + t) - b * b) / det, b * t / det, (c * (a + t) - b * b) / det  # M = M^T
-    finite = np.isfinite(f).all(axis=2)
+    finite = np.isfinite(f[..., 0]) & np.isfinite(f[..., 1])
     u, v = np.where(finite, f[..., 0], 0.0), np.where(finite, f[..., 1], 0.0)
     mu, mv = m00 * u + m01 * v, m01 * u + m11 * v  # M o
     out = np.empty_like(f)
@@ -720,16 +721,40 @@ def aperture_filter(
         # nothing of the motion along it
         m00, m01, m11 = (np.where(finite, x, 0.0).astype(np.float32) for x in (m00, m01, m11))
         mu, mv = np.where(finite, mu, 0.0).astype(np.float32), np.where(finite, mv, 0.0).astype(np.float32)
-        s00, s01, s11, su, sv = (cv2.GaussianBlur(x, (0, 0), float(spread_px)) for x in (m00, m01, m11, mu, mv))
-        eps = np.float32(1e-3)  # a direction nothing around measures: o_n = 0 there
-        det_n = (s00 + eps) * (s11 + eps) - s01 * s01
-        nu = ((s11 + eps) * su - s01 * sv) / det_n
-        nv = ((s00 + eps) * sv - s01 * su) / det_n
+        nu, nv = _neighbourhood_flow(m00, m01, m11, mu, mv, float(spread_px))
         mu = mu + (1 - m00) * nu - m01 * nv  # + (I - M) o_n
         mv = mv - m01 * nu + (1 - m11) * nv
     out[..., 0] = np.where(finite, mu, np.nan)
     out[..., 1] = np.where(finite, mv, np.nan)
     return out
+
+
+def _neighbourhood_flow(m00, m01, m11, mu, mv, spread_px: float) -> tuple[np.ndarray, np.ndarray]:
+    """o_n = (G * M)^-1 (G * M o) of :func:`aperture_filter`, (u, v) at full resolution.
+
+    o_n is smooth on the scale of ``spread_px``, so it is computed on a grid ``s`` times
+    coarser, s = floor(spread_px / 3) (area-averaged fields, a Gaussian of sigma
+    spread_px / s >= 3 grid cells, the box adding s^2 / 12 < 1 % to its variance), and
+    interpolated back: at the paper's scale (spread about 17 px) that is 25 times fewer
+    pixels and a 5 times shorter kernel than the same Gaussians at full resolution."""
+    h, w = mu.shape
+    s = max(1, int(spread_px // 3))
+    fields = (m00, m01, m11, mu, mv)
+    if s > 1:
+        small = (max(1, -(-w // s)), max(1, -(-h // s)))
+        fields = tuple(cv2.resize(x, small, interpolation=cv2.INTER_AREA) for x in fields)
+    # nothing is measured outside the image: zeros there (a reflected border would differ
+    # between the two grids, whose border cells are not centred alike)
+    s00, s01, s11, su, sv = (
+        cv2.GaussianBlur(x, (0, 0), spread_px / s, borderType=cv2.BORDER_CONSTANT) for x in fields
+    )
+    eps = np.float32(1e-3)  # a direction nothing around measures: o_n = 0 there
+    det_n = (s00 + eps) * (s11 + eps) - s01 * s01
+    nu = ((s11 + eps) * su - s01 * sv) / det_n
+    nv = ((s00 + eps) * sv - s01 * su) / det_n
+    if s > 1:
+        nu, nv = (cv2.resize(x, (w, h), interpolation=cv2.INTER_LINEAR) for x in (nu, nv))
+    return nu, nv
 
 
 # ------------------------------------------------------------------ scoring
