@@ -124,7 +124,7 @@ def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbou
 
     With the default settings (background: mask, the reference pass, the light estimate, the
     filter's robust weights, the silhouette rows measured where the flow carries a vertex, the
-    aperture filter): hidden 4.5 mm, seen 3.3 mm (6.8 and 2.9 without the aperture filter) (18.0 and 4.4 with the rows measured at the vertex, 41.4 and
+    aperture filter): hidden 5.2 mm, seen 2.7 mm (6.8 and 2.9 without the aperture filter) (18.0 and 4.4 with the rows measured at the vertex, 41.4 and
     7.8 when this test was written). Without the reference pass the cap lagged: 133.6 against 27.3 mm (the rim
     vertices next to it, whose displacement it takes, moved too little when the grey
     replaces the plate at this size). Shortfalls, see issue 13: the cap still trails the
@@ -148,10 +148,10 @@ def test_a_vertex_hidden_from_every_camera_for_20_frames_stays_with_its_neighbou
         cams, F, frames, FlowProvider("dis"), TrackParams(cached_flow_first_iteration=False), rest_vertices=V
     ).run(gt[0], StepB(LaplacianDeformer(V, F, markers, dense_weight=0.1)), ds.num_frames)
     err = np.linalg.norm(res.vertices - gt, axis=2) * 1000  # (F, V) mm
-    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()  # measured: 3.3 mm after 0.45 m
-    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()  # measured: 4.5 mm
-    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()  # measured: 1.4 times
-    # measured: 7.8 (26.1 without the aperture filter: a marker, vertex 529, and the patch around it, 131 mm off at frame 10 and
+    assert err[-1, seen].mean() < 12.0, err[-1, seen].mean()  # measured: 2.7 mm after 0.45 m
+    assert err[-1, hidden].mean() < 60.0, err[-1, hidden].mean()  # measured: 5.2 mm
+    assert err[-1, hidden].mean() < 7 * err[-1, seen].mean()  # measured: 1.9 times
+    # measured: 7.4 (26.1 without the aperture filter: a marker, vertex 529, and the patch around it, 131 mm off at frame 10 and
     # back within 13 mm by frame 14; 17.1 with the silhouette rows measured at the vertex, a
     # marker 70 mm off; 24.5 and 140 mm without the filter's robust weights). The figure swings with the smallest change:
     # without them, 13.2 without the light estimate, whose exposure gain alone (1.001 on this
