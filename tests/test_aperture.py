@@ -97,8 +97,7 @@ def test_the_coarse_neighbourhood_flow_is_the_full_resolution_one():
     m00, m01, m11 = (np.where(finite, x, 0.0).astype(np.float32) for x in (mx[..., 0], mx[..., 1], my[..., 1]))
     mu, mv = (np.where(finite, m_only[..., i], 0.0).astype(np.float32) for i in (0, 1))
     s00, s01, s11, su, sv = (
-        cv2.GaussianBlur(x, (0, 0), spread, borderType=cv2.BORDER_CONSTANT)
-        for x in (m00, m01, m11, mu, mv)
+        cv2.GaussianBlur(x, (0, 0), spread, borderType=cv2.BORDER_CONSTANT) for x in (m00, m01, m11, mu, mv)
     )
     det = (s00 + 1e-3) * (s11 + 1e-3) - s01 * s01
     ref_n["u"] = ((s11 + 1e-3) * su - s01 * sv) / det

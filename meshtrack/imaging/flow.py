@@ -745,9 +745,7 @@ def _neighbourhood_flow(m00, m01, m11, mu, mv, spread_px: float) -> tuple[np.nda
         fields = tuple(cv2.resize(x, small, interpolation=cv2.INTER_AREA) for x in fields)
     # nothing is measured outside the image: zeros there (a reflected border would differ
     # between the two grids, whose border cells are not centred alike)
-    s00, s01, s11, su, sv = (
-        cv2.GaussianBlur(x, (0, 0), spread_px / s, borderType=cv2.BORDER_CONSTANT) for x in fields
-    )
+    s00, s01, s11, su, sv = (cv2.GaussianBlur(x, (0, 0), spread_px / s, borderType=cv2.BORDER_CONSTANT) for x in fields)
     eps = np.float32(1e-3)  # a direction nothing around measures: o_n = 0 there
     det_n = (s00 + eps) * (s11 + eps) - s01 * s01
     nu = ((s11 + eps) * su - s01 * sv) / det_n
