@@ -719,8 +719,8 @@ def aperture_filter(
         # o_n = (G * M)^-1 (G * M o), the flow that best explains the measured parts of the
         # neighbourhood's flows: an outline measures only the motion across it, and says
         # nothing of the motion along it
-        m00, m01, m11 = (np.where(finite, x, 0.0).astype(np.float32) for x in (m00, m01, m11))
-        mu, mv = np.where(finite, mu, 0.0).astype(np.float32), np.where(finite, mv, 0.0).astype(np.float32)
+        # weights of zero where there is no flow (M o is zero there already: o is)
+        m00, m01, m11 = (np.where(finite, x, np.float32(0.0)) for x in (m00, m01, m11))
         nu, nv = _neighbourhood_flow(m00, m01, m11, mu, mv, float(spread_px))
         mu = mu + (1 - m00) * nu - m01 * nv  # + (I - M) o_n
         mv = mv - m01 * nu + (1 - m11) * nv
