@@ -68,6 +68,9 @@ def test_a_mesh_shifted_by_d_has_error_d(ds, d):
     np.testing.assert_allclose(cols["error_max_mm"], 1000 * d, rtol=1e-5)
     assert summary["error"]["mean_mm"] == pytest.approx(1000 * d, rel=1e-5)
     assert summary["eov"]["mean_pct"] > 0  # the shifted ball no longer covers its silhouettes
+    # the true mesh against its own silhouettes: no disagreement, whatever the motion's
+    np.testing.assert_array_equal(cols["eov_truth_pct"], 0.0)
+    assert summary["eov"]["truth_max_pct"] == 0.0 and summary["eov"]["truth_mean_pct"] == 0.0
 
 
 def test_scaled_mesh_volume_change_and_per_vertex_error(ds):
@@ -105,9 +108,10 @@ def test_overlap_error_counts_disagreeing_pixels(ds):
             m |= extra
         return m
 
-    _, cols = evaluate_motion(motion_of(gt, faces), cams, silhouette, gt=None)
+    summary, cols = evaluate_motion(motion_of(gt, faces), cams, silhouette, gt=None)
     area = sum(int(rendered[(c.name, 1)].sum()) for c in cams) + 50
     assert cols["eov_pct"][1] == pytest.approx(100 * 50 / area)
+    assert np.isnan(cols["eov_truth_pct"]).all() and summary["eov"]["truth_max_pct"] is None  # no ground truth
     assert cols["eov_pct"][0] == 0 and cols["eov_pct"][2] == 0
     a0 = int(rendered[(cams[0].name, 1)].sum()) + 50
     assert cols[f"eov_{cams[0].name}_pct"][1] == pytest.approx(100 * 50 / a0)
@@ -219,3 +223,26 @@ def test_workflow_rejects_a_bad_motion_clearly_and_plans_the_default_target(ball
     assert not (tmp_path / "results/ball/brox/step_b").exists() or not any(
         (tmp_path / "results/ball/brox/step_b").iterdir()
     )
+
+
+def test_the_truths_overlap_error_is_what_the_silhouettes_account_for(ds):
+    """Silhouettes with a 50-pixel blob the subject does not have (a shadow, say): the true
+    mesh's E_ov is then the blob's share, frame by frame, and a motion that follows the truth
+    has exactly that E_ov, not less."""
+    gt = np.asarray(ds.gt_vertices)
+    cams = list(ds.cameras.values())
+    faces = ds.scan[1]
+    true_sil = gt_silhouettes(ds)
+    blob = np.zeros((cams[0].height, cams[0].width), bool)
+    blob[2:7, 3:13] = True  # 50 pixels in a corner, away from the ball
+    assert not any((blob & true_sil(cams[0].name, t)).any() for t in range(len(gt)))
+
+    def silhouette(cam, t):
+        return true_sil(cam, t) | blob if cam == cams[0].name and t == 2 else true_sil(cam, t)
+
+    summary, cols = evaluate_motion(motion_of(gt, faces), cams, silhouette, gt=gt)
+    area = sum(int(true_sil(c.name, 2).sum()) for c in cams) + 50
+    assert cols["eov_truth_pct"][2] == pytest.approx(100 * 50 / area)
+    np.testing.assert_array_equal(np.delete(cols["eov_truth_pct"], 2), 0.0)
+    np.testing.assert_array_equal(cols["eov_pct"], cols["eov_truth_pct"])
+    assert summary["eov"]["truth_max_pct"] == pytest.approx(100 * 50 / area)

@@ -10,7 +10,10 @@ For a motion (``vertices (n_frames, V, 3)`` world positions in metres, fixed
 - the silhouette overlap error E_ov: the mesh rendered into every camera
   (meshtrack.imaging.render.MeshScene) against that camera's silhouette of frame t,
   sum_k |S_mesh xor S_video| / sum_k |S_video|, in %, overall and per camera.
-  It needs no ground truth: on real captures it is the quality signal;
+  It needs no ground truth: on real captures it is the quality signal. With ground truth,
+  the true mesh's own E_ov against the same silhouettes too: the part of E_ov the
+  silhouettes themselves account for (their errors, the rendering's pixel grid), which no
+  tracker can go below;
 - the tracker's own iterations and overlap error, and its seconds per frame
   when motion.npz carries them (``seconds``).
 
@@ -153,15 +156,17 @@ def evaluate_motion(
     cols: dict[str, np.ndarray] = {"frame": np.arange(n_frames, dtype=np.float64)}
     nan = np.full(n_frames, np.nan)
     err_mean, err_max = nan.copy(), nan.copy()
-    eov = nan.copy()
+    eov, eov_truth = nan.copy(), nan.copy()
     eov_cam = np.full((n_frames, len(cameras)), np.nan)
     for t in range(n_frames):
         x = np.asarray(V[t], dtype=np.float64)
-        if gt is not None:
-            e = M.vertex_errors(x, np.asarray(gt[t], dtype=np.float64))
-            err_mean[t], err_max[t] = float(e.mean()), float(e.max())
         masks = [silhouette(cam.name, t) for cam in cameras]
         eov[t], eov_cam[t] = silhouette_overlap(x, faces, cameras, masks, nthreads)
+        if gt is not None:
+            x_gt = np.asarray(gt[t], dtype=np.float64)
+            e = M.vertex_errors(x, x_gt)
+            err_mean[t], err_max[t] = float(e.mean()), float(e.max())
+            eov_truth[t], _ = silhouette_overlap(x_gt, faces, cameras, masks, nthreads)
         if progress is not None:
             progress.step(
                 f"E_ov {100 * eov[t]:.2f} %" + (f", error {1000 * err_mean[t]:.1f} mm" if gt is not None else "")
@@ -176,6 +181,7 @@ def evaluate_motion(
     cols["volume_change_pct"] = change * 100.0
     cols["mqlt"] = mqlt
     cols["eov_pct"] = eov * 100.0
+    cols["eov_truth_pct"] = eov_truth * 100.0
     for k, cam in enumerate(cameras):
         cols[f"eov_{cam.name}_pct"] = eov_cam[:, k] * 100.0
     cols["iterations"] = np.asarray(motion.iterations, dtype=np.float64)
@@ -224,6 +230,8 @@ def evaluate_motion(
             "mean_pct": _opt(np.mean(cols["eov_pct"])),
             "max_pct": _opt(np.max(cols["eov_pct"])),
             "max_frame": int(np.argmax(eov)),
+            "truth_mean_pct": _opt(np.mean(cols["eov_truth_pct"])) if has_gt else None,
+            "truth_max_pct": _opt(np.max(cols["eov_truth_pct"])) if has_gt else None,
             "per_camera_mean_pct": {
                 c.name: _opt(np.nanmean(eov_cam[:, k]) * 100.0) if np.isfinite(eov_cam[:, k]).any() else None
                 for k, c in enumerate(cameras)

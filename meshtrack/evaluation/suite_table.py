@@ -14,6 +14,8 @@ and ``per_frame.csv``; :func:`suite_row` turns them into the suite's figures:
   ``max_over_mean`` (it over ``mean_mm``: a runaway vertex shows here);
 - ``eov_mean_pct``, ``eov_max_pct``: silhouette overlap error;
   ``first_eov_over_10``: the first frame whose E_ov exceeds 10 % (None if none);
+  ``eov_truth_max_pct``: the largest E_ov of the true mesh against the same silhouettes
+  (what the silhouettes alone account for; None without ground truth);
 - ``volchg_pct``; ``mqlt`` (mean over frames) beside ``mqlt_template`` (frame 0,
   the template's own) and their difference ``mqlt_delta``;
 - ``s_per_pair``: seconds per frame pair (tracking + the method's flow).
@@ -53,6 +55,7 @@ COLUMNS = [
     ("eov_mean_pct", "E_ov mean %", "{:.1f}"),
     ("eov_max_pct", "E_ov max %", "{:.1f}"),
     ("first_eov_over_10", "E_ov>10% at", "{}"),
+    ("eov_truth_max_pct", "E_ov truth max %", "{:.1f}"),
     ("volchg_pct", "VOLCHG %", "{:.2f}"),
     ("mqlt", "MQLT", "{:.3f}"),
     ("mqlt_template", "MQLT tpl", "{:.3f}"),
@@ -105,6 +108,7 @@ def suite_row(metrics: dict, columns: dict[str, np.ndarray]) -> dict:
         "eov_mean_pct": _num(eov.get("mean_pct")),
         "eov_max_pct": _num(eov.get("max_pct")),
         "first_eov_over_10": first_frame_above(columns["eov_pct"], 10.0) if "eov_pct" in columns else None,
+        "eov_truth_max_pct": _num(eov.get("truth_max_pct")),
         "volchg_pct": _num(vol.get("volchg_pct")),
         "mqlt": mqlt,
         "mqlt_template": tpl,
