@@ -67,9 +67,13 @@ def test_a_mesh_shifted_by_d_has_error_d(ds, d):
     np.testing.assert_allclose(cols["error_mean_mm"], 1000 * d, rtol=1e-5)
     np.testing.assert_allclose(cols["error_max_mm"], 1000 * d, rtol=1e-5)
     assert summary["error"]["mean_mm"] == pytest.approx(1000 * d, rel=1e-5)
+    # over a sphere |cos| averages 1/2 and |sin| pi/4: a shift is half along the normal, mostly along the surface
+    np.testing.assert_allclose(cols["error_normal_mm"], 1000 * d / 2, rtol=0.005)  # measured: 0.02 %
+    np.testing.assert_allclose(cols["error_tangential_mm"], 1000 * d * np.pi / 4, rtol=0.005)  # 0.01 %
+    assert summary["error"]["tangential_mean_mm"] == pytest.approx(np.mean(cols["error_tangential_mm"]))
     assert summary["eov"]["mean_pct"] > 0  # the shifted ball no longer covers its silhouettes
     # the true mesh against its own silhouettes: no disagreement, whatever the motion's
-    np.testing.assert_array_equal(cols["eov_truth_pct"], 0.0)
+    np.testing.assert_array_equal(cols["truth_eov_pct"], 0.0)
     assert summary["eov"]["truth_max_pct"] == 0.0 and summary["eov"]["truth_mean_pct"] == 0.0
 
 
@@ -111,7 +115,7 @@ def test_overlap_error_counts_disagreeing_pixels(ds):
     summary, cols = evaluate_motion(motion_of(gt, faces), cams, silhouette, gt=None)
     area = sum(int(rendered[(c.name, 1)].sum()) for c in cams) + 50
     assert cols["eov_pct"][1] == pytest.approx(100 * 50 / area)
-    assert np.isnan(cols["eov_truth_pct"]).all() and summary["eov"]["truth_max_pct"] is None  # no ground truth
+    assert np.isnan(cols["truth_eov_pct"]).all() and summary["eov"]["truth_max_pct"] is None  # no ground truth
     assert cols["eov_pct"][0] == 0 and cols["eov_pct"][2] == 0
     a0 = int(rendered[(cams[0].name, 1)].sum()) + 50
     assert cols[f"eov_{cams[0].name}_pct"][1] == pytest.approx(100 * 50 / a0)
@@ -242,7 +246,7 @@ def test_the_truths_overlap_error_is_what_the_silhouettes_account_for(ds):
 
     summary, cols = evaluate_motion(motion_of(gt, faces), cams, silhouette, gt=gt)
     area = sum(int(true_sil(c.name, 2).sum()) for c in cams) + 50
-    assert cols["eov_truth_pct"][2] == pytest.approx(100 * 50 / area)
-    np.testing.assert_array_equal(np.delete(cols["eov_truth_pct"], 2), 0.0)
-    np.testing.assert_array_equal(cols["eov_pct"], cols["eov_truth_pct"])
+    assert cols["truth_eov_pct"][2] == pytest.approx(100 * 50 / area)
+    np.testing.assert_array_equal(np.delete(cols["truth_eov_pct"], 2), 0.0)
+    np.testing.assert_array_equal(cols["eov_pct"], cols["truth_eov_pct"])
     assert summary["eov"]["truth_max_pct"] == pytest.approx(100 * 50 / area)

@@ -114,3 +114,27 @@ def test_overlap_error():
         M.overlap_error([a], [c])
     with pytest.raises(MeshtrackError, match="empty"):
         M.overlap_error([a], [np.zeros_like(a)])
+
+
+def test_error_split_is_normal_for_a_growing_ball_and_tangential_for_a_turning_one():
+    """On a sphere the vertex normal is the radius: scaling it about its centre moves every
+    vertex along its normal, turning it about an axis through its centre moves every vertex
+    along the surface; and the two parts always make up the whole error."""
+    V, F = icosphere(3)
+    V = np.asarray(V, float) * 0.5 + np.array([0.2, -0.1, 1.0])
+    c = V.mean(axis=0)
+    grown = c + 1.04 * (V - c)  # 2 cm out everywhere
+    normal, tangential = M.error_split(grown, V, F)
+    np.testing.assert_allclose(normal, 0.02, rtol=1e-3)  # measured: within 7e-5 relative
+    # the icosphere's vertex normals tilt by up to 0.7 degrees from the radius
+    assert tangential.max() < 0.02 * 0.02 and tangential.mean() < 0.01 * 0.02  # measured 1.2 %, 0.6 %
+    a = np.radians(3.0)
+    R = np.array([[np.cos(a), -np.sin(a), 0.0], [np.sin(a), np.cos(a), 0.0], [0.0, 0.0, 1.0]])
+    turned = c + (V - c) @ R.T
+    d = np.linalg.norm(turned - V, axis=1)
+    normal, tangential = M.error_split(turned, V, F)
+    # a chord, not an arc: the normal part is the sagitta (0.03 of the chord at 3 degrees) and the tilt
+    assert normal.max() < 0.05 * d.max() and tangential.mean() > 0.999 * d.mean()  # measured 0.038, 0.9997
+    np.testing.assert_allclose(normal**2 + tangential**2, d**2, rtol=1e-9)
+    with pytest.raises(MeshtrackError):
+        M.error_split(V[:-1], V, F)

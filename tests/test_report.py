@@ -122,6 +122,7 @@ def test_build_report_writes_a_complete_folder(tmp_path):
         "volume_change_pct": np.zeros(F),
         "mqlt": np.full(F, 0.04),
         "eov_pct": np.full(F, 1.5),
+        "truth_eov_pct": np.full(F, 0.75),
     }
     write_per_frame_csv(tmp_path / "pf.csv", cols)
     metrics = {
@@ -132,7 +133,7 @@ def test_build_report_writes_a_complete_folder(tmp_path):
         "error": {"mean_mm": 3.46, "max_mm": 3.46, "peak_mean_mm": 3.46},
         "volume": {"volchg_pct": 0.0},
         "mqlt": {"mean": 0.04, "frame0": 0.04},
-        "eov": {"mean_pct": 1.5},
+        "eov": {"mean_pct": 1.5, "max_pct": 1.5, "truth_max_pct": 0.75},
         "time": {},
     }
     out = tmp_path / "report"
@@ -185,6 +186,9 @@ def test_build_report_writes_a_complete_folder(tmp_path):
     for u in links:
         assert (out / u).exists(), u
     assert "3.46 mm" in html and "Frame 3, camera cam02" in html
+    # the true mesh's E_ov, right after the motion's worst frame
+    worst, truth = html.index("E_ov worst frame"), html.index("E_ov of the true mesh, worst frame")
+    assert worst < truth and "0.75 %" in html[truth : truth + 200]
     listed = {f["path"] for f in json.loads((out / "manifest.json").read_text())["files"]}
     assert {"tracked.glb", "tracked.npz", "index.html", "plots/per_frame.png", "video/cam01.mp4"} <= listed
     for f in listed:

@@ -4,7 +4,9 @@ For a motion (``vertices (n_frames, V, 3)`` world positions in metres, fixed
 ``faces (T, 3)``) this computes, per frame t:
 
 - vertex position error against ground truth (when the dataset has it): mean
-  and max over vertices of |x_i(t) - x_i^GT(t)|, in millimetres;
+  and max over vertices of |x_i(t) - x_i^GT(t)|, in millimetres, and the mean of its
+  parts along the true surface's normal and along the surface (metrics.error_split: the
+  silhouettes can see the first, only the texture the second);
 - volume (litres, boundary loops capped) and its change against frame 0 (%);
 - MQLT: mean over triangles of the Frobenius aspect ratio minus 1 (docs/METHOD.md 7);
 - the silhouette overlap error E_ov: the mesh rendered into every camera
@@ -155,7 +157,7 @@ def evaluate_motion(
         raise MeshtrackError(f"ground truth is {tuple(gt.shape)} but the motion is {tuple(V.shape)}")
     cols: dict[str, np.ndarray] = {"frame": np.arange(n_frames, dtype=np.float64)}
     nan = np.full(n_frames, np.nan)
-    err_mean, err_max = nan.copy(), nan.copy()
+    err_mean, err_max, err_normal, err_tangential = nan.copy(), nan.copy(), nan.copy(), nan.copy()
     eov, eov_truth = nan.copy(), nan.copy()
     eov_cam = np.full((n_frames, len(cameras)), np.nan)
     for t in range(n_frames):
@@ -166,6 +168,8 @@ def evaluate_motion(
             x_gt = np.asarray(gt[t], dtype=np.float64)
             e = M.vertex_errors(x, x_gt)
             err_mean[t], err_max[t] = float(e.mean()), float(e.max())
+            normal, tangential = M.error_split(x, x_gt, faces)
+            err_normal[t], err_tangential[t] = float(normal.mean()), float(tangential.mean())
             eov_truth[t], _ = silhouette_overlap(x_gt, faces, cameras, masks, nthreads)
         if progress is not None:
             progress.step(
@@ -177,11 +181,13 @@ def evaluate_motion(
     change = vc["change_pct"] / 100.0
     cols["error_mean_mm"] = err_mean * 1000.0
     cols["error_max_mm"] = err_max * 1000.0
+    cols["error_normal_mm"] = err_normal * 1000.0
+    cols["error_tangential_mm"] = err_tangential * 1000.0
     cols["volume_l"] = volume * 1000.0
     cols["volume_change_pct"] = change * 100.0
     cols["mqlt"] = mqlt
     cols["eov_pct"] = eov * 100.0
-    cols["eov_truth_pct"] = eov_truth * 100.0
+    cols["truth_eov_pct"] = eov_truth * 100.0
     for k, cam in enumerate(cameras):
         cols[f"eov_{cam.name}_pct"] = eov_cam[:, k] * 100.0
     cols["iterations"] = np.asarray(motion.iterations, dtype=np.float64)
@@ -211,6 +217,8 @@ def evaluate_motion(
             "peak_frame": int(np.argmax(cols["error_mean_mm"])) if has_gt else None,
             "frame0_mean_mm": _opt(cols["error_mean_mm"][0]) if has_gt else None,
             "last_frame_mean_mm": _opt(cols["error_mean_mm"][-1]) if has_gt else None,
+            "normal_mean_mm": _opt(np.mean(cols["error_normal_mm"])) if has_gt else None,
+            "tangential_mean_mm": _opt(np.mean(cols["error_tangential_mm"])) if has_gt else None,
         },
         "volume": {
             "frame0_l": _opt(cols["volume_l"][0]),
@@ -230,8 +238,8 @@ def evaluate_motion(
             "mean_pct": _opt(np.mean(cols["eov_pct"])),
             "max_pct": _opt(np.max(cols["eov_pct"])),
             "max_frame": int(np.argmax(eov)),
-            "truth_mean_pct": _opt(np.mean(cols["eov_truth_pct"])) if has_gt else None,
-            "truth_max_pct": _opt(np.max(cols["eov_truth_pct"])) if has_gt else None,
+            "truth_mean_pct": _opt(np.mean(cols["truth_eov_pct"])) if has_gt else None,
+            "truth_max_pct": _opt(np.max(cols["truth_eov_pct"])) if has_gt else None,
             "per_camera_mean_pct": {
                 c.name: _opt(np.nanmean(eov_cam[:, k]) * 100.0) if np.isfinite(eov_cam[:, k]).any() else None
                 for k, c in enumerate(cameras)

@@ -43,6 +43,25 @@ def vertex_errors(motion: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.linalg.norm(a - b, axis=-1)
 
 
+def error_split(motion: np.ndarray, truth: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One frame's vertex errors split along the true surface's normal: (normal, tangential),
+    each (V,) float64, |d . n| and |d - (d . n) n| for d = x - x* and n the true mesh's unit
+    vertex normal. The silhouettes see the normal part where the surface is on a rim; the
+    tangential part, the surface sliding along itself, only the texture can see.
+
+    motion, truth (V, 3); faces (T, 3)."""
+    from meshtrack.data.mesh import vertex_normals
+
+    a = np.asarray(motion, dtype=np.float64)
+    b = np.asarray(truth, dtype=np.float64)
+    if a.shape != b.shape:
+        raise MeshtrackError(f"motion {a.shape} and ground truth {b.shape} differ in shape")
+    d = a - b
+    n = vertex_normals(b, faces)
+    along = np.einsum("ij,ij->i", d, n)
+    return np.abs(along), np.linalg.norm(d - along[:, None] * n, axis=1)
+
+
 def position_error(motion: np.ndarray, truth: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Mean and max vertex error per frame: ((n_frames,), (n_frames,)) float64, in motion units.
 

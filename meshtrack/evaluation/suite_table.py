@@ -8,6 +8,8 @@ and ``per_frame.csv``; :func:`suite_row` turns them into the suite's figures:
 
 - ``mean_mm``, ``peak_mm`` (largest per-frame mean), ``last_mm`` (last frame's
   mean): vertex error against the ground truth;
+- ``tangential_mm``: the mean of the error's part along the true surface (the surface
+  sliding along itself, which the silhouettes cannot see; the rest is along the normal);
 - ``slope_mm_per_frame``: least-squares slope of the per-frame mean error over
   the frames (growing drift shows here; a tracker that holds stays near 0);
 - ``max_vertex_mm``: the largest single-vertex error anywhere, and
@@ -49,6 +51,7 @@ COLUMNS = [
     ("mean_mm", "mean mm", "{:.1f}"),
     ("peak_mm", "peak mm", "{:.1f}"),
     ("last_mm", "last mm", "{:.1f}"),
+    ("tangential_mm", "along surface mm", "{:.1f}"),
     ("slope_mm_per_frame", "slope mm/frame", "{:+.2f}"),
     ("max_vertex_mm", "max vertex mm", "{:.0f}"),
     ("max_over_mean", "max/mean", "{:.1f}"),
@@ -102,6 +105,7 @@ def suite_row(metrics: dict, columns: dict[str, np.ndarray]) -> dict:
         "mean_mm": mean,
         "peak_mm": _num(err.get("peak_mean_mm")),
         "last_mm": _num(err.get("last_frame_mean_mm")),
+        "tangential_mm": _num(err.get("tangential_mean_mm")),
         "slope_mm_per_frame": error_slope(per_frame) if per_frame is not None else None,
         "max_vertex_mm": vmax,
         "max_over_mean": vmax / mean if vmax is not None and mean else None,

@@ -262,17 +262,22 @@ def plot_per_frame(columns: dict[str, np.ndarray], path: str | Path, title: str 
     fig, axes = plt.subplots(2, 2, figsize=(10, 6.5), sharex=True)
     panels = [
         (axes[0, 0], [("error_mean_mm", "mean"), ("error_max_mm", "max")], "vertex error vs ground truth (mm)"),
-        (axes[0, 1], [("eov_pct", "all cameras")], "silhouette overlap error E_ov (%)"),
+        (
+            axes[0, 1],
+            [("eov_pct", "the motion, all cameras"), ("truth_eov_pct", "the true mesh (the silhouettes' own share)")],
+            "silhouette overlap error E_ov (%)",
+        ),
         (axes[1, 0], [("volume_change_pct", "")], "volume change vs frame 0 (%)"),
         (axes[1, 1], [("mqlt", "")], "mesh quality MQLT (Frobenius aspect - 1)"),
     ]
     for ax, series, label in panels:
-        drawn = False
+        drawn = named = 0
         for key, name in series:
             y = columns.get(key)
             if y is not None and np.isfinite(y).any():
                 ax.plot(frames, y, label=name or None, lw=1.6)
-                drawn = True
+                drawn += 1
+                named += bool(name)
         if not drawn:
             ax.text(
                 0.5,
@@ -283,7 +288,7 @@ def plot_per_frame(columns: dict[str, np.ndarray], path: str | Path, title: str 
                 transform=ax.transAxes,
                 color="grey",
             )
-        if len([s for s in series if s[1]]) > 1 and drawn:
+        if named > 1:
             ax.legend(fontsize=8)
         ax.set_title(label, fontsize=10)
         ax.grid(alpha=0.3)
@@ -336,10 +341,15 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
         ("TIME: tracking stage part", _fmt(t.get("track_seconds_per_frame_pair"), 1, " s")),
         ("TIME: flow stage part", _fmt(t.get("flow_seconds_per_frame_pair"), 1, " s")),
     ]
+    worst = next(i for i, r in enumerate(rows) if r[0] == "E_ov worst frame")
+    if eov.get("truth_max_pct") is not None:
+        truth = ("E_ov of the true mesh, worst frame (the silhouettes' own share)", _fmt(eov["truth_max_pct"], 2, " %"))
+        rows.insert(worst + 1, truth)
     per_cam = eov.get("per_camera_mean_pct") or {}
     if per_cam:
         rows.insert(
-            -5, ("E_ov per camera (mean over frames)", ", ".join(f"{c} {_fmt(v, 2, ' %')}" for c, v in per_cam.items()))
+            worst,
+            ("E_ov per camera (mean over frames)", ", ".join(f"{c} {_fmt(v, 2, ' %')}" for c, v in per_cam.items())),
         )
     return rows
 
