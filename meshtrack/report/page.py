@@ -264,7 +264,7 @@ def plot_per_frame(columns: dict[str, np.ndarray], path: str | Path, title: str 
         (axes[0, 0], [("error_mean_mm", "mean"), ("error_max_mm", "max")], "vertex error vs ground truth (mm)"),
         (
             axes[0, 1],
-            [("eov_pct", "the motion, all cameras"), ("truth_eov_pct", "the true mesh (the silhouettes' own share)")],
+            [("eov_pct", "the motion"), ("truth_eov_pct", "the true mesh: the silhouettes' share")],
             "silhouette overlap error E_ov (%)",
         ),
         (axes[1, 0], [("volume_change_pct", "")], "volume change vs frame 0 (%)"),
