@@ -97,6 +97,16 @@ def test_missing_frame_names_the_file(ball_dataset, tmp_path):
     assert "frames/cam01/000001.png" in str(e.value)
 
 
+def test_a_frame_gone_after_the_listing_is_named_missing(ball_dataset, tmp_path):
+    # a stage that skips the listing (check_frames=False) and finds a frame deleted under it
+    root = copy(ball_dataset, tmp_path)
+    ds = Dataset(root, check_frames=False)
+    cam = ds.camera_names[1]
+    (root / "frames" / cam / "000001.png").unlink()
+    with pytest.raises(DatasetError, match=rf"frames/{cam}/000001.png: is missing$"):
+        ds.frame(cam, 1)
+
+
 def test_camera_without_frames(ball_dataset, tmp_path):
     root = copy(ball_dataset, tmp_path)
     shutil.rmtree(root / "frames" / "cam03")

@@ -65,6 +65,8 @@ class ImageHeader:
 def _open_image(path: Path):
     try:
         return open(path, "rb")
+    except FileNotFoundError:  # gone since the dataset was listed (or never listed: check_frames off)
+        raise DatasetError(path, "is missing") from None
     except OSError as exc:  # permission, a folder named like a frame, ...
         raise DatasetError(path, f"cannot be opened ({exc.strerror or exc}): check its permissions") from None
 
