@@ -11,6 +11,7 @@ import pytest
 
 from meshtrack.evaluation.evaluate import write_metrics_json, write_per_frame_csv
 from meshtrack.evaluation.suite_table import (
+    aims,
     collect,
     error_slope,
     first_frame_above,
@@ -92,6 +93,14 @@ def test_rows_failed_rows_median_and_worst(tmp_path):
     md = render_markdown(rows)
     assert "| broken | ST-AB | **failed** |" in md and "not a PLY file" in md
     assert "| ST-AB median | 2 ok, 1 failed or not run |" in md
+    # the aims: steady holds all three (E_ov 2 %, slope 0, 20 mm = 4 x 5 mm), drift none; broken never
+    a = aims(rows, "step_b")
+    assert [(e["held"], e["missed"]) for e in a["per_sequence"]] == [(["steady"], ["drift", "broken"])] * 3
+    assert a["median_held"] and not a["worst_held"]  # median 8.5 mm; the worst row failed
+    assert "- ST-AB, E_ov <= 5 % on every frame: 1 of 3 (not: drift, broken)" in md
+    assert "- ST-AB, median mean error <= 12 mm: yes; worst <= 25 mm: no" in md
+    ok_rows = [r for r in rows if r["sequence"] != "broken"]
+    assert aims(ok_rows, "step_b")["worst_held"]  # drift's 12 mm is the worst, within 25
 
     write_suite(rows, tmp_path / "results" / "suite")
     with open(tmp_path / "results" / "suite.csv", newline="") as f:

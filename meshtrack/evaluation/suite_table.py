@@ -22,6 +22,12 @@ and ``per_frame.csv``; :func:`suite_row` turns them into the suite's figures:
   the template's own) and their difference ``mqlt_delta``;
 - ``s_per_pair``: seconds per frame pair (tracking + the method's flow).
 
+Below the table, per variant, how the rows stand against the project's aims (:func:`aims`,
+SEQUENCE_AIMS and SUITE_AIMS): how many sequences keep E_ov within 5 % on every frame, the
+error's slope within 0.05 mm per frame and their largest vertex error within 10 times their
+mean (naming those that do not), and whether the median and the worst mean error are within
+12 and 25 mm.
+
 A (sequence, variant) whose metrics are missing is a row too, never a missing
 one (one failed sequence must not hide the others): ``status`` ``failed`` with
 the first error line found in the sequence's logs, or ``not run`` when its logs
@@ -191,6 +197,35 @@ def summarize(rows: list[dict], variant: str) -> dict:
     return {"variant": variant, "rows": len(mine), "ok": len(ok), "failed": len(failed), "median": med, "worst": worst}
 
 
+# The project's aims for a tracker that holds (README): per sequence (key, bound, what it says), and
+# for the suite the median and worst mean error.
+SEQUENCE_AIMS = [
+    ("eov_max_pct", 5.0, "E_ov <= 5 % on every frame"),
+    ("slope_mm_per_frame", 0.05, "error slope <= 0.05 mm per frame"),
+    ("max_over_mean", 10.0, "largest vertex error <= 10 x the mean"),
+]
+SUITE_AIMS = {"median_mm": 12.0, "worst_mm": 25.0}
+
+
+def aims(rows: list[dict], variant: str) -> dict:
+    """How one variant's rows stand against the aims: per SEQUENCE_AIMS entry the sequences that
+    hold it and those that do not (a failed or missing row, or a missing figure, does not hold),
+    and whether the median and the worst mean error are within SUITE_AIMS (a failed row is the
+    worst, so the worst aim fails with it)."""
+    mine = [r for r in rows if r["variant"] == variant]
+    out = {"sequences": len(mine), "per_sequence": []}
+    for key, bound, label in SEQUENCE_AIMS:
+        held = [r["sequence"] for r in mine if r["status"] == "ok" and r.get(key) is not None and r[key] <= bound]
+        missed = [r["sequence"] for r in mine if r["sequence"] not in held]
+        out["per_sequence"].append({"key": key, "bound": bound, "label": label, "held": held, "missed": missed})
+    s = summarize(rows, variant)
+    med, w = s["median"]["mean_mm"], s["worst"]
+    out["median_mm"] = med
+    out["median_held"] = med is not None and med <= SUITE_AIMS["median_mm"] and s["ok"] > 0
+    out["worst_held"] = w is not None and w["status"] == "ok" and w["mean_mm"] <= SUITE_AIMS["worst_mm"]
+    return out
+
+
 def _fmt(v, f: str) -> str:
     if v is None:
         return "-"
@@ -242,6 +277,17 @@ def render_markdown(rows: list[dict], title: str = "Suite", notes: list[str] | N
         )
         n = f"{s['ok']} ok" + (f", {s['failed']} failed or not run" if s["failed"] else "")
         out.write(f"| {VARIANT_LABEL.get(variant, variant)} median | {n} | " + " | ".join(cells) + f" | {worst} |\n")
+    out.write("\n## Against the aims\n\n")
+    for variant in dict.fromkeys(r["variant"] for r in rows):
+        a = aims(rows, variant)
+        label = VARIANT_LABEL.get(variant, variant)
+        for e in a["per_sequence"]:
+            missed = f" (not: {', '.join(e['missed'])})" if e["missed"] else ""
+            out.write(f"- {label}, {e['label']}: {len(e['held'])} of {a['sequences']}{missed}\n")
+        out.write(
+            f"- {label}, median mean error <= {SUITE_AIMS['median_mm']:g} mm: {'yes' if a['median_held'] else 'no'}; "
+            f"worst <= {SUITE_AIMS['worst_mm']:g} mm: {'yes' if a['worst_held'] else 'no'}\n"
+        )
     if failures:
         out.write("\n## Failed or not run\n\n")
         for r in failures:
