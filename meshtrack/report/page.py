@@ -329,28 +329,26 @@ def metrics_rows(metrics: dict) -> list[tuple[str, str]]:
     vol = metrics.get("volume", {})
     mq = metrics.get("mqlt", {})
     eov = metrics.get("eov", {})
+    per_cam = eov.get("per_camera_mean_pct") or {}
+    eov_rows = [("silhouette overlap error E_ov (mean over frames)", _fmt(eov.get("mean_pct"), 2, " %"))]
+    if per_cam:
+        cams = ", ".join(f"{c} {_fmt(v, 2, ' %')}" for c, v in per_cam.items())
+        eov_rows.append(("E_ov per camera (mean over frames)", cams))
+    eov_rows.append(("E_ov worst frame", _fmt(eov.get("max_pct"), 2, " %")))
+    if eov.get("truth_max_pct") is not None:
+        truth = _fmt(eov["truth_max_pct"], 2, " %")
+        eov_rows.append(("E_ov of the true mesh, worst frame (the silhouettes' own share)", truth))
     rows += [
         ("volume change VOLCHG (mean over frames)", _fmt(vol.get("volchg_pct"), 2, " %")),
         ("volume at frame 0", _fmt(vol.get("frame0_l"), 2, " l")),
         ("MQLT (mean over triangles and frames)", _fmt(mq.get("mean"), 4)),
         ("MQLT at frame 0 (baseline)", _fmt(mq.get("frame0"), 4)),
-        ("silhouette overlap error E_ov (mean over frames)", _fmt(eov.get("mean_pct"), 2, " %")),
-        ("E_ov worst frame", _fmt(eov.get("max_pct"), 2, " %")),
+        *eov_rows,
         ("tracking iterations per frame pair", _fmt(metrics.get("iterations", {}).get("mean"), 2)),
         ("TIME per frame pair (track + flow)", _fmt(t.get("seconds_per_frame_pair"), 1, " s")),
         ("TIME: tracking stage part", _fmt(t.get("track_seconds_per_frame_pair"), 1, " s")),
         ("TIME: flow stage part", _fmt(t.get("flow_seconds_per_frame_pair"), 1, " s")),
     ]
-    worst = next(i for i, r in enumerate(rows) if r[0] == "E_ov worst frame")
-    if eov.get("truth_max_pct") is not None:
-        truth = ("E_ov of the true mesh, worst frame (the silhouettes' own share)", _fmt(eov["truth_max_pct"], 2, " %"))
-        rows.insert(worst + 1, truth)
-    per_cam = eov.get("per_camera_mean_pct") or {}
-    if per_cam:
-        rows.insert(
-            worst,
-            ("E_ov per camera (mean over frames)", ", ".join(f"{c} {_fmt(v, 2, ' %')}" for c, v in per_cam.items())),
-        )
     return rows
 
 
